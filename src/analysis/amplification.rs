@@ -1,0 +1,200 @@
+//! The stability function `R(z) = P(z)/Q(z)` of a Runge–Kutta method, exactly from its tableau.
+//!
+//! One step of the method on the test equation `dx/dt = λx` multiplies x by `R(z)`, `z = λΔt`:
+//! the amplification factor. From the tableau,
+//! `P(z) = det(I − zA + z𝟙bᵀ)`, `Q(z) = det(I − zA)`.
+//! For explicit methods Q = 1 and `P(z) = 1 + Σ_k (bᵀA^{k−1}𝟙) z^k`, a polynomial of degree ≤ s;
+//! polynomials must blow up as z grows, which is why every explicit method has a stability limit.
+//!
+//! # References
+//! E. Hairer and G. Wanner, Solving Ordinary Differential Equations II, 2nd ed., Springer 1996,
+//! Section IV.3, Proposition 3.2 (the determinant formula).
+
+use super::poly::Polynomial;
+use crate::scheme::ButcherTableau;
+use num_complex::Complex64;
+
+/// Below this fraction of its a-priori bound, a computed coefficient of P or Q is an exact zero
+/// (it arises from cancellation, e.g. SDIRK2's `z²` term of P, which vanishes for γ = 1 − 1/√2).
+const COEFF_RTOL: f64 = 1e-13;
+
+/// `R(z) = P(z)/Q(z)`, numerator and denominator in increasing powers of z, `P(0) = Q(0) = 1`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StabilityFunction {
+    p: Polynomial,
+    q: Polynomial,
+}
+
+impl StabilityFunction {
+    /// From numerator and denominator polynomials.
+    pub fn new(p: Polynomial, q: Polynomial) -> Self {
+        Self { p, q }
+    }
+
+    /// The stability function of a tableau.
+    ///
+    /// ```
+    /// # use stepwise::analysis::StabilityFunction;
+    /// let r = StabilityFunction::from_tableau(stepwise::scheme::rk4().tableau());
+    /// assert_eq!(r.numerator().coeffs(), &[1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0]);
+    /// assert_eq!(r.denominator().coeffs(), &[1.0]);
+    /// ```
+    pub fn from_tableau(t: &ButcherTableau) -> Self {
+        let s = t.stages();
+        let (a, b) = (t.a(), t.b());
+        if t.is_explicit() {
+            // p_k = bᵀ A^{k-1} 𝟙, computed as repeated products with A (exact zeros stay exact).
+            let mut v = vec![1.0; s];
+            let mut p = vec![1.0];
+            for _ in 0..s {
+                p.push(b.iter().zip(&v).map(|(x, y)| x * y).sum());
+                v = (0..s)
+                    .map(|i| (0..s).map(|j| a[i][j] * v[j]).sum())
+                    .collect();
+            }
+            return Self::new(Polynomial::new(p), Polynomial::constant(1.0));
+        }
+        let m_q: Vec<Vec<f64>> = a.to_vec();
+        let m_p: Vec<Vec<f64>> = (0..s)
+            .map(|i| (0..s).map(|j| a[i][j] - b[j]).collect())
+            .collect();
+        Self::new(det_i_minus_zm(&m_p), det_i_minus_zm(&m_q))
+    }
+
+    /// The numerator P.
+    pub fn numerator(&self) -> &Polynomial {
+        &self.p
+    }
+
+    /// The denominator Q.
+    pub fn denominator(&self) -> &Polynomial {
+        &self.q
+    }
+
+    /// The amplification factor `R(z)` at complex `z = λΔt`.
+    ///
+    /// ```
+    /// # use stepwise::analysis::StabilityFunction;
+    /// # use num_complex::Complex64;
+    /// let fe = StabilityFunction::from_tableau(stepwise::scheme::forward_euler().tableau());
+    /// assert_eq!(fe.amplification(Complex64::new(-11.0, 0.0)), Complex64::new(-10.0, 0.0));
+    /// ```
+    pub fn amplification(&self, z: Complex64) -> Complex64 {
+        self.p.eval_complex(z) / self.q.eval_complex(z)
+    }
+
+    /// R at a real point.
+    pub fn amplification_real(&self, x: f64) -> f64 {
+        self.p.eval(x) / self.q.eval(x)
+    }
+
+    /// True when R is a polynomial (Q constant): every explicit method.
+    pub fn is_polynomial(&self) -> bool {
+        self.q.degree() == Some(0)
+    }
+
+    /// The first `n` Taylor coefficients of R about 0.
+    pub fn taylor(&self, n: usize) -> Vec<f64> {
+        series_quotient(self.p.coeffs(), self.q.coeffs(), n)
+    }
+
+    /// `lim_{|z|→∞} |R(z)|`: 0 when deg P < deg Q, `None` (infinite) when deg P > deg Q.
+    pub fn at_infinity(&self) -> Option<f64> {
+        let (dp, dq) = (self.p.degree().unwrap_or(0), self.q.degree().unwrap_or(0));
+        match dp.cmp(&dq) {
+            std::cmp::Ordering::Less => Some(0.0),
+            std::cmp::Ordering::Equal => Some((self.p.coeffs()[dp] / self.q.coeffs()[dq]).abs()),
+            std::cmp::Ordering::Greater => None,
+        }
+    }
+
+    /// `|Q(dτ)|² − |P(dτ)|²` as a real polynomial in τ ≥ 0 along the ray of direction `d`, with
+    /// the matching term-magnitude polynomial: `|R(dτ)| ≤ 1` exactly where it is ≥ 0.
+    pub fn ray_margin(&self, d: Complex64) -> (Polynomial, Polynomial) {
+        let (pp, ps) = modulus_squared(self.p.coeffs(), d);
+        let (qq, qs) = modulus_squared(self.q.coeffs(), d);
+        (qq.add_scaled(&pp, -1.0), qs.add_scaled(&ps, 1.0))
+    }
+}
+
+/// `|Σ c_k (dτ)^k|²` as a polynomial in τ (real coefficients), and its term-magnitude bound.
+fn modulus_squared(c: &[f64], d: Complex64) -> (Polynomial, Polynomial) {
+    let n = c.len();
+    if n == 0 {
+        return (Polynomial::new(vec![]), Polynomial::new(vec![]));
+    }
+    let pow: Vec<Complex64> = (0..n).map(|k| d.powu(k as u32)).collect();
+    let mut v = vec![0.0; 2 * n - 1];
+    let mut s = vec![0.0; 2 * n - 1];
+    for j in 0..n {
+        for k in 0..n {
+            let term = c[j] * c[k] * (pow[j] * pow[k].conj()).re;
+            v[j + k] += term;
+            s[j + k] += (c[j] * c[k]).abs() * d.norm().powi((j + k) as i32);
+        }
+    }
+    (Polynomial::new(v), Polynomial::new(s))
+}
+
+/// `det(I − zM)` by the Faddeev–LeVerrier recursion on M's characteristic polynomial, with
+/// coefficients that cancel below their a-priori bound `C(s,k) ρ^k` set to zero.
+#[allow(non_snake_case)]
+fn det_i_minus_zm(m: &[Vec<f64>]) -> Polynomial {
+    let s = m.len();
+    let matmul = |X: &Vec<Vec<f64>>, Y: &Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+        (0..s)
+            .map(|i| {
+                (0..s)
+                    .map(|j| (0..s).map(|k| X[i][k] * Y[k][j]).sum())
+                    .collect()
+            })
+            .collect()
+    };
+    let M: Vec<Vec<f64>> = m.to_vec();
+    // char poly det(λI − M) = λ^s + c_{s-1} λ^{s-1} + … + c_0; det(I − zM) = Σ_k c_{s-k} z^k.
+    let mut coeff = vec![0.0; s + 1];
+    coeff[s] = 1.0;
+    let mut Mk: Vec<Vec<f64>> = (0..s)
+        .map(|i| (0..s).map(|j| f64::from(i == j)).collect())
+        .collect();
+    for k in 1..=s {
+        let AM = matmul(&M, &Mk);
+        let tr: f64 = (0..s).map(|i| AM[i][i]).sum();
+        let c = -tr / k as f64;
+        coeff[s - k] = c;
+        Mk = AM;
+        for (i, row) in Mk.iter_mut().enumerate() {
+            row[i] += c;
+        }
+    }
+    let rho = m
+        .iter()
+        .map(|r| r.iter().map(|v| v.abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let mut binom = 1.0;
+    let mut out = Vec::with_capacity(s + 1);
+    for k in 0..=s {
+        let v = coeff[s - k];
+        let bound = binom * rho.powi(k as i32);
+        out.push(if k > 0 && v.abs() <= COEFF_RTOL * bound {
+            0.0
+        } else {
+            v
+        });
+        binom = binom * (s - k) as f64 / (k + 1) as f64;
+    }
+    Polynomial::new(out)
+}
+
+/// Taylor coefficients of `p/q` (q(0) ≠ 0) up to order n − 1.
+pub(crate) fn series_quotient(p: &[f64], q: &[f64], n: usize) -> Vec<f64> {
+    let mut r = vec![0.0; n];
+    for k in 0..n {
+        let mut v = p.get(k).copied().unwrap_or(0.0);
+        for j in 1..=k.min(q.len().saturating_sub(1)) {
+            v -= q[j] * r[k - j];
+        }
+        r[k] = v / q[0];
+    }
+    r
+}

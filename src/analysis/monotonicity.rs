@@ -1,0 +1,213 @@
+//! Monotonicity: the monotone interval, the threshold factor of R, and the SSP coefficient of the
+//! method.
+//!
+//! * `monotone_limit`: the largest r with `0 ≤ R(x) ≤ 1` on `[−r, 0]` — on the test equation with
+//!   real negative λ the numerical solution decays without sign flips (the lecture's
+//!   "Monotonicity" slide).
+//! * `threshold_factor`: the largest r such that R is absolutely monotonic on `[−r, 0]` (R and all
+//!   its derivatives ≥ 0). Then R maps the disk `|z + r| ≤ r` into the unit disk and the method is
+//!   contractive there for any linear problem that Forward Euler keeps contractive at step `Δt/r`.
+//! * `ssp_coefficient`: the same radius for the *method* (Kraaijevanger's absolute monotonicity
+//!   radius of the tableau), which governs nonlinear problems: the method keeps monotone any
+//!   problem that Forward Euler keeps monotone, at C times Forward Euler's step.
+//!
+//! # References
+//! J. F. B. M. Kraaijevanger, "Absolute monotonicity of polynomials occurring in the numerical
+//! solution of initial value problems", Numer. Math. 48 (1986) 303–322;
+//! J. F. B. M. Kraaijevanger, "Contractivity of Runge–Kutta methods", BIT 31 (1991) 482–528;
+//! D. I. Ketcheson, "Computation of optimal monotonicity preserving general linear methods",
+//! Math. Comp. 78 (2009), Section 2 (the K-matrix formulation used here).
+
+use super::Limit;
+use super::amplification::{StabilityFunction, series_quotient};
+use super::poly::{Polynomial, nonneg_extent};
+use super::stability::real_stability_limit;
+use crate::scheme::ButcherTableau;
+use nalgebra::DMatrix;
+
+/// The largest r with `0 ≤ R(x) ≤ 1` for all `x ∈ [−r, 0]`.
+///
+/// ```
+/// # use stepwise::analysis::{StabilityFunction, monotone_limit, Limit};
+/// let fe = StabilityFunction::from_tableau(stepwise::scheme::forward_euler().tableau());
+/// assert_eq!(monotone_limit(&fe), Limit::Finite(1.0));
+/// ```
+pub fn monotone_limit(r: &StabilityFunction) -> Limit {
+    let p = r.numerator().scale_argument(-1.0);
+    let q = r.denominator().scale_argument(-1.0);
+    let sign = nonneg_extent(&p.mul(&q), &p.abs().mul(&q.abs()));
+    real_stability_limit(r).min(sign)
+}
+
+/// `R^{(k)}(−τ)` numerators for k = 0..=k_max as polynomials in τ, with their term scales, using
+/// `R^{(k)} = N_k / Q^{k+1}`, `N_{k+1} = N_k' Q − (k+1) N_k Q'`.
+fn derivative_numerators(r: &StabilityFunction, k_max: usize) -> Vec<(Polynomial, Polynomial)> {
+    let q = r.denominator();
+    let dq = q.derivative();
+    let mut n = r.numerator().clone();
+    let mut n_abs = n.abs();
+    let mut out = Vec::new();
+    for k in 0..=k_max {
+        out.push((n.scale_argument(-1.0), n_abs.clone()));
+        let next = n
+            .derivative()
+            .mul(q)
+            .add_scaled(&n.mul(&dq), -((k + 1) as f64));
+        n_abs = n_abs
+            .derivative()
+            .mul(&q.abs())
+            .add_scaled(&n_abs.mul(&dq.abs()), (k + 1) as f64);
+        n = next;
+    }
+    out
+}
+
+/// Taylor coefficients of R about `x0` (n of them), and their term scales.
+fn taylor_at(r: &StabilityFunction, x0: f64, n: usize) -> Vec<f64> {
+    let shift = |p: &Polynomial| -> Vec<f64> {
+        // p(x0 + h) coefficients in h: c_k = p^{(k)}(x0)/k!
+        let mut d = p.clone();
+        let mut out = Vec::new();
+        let mut fact = 1.0;
+        for k in 0..=p.degree().unwrap_or(0) {
+            if k > 0 {
+                fact *= k as f64;
+            }
+            out.push(d.eval(x0) / fact);
+            d = d.derivative();
+        }
+        out
+    };
+    series_quotient(&shift(r.numerator()), &shift(r.denominator()), n)
+}
+
+/// Whether every Taylor coefficient of R at `−rad` (the first `n` of them) is ≥ 0, allowing for
+/// round-off relative to the largest coefficient's size at that order.
+fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
+    let c = taylor_at(r, -rad, n);
+    let big = c.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+    c.iter()
+        .enumerate()
+        .all(|(k, &v)| v >= -1e-12 * big.max(1e-300) * (k as f64 + 1.0))
+}
+
+/// The threshold factor (absolute monotonicity radius) of R: the largest r such that R and all its
+/// derivatives are ≥ 0 on `[−r, 0]`. Since a Taylor expansion about `−r` with non-negative
+/// coefficients stays non-negative to its right, this is the largest r at which every derivative
+/// of R is ≥ 0, and the set of good r is an interval.
+///
+/// For polynomial R (explicit methods) it is the smallest of the exact non-negativity extents of
+/// the finitely many derivatives. For rational R the first derivatives give an exact upper bound,
+/// then the Taylor coefficients of R at −r (200 of them) are checked and the radius is bisected
+/// to round-off when they fail.
+///
+/// ```
+/// # use stepwise::analysis::{StabilityFunction, threshold_factor, Limit};
+/// let rk4 = StabilityFunction::from_tableau(stepwise::scheme::rk4().tableau());
+/// assert_eq!(threshold_factor(&rk4), Limit::Finite(1.0));
+/// ```
+pub fn threshold_factor(r: &StabilityFunction) -> Limit {
+    let deg_p = r.numerator().degree().unwrap_or(0);
+    let k_max = if r.is_polynomial() { deg_p } else { 6 };
+    let bound = derivative_numerators(r, k_max)
+        .iter()
+        .map(|(n, s)| nonneg_extent(n, s))
+        .fold(Limit::Unbounded, Limit::min);
+    // Poles on [−r, 0] would break the expansion: Q must stay positive.
+    let q = r.denominator().scale_argument(-1.0);
+    let bound = bound.min(nonneg_extent(&q, &q.abs()));
+    if r.is_polynomial() {
+        return bound;
+    }
+    const TERMS: usize = 200;
+    largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS))
+}
+
+/// The largest r ≤ `bound` with `good(r)`, for a predicate that holds on an interval `[0, C]`:
+/// `bound` itself when it is good, otherwise bisection to round-off. With an unbounded bound the
+/// radius doubles until `good` fails; a predicate still true at 1e15 is reported as unbounded.
+fn largest_good(bound: Limit, good: impl Fn(f64) -> bool) -> Limit {
+    let (mut lo, mut hi) = match bound {
+        Limit::Finite(b) if good(b) => return Limit::Finite(b),
+        Limit::Finite(b) => (0.0, b),
+        Limit::Unbounded => {
+            let (mut lo, mut rad) = (0.0, 1.0);
+            loop {
+                if !good(rad) {
+                    break (lo, rad);
+                }
+                if rad > 1e15 {
+                    return Limit::Unbounded;
+                }
+                lo = rad;
+                rad *= 2.0;
+            }
+        }
+    };
+    // Relative precision 1e-15; a radius below 1e-300 is zero (the conditions fail for every r > 0).
+    while hi - lo > 1e-15 * hi && hi > 1e-300 {
+        let mid = 0.5 * (lo + hi);
+        if good(mid) { lo = mid } else { hi = mid }
+    }
+    Limit::Finite(lo)
+}
+
+/// Kraaijevanger's conditions at radius `r`, in Ketcheson's form with
+/// `K = [[A, 0], [bᵀ, 0]]`: `I + rK` invertible, `K (I + rK)⁻¹ ≥ 0` and `r K (I + rK)⁻¹ 𝟙 ≤ 𝟙`,
+/// each entry allowed its own round-off bound.
+#[allow(non_snake_case)]
+fn ssp_conditions_hold(K: &DMatrix<f64>, r: f64) -> bool {
+    let n = K.nrows();
+    let M = DMatrix::<f64>::identity(n, n) + K * r;
+    let Some(Minv) = M.lu().try_inverse() else {
+        return false;
+    };
+    let X = K * &Minv;
+    let bound = K.abs() * Minv.abs();
+    let slack = 64.0 * f64::EPSILON * n as f64;
+    for i in 0..n {
+        let mut row = 0.0;
+        let mut row_bound = 0.0;
+        for j in 0..n {
+            if X[(i, j)] < -slack * bound[(i, j)] {
+                return false;
+            }
+            row += X[(i, j)];
+            row_bound += bound[(i, j)];
+        }
+        if r * row > 1.0 + slack * (1.0 + r * row_bound) {
+            return false;
+        }
+    }
+    true
+}
+
+/// The SSP coefficient C of the method (its absolute monotonicity radius): the largest r for which
+/// Kraaijevanger's conditions hold. It never exceeds the threshold factor of R, which bounds the
+/// bisection; [`Limit::Unbounded`] for methods such as Backward Euler that are monotone at every
+/// step size (possible only for order ≤ 1).
+///
+/// ```
+/// # use stepwise::analysis::{ssp_coefficient, Limit};
+/// assert_eq!(ssp_coefficient(stepwise::scheme::tvd_rk3().tableau()), Limit::Finite(1.0));
+/// assert_eq!(ssp_coefficient(stepwise::scheme::rk4().tableau()), Limit::Finite(0.0));
+/// assert_eq!(ssp_coefficient(stepwise::scheme::backward_euler().tableau()), Limit::Unbounded);
+/// ```
+#[allow(non_snake_case)]
+pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
+    let s = t.stages();
+    let mut K = DMatrix::<f64>::zeros(s + 1, s + 1);
+    for i in 0..s {
+        for j in 0..s {
+            K[(i, j)] = t.a()[i][j];
+        }
+        K[(s, i)] = t.b()[i];
+    }
+    if !ssp_conditions_hold(&K, 0.0) {
+        return Limit::Finite(0.0);
+    }
+    match threshold_factor(&StabilityFunction::from_tableau(t)) {
+        Limit::Finite(b) if b == 0.0 => Limit::Finite(0.0),
+        bound => largest_good(bound, |r| ssp_conditions_hold(&K, r)),
+    }
+}

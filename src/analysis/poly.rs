@@ -1,0 +1,358 @@
+//! Real polynomials: evaluation at real and complex points, arithmetic, roots, and the one
+//! sign question every stability limit reduces to.
+//!
+//! Coefficients are stored in increasing powers: `[c0, c1, c2]` is `c0 + c1 z + c2 z²`.
+
+use super::Limit;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+/// Relative size below which a computed coefficient is taken to be an exact zero: the coefficient
+/// is compared with the sum of the magnitudes of the terms that produced it (its *scale*). This is
+/// the catalogue issue's "relative tolerance of 1e-12 on |R| ≤ 1".
+pub const CANCELLATION_RTOL: f64 = 1e-12;
+
+/// A real polynomial in increasing powers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Polynomial {
+    coeffs: Vec<f64>,
+}
+
+impl Polynomial {
+    /// From coefficients in increasing powers. Trailing zeros are dropped; the zero polynomial
+    /// has no coefficients.
+    pub fn new(mut coeffs: Vec<f64>) -> Self {
+        while coeffs.last() == Some(&0.0) {
+            coeffs.pop();
+        }
+        Self { coeffs }
+    }
+
+    /// The constant polynomial `c`.
+    pub fn constant(c: f64) -> Self {
+        Self::new(vec![c])
+    }
+
+    /// Coefficients in increasing powers (no trailing zeros).
+    pub fn coeffs(&self) -> &[f64] {
+        &self.coeffs
+    }
+
+    /// The degree (`None` for the zero polynomial).
+    pub fn degree(&self) -> Option<usize> {
+        self.coeffs.len().checked_sub(1)
+    }
+
+    /// True for the zero polynomial.
+    pub fn is_zero(&self) -> bool {
+        self.coeffs.is_empty()
+    }
+
+    /// Value at a real point (Horner).
+    pub fn eval(&self, x: f64) -> f64 {
+        self.coeffs.iter().rev().fold(0.0, |acc, &c| acc * x + c)
+    }
+
+    /// Value at a complex point (Horner).
+    pub fn eval_complex(&self, z: Complex64) -> Complex64 {
+        self.coeffs
+            .iter()
+            .rev()
+            .fold(Complex64::new(0.0, 0.0), |acc, &c| acc * z + c)
+    }
+
+    /// The derivative.
+    pub fn derivative(&self) -> Self {
+        Self::new(
+            self.coeffs
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, &c)| k as f64 * c)
+                .collect(),
+        )
+    }
+
+    /// The polynomial with every coefficient replaced by its magnitude: evaluated at `|x|`, it
+    /// bounds the size of the terms summed to get `p(x)`.
+    pub fn abs(&self) -> Self {
+        Self::new(self.coeffs.iter().map(|c| c.abs()).collect())
+    }
+
+    /// `p(s·z)` as a polynomial in z.
+    pub fn scale_argument(&self, s: f64) -> Self {
+        let mut f = 1.0;
+        Self::new(
+            self.coeffs
+                .iter()
+                .map(|&c| {
+                    let v = c * f;
+                    f *= s;
+                    v
+                })
+                .collect(),
+        )
+    }
+
+    /// The product.
+    pub fn mul(&self, other: &Self) -> Self {
+        if self.is_zero() || other.is_zero() {
+            return Self::new(vec![]);
+        }
+        let mut out = vec![0.0; self.coeffs.len() + other.coeffs.len() - 1];
+        for (i, &a) in self.coeffs.iter().enumerate() {
+            for (j, &b) in other.coeffs.iter().enumerate() {
+                out[i + j] += a * b;
+            }
+        }
+        Self::new(out)
+    }
+
+    /// `self + k·other`.
+    pub fn add_scaled(&self, other: &Self, k: f64) -> Self {
+        let n = self.coeffs.len().max(other.coeffs.len());
+        let get = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+        Self::new(
+            (0..n)
+                .map(|i| get(&self.coeffs, i) + k * get(&other.coeffs, i))
+                .collect(),
+        )
+    }
+
+    /// Zero every coefficient that is at most `rtol` times the matching coefficient of `scale`
+    /// (the magnitudes of the terms it was computed from).
+    pub fn cancel(&self, scale: &Self, rtol: f64) -> Self {
+        Self::new(
+            self.coeffs
+                .iter()
+                .enumerate()
+                .map(|(k, &c)| {
+                    let s = scale.coeffs.get(k).copied().unwrap_or(0.0);
+                    if c.abs() <= rtol * s { 0.0 } else { c }
+                })
+                .collect(),
+        )
+    }
+
+    /// Every complex root, each polished by Newton's method on the polynomial itself.
+    /// Multiple roots come back as clusters of nearby values.
+    pub fn roots(&self) -> Vec<Complex64> {
+        let Some(n) = self.degree() else {
+            return vec![];
+        };
+        // Leading zero roots are exact.
+        let zeros = self.coeffs.iter().take_while(|&&c| c == 0.0).count();
+        let c = &self.coeffs[zeros..];
+        let m = n - zeros;
+        let mut roots = vec![Complex64::new(0.0, 0.0); zeros];
+        if m == 0 {
+            return roots;
+        }
+        let lead = c[m];
+        let mut comp = DMatrix::<f64>::zeros(m, m);
+        for i in 1..m {
+            comp[(i, i - 1)] = 1.0;
+        }
+        for i in 0..m {
+            comp[(i, m - 1)] = -c[i] / lead;
+        }
+        let reduced = Polynomial::new(c.to_vec());
+        let d = reduced.derivative();
+        for z0 in comp.complex_eigenvalues().iter() {
+            roots.push(polish_complex(&reduced, &d, *z0));
+        }
+        roots
+    }
+}
+
+fn polish_complex(p: &Polynomial, d: &Polynomial, mut z: Complex64) -> Complex64 {
+    let mut fz = p.eval_complex(z).norm();
+    for _ in 0..50 {
+        let dz = d.eval_complex(z);
+        if dz.norm() == 0.0 {
+            break;
+        }
+        let step = p.eval_complex(z) / dz;
+        let cand = z - step;
+        let fc = p.eval_complex(cand).norm();
+        if !(fc < fz) {
+            break;
+        }
+        z = cand;
+        fz = fc;
+        if step.norm() <= 1e-16 * z.norm() {
+            break;
+        }
+    }
+    z
+}
+
+/// Newton on the real line from `x`, stopping when the value stops decreasing.
+fn polish_real(p: &Polynomial, mut x: f64) -> f64 {
+    let d = p.derivative();
+    let mut fx = p.eval(x).abs();
+    for _ in 0..100 {
+        let dx = d.eval(x);
+        if dx == 0.0 {
+            break;
+        }
+        let cand = x - p.eval(x) / dx;
+        let fc = p.eval(cand).abs();
+        if !(fc < fx) {
+            break;
+        }
+        x = cand;
+        fx = fc;
+        if fx == 0.0 {
+            break;
+        }
+    }
+    x
+}
+
+/// Sign of `p(x)` with values within `CANCELLATION_RTOL` of the term scale counted as zero:
+/// -1, 0 or +1.
+fn sign_at(p: &Polynomial, scale: &Polynomial, x: f64) -> i8 {
+    let v = p.eval(x);
+    let s = scale.eval(x.abs());
+    if v.abs() <= CANCELLATION_RTOL * s {
+        0
+    } else if v > 0.0 {
+        1
+    } else {
+        -1
+    }
+}
+
+/// The largest `T` such that `p(τ) ≥ 0` for every `τ ∈ [0, T]`, or [`Limit::Unbounded`] when
+/// `p ≥ 0` on the whole half-line.
+///
+/// `scale` holds, coefficient by coefficient, the magnitudes of the terms `p` was computed from
+/// (for an exactly known `p`, pass `p.abs()`). Coefficients that cancel to within
+/// [`CANCELLATION_RTOL`] of their scale count as exact zeros, and values that do likewise count as
+/// touching zero, not crossing it: this is what keeps a limit that sits behind a double root
+/// (where `p` touches zero and turns back) from being reported early.
+///
+/// The answer is located exactly: candidates are the polished real roots; the sign of `p` is
+/// tested between consecutive candidates (where it is far from zero); and the crossing point is
+/// polished as a simple root of the derivative of the right order when it is a multiple root.
+pub fn nonneg_extent(p: &Polynomial, scale: &Polynomial) -> Limit {
+    let p = p.cancel(scale, CANCELLATION_RTOL);
+    if p.is_zero() {
+        return Limit::Unbounded;
+    }
+    let m = p.coeffs.iter().take_while(|&&c| c == 0.0).count();
+    if p.coeffs[m] < 0.0 {
+        return Limit::Finite(0.0);
+    }
+    // Divide out τ^m: the remaining polynomial is positive at 0.
+    let q = Polynomial::new(p.coeffs[m..].to_vec());
+    let qs = Polynomial::new(
+        scale
+            .coeffs
+            .get(m..)
+            .map(<[f64]>::to_vec)
+            .unwrap_or_default(),
+    );
+    let roots = q.roots();
+    let mut cands: Vec<(f64, usize)> = Vec::new();
+    let mut near_real: Vec<f64> = roots
+        .iter()
+        .filter(|z| z.re > 0.0 && z.im.abs() <= 1e-3 * z.norm())
+        .map(|z| z.re)
+        .collect();
+    near_real.sort_by(f64::total_cmp);
+    // Cluster roots that agree to 1e-4 relative: a multiple root splits about that much at most.
+    for x in near_real {
+        match cands.last_mut() {
+            Some((c, k)) if (x - *c).abs() <= 1e-4 * x.abs().max(*c) => {
+                *c = (*c * *k as f64 + x) / (*k as f64 + 1.0);
+                *k += 1;
+            }
+            _ => cands.push((x, 1)),
+        }
+    }
+    for i in 0..cands.len() {
+        let (x, mult) = cands[i];
+        let next = cands.get(i + 1).map(|c| c.0).unwrap_or(2.0 * x + 1.0);
+        let probe = 0.5 * (x + next);
+        if sign_at(&q, &qs, probe) < 0 {
+            return Limit::Finite(locate_crossing(&q, x, mult));
+        }
+    }
+    Limit::Unbounded
+}
+
+/// Polish a root of multiplicity `mult` near `x`: Newton on the `(mult − 1)`-th derivative, where
+/// the root is simple; kept only if it lands nearby.
+fn locate_crossing(q: &Polynomial, x: f64, mult: usize) -> f64 {
+    let simple = polish_real(q, x);
+    if mult <= 1 {
+        return simple;
+    }
+    let mut d = q.clone();
+    for _ in 1..mult {
+        d = d.derivative();
+    }
+    let polished = polish_real(&d, x);
+    if (polished - x).abs() <= 1e-3 * x.abs() {
+        polished
+    } else {
+        simple
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(c: &[f64]) -> Polynomial {
+        Polynomial::new(c.to_vec())
+    }
+
+    #[test]
+    fn roots_of_a_cubic() {
+        // (x - 1)(x - 2)(x + 3) = x³ - 7x + 6
+        let mut r: Vec<f64> = p(&[6.0, -7.0, 0.0, 1.0])
+            .roots()
+            .iter()
+            .map(|z| z.re)
+            .collect();
+        r.sort_by(f64::total_cmp);
+        for (a, b) in r.iter().zip([-3.0, 1.0, 2.0]) {
+            assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+        }
+    }
+
+    #[test]
+    fn extent_simple_and_touching() {
+        // 1 - τ: extent 1.
+        assert_eq!(
+            nonneg_extent(&p(&[1.0, -1.0]), &p(&[1.0, 1.0])),
+            Limit::Finite(1.0)
+        );
+        // (1 - τ)² (2 - τ): touches at 1, crosses at 2.
+        let q = p(&[1.0, -2.0, 1.0]).mul(&p(&[2.0, -1.0]));
+        match nonneg_extent(&q, &q.abs()) {
+            Limit::Finite(x) => assert!((x - 2.0).abs() < 1e-12, "{x}"),
+            l => panic!("{l:?}"),
+        }
+        // (τ - 3)³ · (-1): positive before 3, negative after, triple root.
+        let t = p(&[-3.0, 1.0]);
+        let q = t.mul(&t).mul(&t);
+        let q = q.add_scaled(&q, -2.0); // negate
+        match nonneg_extent(&q, &q.abs()) {
+            Limit::Finite(x) => assert!((x - 3.0).abs() < 1e-10, "{x}"),
+            l => panic!("{l:?}"),
+        }
+        // 1 + τ²: unbounded; -τ: zero.
+        assert_eq!(
+            nonneg_extent(&p(&[1.0, 0.0, 1.0]), &p(&[1.0, 0.0, 1.0])),
+            Limit::Unbounded
+        );
+        assert_eq!(
+            nonneg_extent(&p(&[0.0, -1.0]), &p(&[0.0, 1.0])),
+            Limit::Finite(0.0)
+        );
+    }
+}

@@ -1,0 +1,50 @@
+//! Stability limits on the real and imaginary axes, along any ray, and A-/L-stability.
+//!
+//! Along a ray `z = dτ` (τ ≥ 0) the method is stable exactly where
+//! `|Q(dτ)|² − |P(dτ)|² ≥ 0`, a real polynomial in τ; every limit below is the first point where
+//! that polynomial turns negative, found by [`nonneg_extent`] from its exact roots.
+
+use super::Limit;
+use super::amplification::StabilityFunction;
+use super::poly::nonneg_extent;
+use num_complex::Complex64;
+
+/// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
+pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
+    let (margin, scale) = r.ray_margin(d);
+    nonneg_extent(&margin, &scale)
+}
+
+/// The largest r with `|R(x)| ≤ 1` on all of `[−r, 0]`.
+///
+/// ```
+/// # use stepwise::analysis::{StabilityFunction, real_stability_limit, Limit};
+/// let fe = StabilityFunction::from_tableau(stepwise::scheme::forward_euler().tableau());
+/// assert_eq!(real_stability_limit(&fe), Limit::Finite(2.0));
+/// ```
+pub fn real_stability_limit(r: &StabilityFunction) -> Limit {
+    ray_stability_limit(r, Complex64::new(-1.0, 0.0))
+}
+
+/// The largest y with `|R(iy')| ≤ 1` for all `|y'| ≤ y` (R has real coefficients, so the axis is
+/// symmetric); 0 when no part of the imaginary axis is stable.
+pub fn imag_stability_limit(r: &StabilityFunction) -> Limit {
+    ray_stability_limit(r, Complex64::new(0.0, 1.0))
+}
+
+/// A-stable: `|R(z)| ≤ 1` on the whole left half-plane. By the maximum principle this holds
+/// exactly when R has no pole with `Re z ≤ 0` and `|R(iy)| ≤ 1` on the whole imaginary axis.
+pub fn is_a_stable(r: &StabilityFunction) -> bool {
+    if imag_stability_limit(r) != Limit::Unbounded || r.at_infinity().is_none() {
+        return false;
+    }
+    r.denominator()
+        .roots()
+        .iter()
+        .all(|z| z.re > 1e-12 * z.norm())
+}
+
+/// L-stable: A-stable and `R(z) → 0` as `z → ∞`, so the stiffest modes are damped in one step.
+pub fn is_l_stable(r: &StabilityFunction) -> bool {
+    is_a_stable(r) && r.at_infinity() == Some(0.0)
+}

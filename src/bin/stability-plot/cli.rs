@@ -1,0 +1,142 @@
+//! The command-line interface (clap derive). Doc comments are the help text.
+
+use clap::{Args, Parser, Subcommand};
+use num_complex::Complex64;
+use std::path::PathBuf;
+
+/// Exact stability analysis, lecture figures and demos for Runge–Kutta time stepping.
+///
+/// With no subcommand, writes every lecture figure into `figures/`.
+///
+/// Examples:
+///   stability-plot                                  # all figures into figures/
+///   stability-plot info --scheme rk4 --scheme tvd-rk3
+///   stability-plot info --scheme all --json
+///   stability-plot info --scheme forward-euler --eigenvalue -10 --eigenvalue -1+2i
+///   stability-plot blowup                           # Forward Euler, λ = −1, Δt = 11
+#[derive(Debug, Parser)]
+#[command(
+    name = "stability-plot",
+    version,
+    about,
+    long_about,
+    verbatim_doc_comment
+)]
+pub struct Cli {
+    /// What to do (default: write every lecture figure into figures/).
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Analyse schemes: R(z), order, stability and monotonicity limits, stable Δt.
+    Info(InfoArgs),
+    /// The lecture's blow-up demo on dx/dt = λx, x(0) = 1, against the exact e^{λt}.
+    Blowup(BlowupArgs),
+}
+
+/// Which schemes to use: catalogue specs and tableau files.
+#[derive(Debug, Args, Clone)]
+pub struct SchemeArgs {
+    /// A catalogue scheme; repeat for several; `all` for the whole catalogue.
+    /// Ids: forward-euler, midpoint, heun, modified-euler[:alpha=A], rk3, tvd-rk3, rk4,
+    /// backward-euler, trapezoid, implicit-midpoint, sdirk2.
+    /// Example: --scheme rk4 --scheme modified-euler:alpha=0.6
+    #[arg(long = "scheme", value_name = "ID", verbatim_doc_comment)]
+    pub schemes: Vec<String>,
+    /// A Butcher tableau in a TOML file (keys a, b, optional c, name, order; entries may be
+    /// fractions written as strings, "1/6"); repeat for several.
+    /// Example: --tableau ralston.toml
+    #[arg(long = "tableau", value_name = "FILE", verbatim_doc_comment)]
+    pub tableaux: Vec<PathBuf>,
+}
+
+/// Arguments of `info`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot info --scheme rk4
+///   stability-plot info --scheme all --json
+///   stability-plot info --tableau ralston.toml --eigenvalue -3+4i --fudge 0.5
+pub struct InfoArgs {
+    /// Schemes to analyse (default: the whole catalogue).
+    #[command(flatten)]
+    pub schemes: SchemeArgs,
+    /// An eigenvalue λ of the Jacobian, complex, for the stable Δt; repeat for several.
+    /// Written like -3+4i, 2.5i, -1e6.
+    /// Example: --eigenvalue -10 --eigenvalue 0+3i
+    #[arg(long = "eigenvalue", value_name = "Z", allow_hyphen_values = true, value_parser = parse_complex, verbatim_doc_comment)]
+    pub eigenvalues: Vec<Complex64>,
+    /// Fudge factor in (0, 1] that scales back the largest stable Δt (the lecture's 0.9, 0.5).
+    /// Example: --fudge 0.5
+    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", verbatim_doc_comment)]
+    pub fudge: f64,
+    /// Print a JSON array (one object per scheme) instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `blowup`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot blowup                                # 1, -10, 100, -1000, ...
+///   stability-plot blowup --scheme backward-euler        # stays bounded
+///   stability-plot blowup --scheme trapezoid --dt 11 --steps 8
+///   stability-plot blowup --scheme rk4 --lambda 0+1i --dt 0.5 --steps 20 --json
+pub struct BlowupArgs {
+    /// The scheme (a catalogue spec).
+    /// Example: --scheme trapezoid
+    #[arg(
+        long,
+        default_value = "forward-euler",
+        value_name = "ID",
+        verbatim_doc_comment
+    )]
+    pub scheme: String,
+    /// A tableau file to use instead of --scheme.
+    /// Example: --tableau ralston.toml
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with = "scheme",
+        verbatim_doc_comment
+    )]
+    pub tableau: Option<PathBuf>,
+    /// The eigenvalue λ in dx/dt = λx (complex allowed).
+    /// Example: --lambda -1 or --lambda 0+1i
+    #[arg(long, default_value = "-1", value_name = "Z", allow_hyphen_values = true, value_parser = parse_complex, verbatim_doc_comment)]
+    pub lambda: Complex64,
+    /// The time step Δt > 0.
+    /// Example: --dt 11
+    #[arg(
+        long,
+        default_value_t = 11.0,
+        value_name = "DT",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub dt: f64,
+    /// Number of steps.
+    /// Example: --steps 5
+    #[arg(long, default_value_t = 5, value_name = "N", verbatim_doc_comment)]
+    pub steps: usize,
+    /// Print a JSON array of rows {n, t, x, exact, error} instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_complex(s: &str) -> Result<Complex64, String> {
+    stepwise::numbers::parse_complex(s).map_err(|e| e.to_string())
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn clap_definition_is_consistent() {
+        use clap::CommandFactory;
+        super::Cli::command().debug_assert();
+    }
+}

@@ -1,0 +1,138 @@
+//! `stability-plot info`: the analysis of each scheme, as a table or JSON.
+
+use super::{Failure, fmt_limit, fmt_num, print_json, resolve_schemes};
+use crate::cli::InfoArgs;
+use stepwise::analysis::{Analysis, analyze};
+
+pub fn run(args: InfoArgs) -> Result<(), Failure> {
+    let schemes = resolve_schemes(&args.schemes, true)?;
+    let analyses = schemes
+        .iter()
+        .map(|s| analyze(s, &args.eigenvalues, args.fudge))
+        .collect::<Result<Vec<_>, _>>()?;
+    if args.json {
+        return print_json(&analyses);
+    }
+    print!("{}", table(&analyses));
+    Ok(())
+}
+
+fn poly_string(c: &[f64]) -> String {
+    let mut out = String::new();
+    for (k, &v) in c.iter().enumerate() {
+        if v == 0.0 && k > 0 {
+            continue;
+        }
+        let mag = fmt_num(v.abs());
+        let coef = if v.abs() == 1.0 {
+            String::new()
+        } else {
+            format!("{mag} ")
+        };
+        let term = match k {
+            0 => mag,
+            1 => format!("{coef}z"),
+            _ => format!("{coef}z^{k}"),
+        };
+        if out.is_empty() {
+            out = if v < 0.0 { format!("-{term}") } else { term };
+        } else {
+            out.push_str(if v < 0.0 { " - " } else { " + " });
+            out.push_str(&term);
+        }
+    }
+    out
+}
+
+fn table(analyses: &[Analysis]) -> String {
+    let header = [
+        "scheme",
+        "s",
+        "p",
+        "kind",
+        "real",
+        "imag",
+        "monotone",
+        "threshold",
+        "ssp",
+        "A",
+        "L",
+    ];
+    let mut rows: Vec<Vec<String>> = vec![header.iter().map(|s| s.to_string()).collect()];
+    let yes = |b: bool| if b { "yes" } else { "no" }.to_string();
+    for a in analyses {
+        rows.push(vec![
+            a.id.clone(),
+            a.stages.to_string(),
+            a.order.to_string(),
+            if a.explicit { "explicit" } else { "implicit" }.to_string(),
+            fmt_limit(a.real_stability_limit),
+            fmt_limit(a.imag_stability_limit),
+            fmt_limit(a.monotone_limit),
+            fmt_limit(a.threshold_factor),
+            fmt_limit(a.ssp_coefficient),
+            yes(a.a_stable),
+            yes(a.l_stable),
+        ]);
+    }
+    let widths: Vec<usize> = (0..header.len())
+        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+        .collect();
+    let mut out = String::new();
+    for (i, r) in rows.iter().enumerate() {
+        let line: Vec<String> = r
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(c, (cell, w))| {
+                let pad = w - cell.chars().count();
+                if c == 0 {
+                    format!("{cell}{}", " ".repeat(pad))
+                } else {
+                    format!("{}{cell}", " ".repeat(pad))
+                }
+            })
+            .collect();
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
+        if i == 0 {
+            out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
+            out.push('\n');
+        }
+    }
+    out.push_str(
+        "\nreal/imag: stability interval on each axis (|R| <= 1); monotone: 0 <= R <= 1 on [-r, 0];\n\
+         threshold: absolute monotonicity radius of R; ssp: SSP coefficient of the method.\n\n",
+    );
+    for a in analyses {
+        let sf = &a.stability_function;
+        let num = poly_string(&sf.numerator);
+        if sf.denominator.len() <= 1 {
+            out.push_str(&format!("{}: R(z) = {num}\n", a.id));
+        } else {
+            out.push_str(&format!(
+                "{}: R(z) = ({num}) / ({})\n",
+                a.id,
+                poly_string(&sf.denominator)
+            ));
+        }
+        if let Some(dt) = &a.max_stable_dt {
+            let msg = match (dt.stable, dt.dt, dt.recommended) {
+                (false, _, _) => format!(
+                    "no Δt > 0 is stable: λ = {} leaves the stability region at once; try a scheme stable there",
+                    dt.limiting_eigenvalue.as_deref().unwrap_or("?")
+                ),
+                (true, Some(max), Some(rec)) => format!(
+                    "largest stable Δt = {} (set by λ = {}); recommended Δt = {} (fudge {})",
+                    fmt_num(max),
+                    dt.limiting_eigenvalue.as_deref().unwrap_or("?"),
+                    fmt_num(rec),
+                    dt.fudge
+                ),
+                _ => "every Δt > 0 is stable for these eigenvalues".to_string(),
+            };
+            out.push_str(&format!("    λ = {}: {msg}\n", dt.eigenvalues.join(", ")));
+        }
+    }
+    out
+}

@@ -1,0 +1,105 @@
+//! One module per subcommand: arguments → library call → print.
+
+mod blowup;
+mod info;
+
+use crate::cli::{Cli, Command, SchemeArgs};
+use stepwise::scheme::{Scheme, catalogue};
+
+/// A command's failure: bad input (exit 2) or a run that failed (exit 1).
+#[derive(Debug)]
+pub enum Failure {
+    /// The user's input is invalid.
+    Usage(String),
+    /// The computation itself failed.
+    #[allow(dead_code)]
+    Run(String),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Run(_) => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Usage(m) | Failure::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+impl<E: std::error::Error> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Usage(e.to_string())
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Some(Command::Info(args)) => info::run(args),
+        Some(Command::Blowup(args)) => blowup::run(args),
+        None => info::run(crate::cli::InfoArgs {
+            schemes: SchemeArgs {
+                schemes: vec![],
+                tableaux: vec![],
+            },
+            eigenvalues: vec![],
+            fudge: stepwise::analysis::DEFAULT_FUDGE,
+            json: false,
+        }),
+    }
+}
+
+/// The schemes named by `--scheme` and `--tableau`, in order; `default_all` when none is given.
+pub fn resolve_schemes(args: &SchemeArgs, default_all: bool) -> Result<Vec<Scheme>, Failure> {
+    let mut out = Vec::new();
+    for spec in &args.schemes {
+        if spec == "all" {
+            out.extend(catalogue());
+        } else {
+            out.push(stepwise::scheme::by_spec(spec)?);
+        }
+    }
+    for path in &args.tableaux {
+        out.push(stepwise::scheme::from_toml_file(path)?);
+    }
+    if out.is_empty() && default_all {
+        out = catalogue();
+    }
+    Ok(out)
+}
+
+/// A number for a table: 10 significant digits, `∞` when unbounded.
+pub fn fmt_limit(l: stepwise::analysis::Limit) -> String {
+    match l {
+        stepwise::analysis::Limit::Finite(v) => fmt_num(v),
+        stepwise::analysis::Limit::Unbounded => "∞".to_string(),
+    }
+}
+
+/// A number for a table with 10 significant digits, trailing zeros trimmed.
+pub fn fmt_num(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e10).contains(&v.abs()) {
+        let digits = (9 - v.abs().log10().floor().max(0.0) as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{v:.9e}")
+    }
+}
+
+/// Print `value` as pretty JSON on stdout.
+pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
+    let s = serde_json::to_string_pretty(value).map_err(|e| Failure::Run(e.to_string()))?;
+    println!("{s}");
+    Ok(())
+}

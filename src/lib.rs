@@ -1,0 +1,39 @@
+//! # stepwise
+//!
+//! Time integration for animation physics, after the lecture "Particle Systems" (R. Bridson,
+//! CS533D): the exact stability analysis of any Runge–Kutta tableau, the lecture's figures, and
+//! (growing) integrators and particle systems built on the same data.
+//!
+//! ## Module map
+//! * [`scheme`] — what a method *is*: Butcher tableaux, Shu–Osher forms, the catalogue, TOML files.
+//! * [`analysis`] — what a method *does* on `dx/dt = λx`: `R(z)`, stability and monotonicity
+//!   limits, order, stable Δt.
+//! * [`numbers`] — parsing fractions and complex numbers as users type them.
+//! * [`error`] — one error enum per layer.
+//!
+//! ## Symbols
+//! | symbol | meaning |
+//! |---|---|
+//! | `x`, `v(x, t)` | state and velocity: `dx/dt = v(x, t)` |
+//! | `Δt`, `λ`, `z = λΔt` | time step, eigenvalue of `∂v/∂x`, the point in the complex plane |
+//! | `s`, `A`, `b`, `c` | stages and Butcher tableau |
+//! | `R(z) = P(z)/Q(z)` | amplification factor (stability function) |
+//! | `p` | order of accuracy |
+//!
+//! ## Quick start
+//! ```
+//! use stepwise::analysis::{StabilityFunction, real_stability_limit, Limit};
+//! let fe = stepwise::scheme::forward_euler();
+//! let r = StabilityFunction::from_tableau(fe.tableau());
+//! assert_eq!(real_stability_limit(&r), Limit::Finite(2.0)); // Δt < 2/|λ|
+//! ```
+#![warn(missing_docs)]
+#![deny(clippy::float_cmp)]
+
+pub mod analysis;
+pub mod blowup;
+pub mod error;
+pub mod numbers;
+pub mod scheme;
+
+pub use error::Error;

@@ -1,0 +1,133 @@
+//! What a method *is*: a Butcher tableau (and, where the lecture defines it that way, a Shu–Osher
+//! form) plus metadata. No numerics here beyond validation; the analysis lives in
+//! [`crate::analysis`] and the stepping in the integrators.
+
+mod catalogue;
+mod file;
+mod shu_osher;
+mod tableau;
+
+pub use catalogue::{
+    SchemeId, backward_euler, by_spec, catalogue, forward_euler, heun, implicit_midpoint,
+    known_ids, midpoint, modified_euler, rk3, rk4, sdirk2, trapezoid, tvd_rk3,
+};
+pub use file::{from_toml_file, from_toml_str};
+pub use shu_osher::ShuOsher;
+pub use tableau::ButcherTableau;
+
+/// A named Runge–Kutta method: its tableau, optional Shu–Osher form, and what the lecture says of it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scheme {
+    id: String,
+    name: String,
+    description: String,
+    citation: String,
+    nominal_order: Option<u32>,
+    tableau: ButcherTableau,
+    shu_osher: Option<ShuOsher>,
+}
+
+impl Scheme {
+    /// A scheme from its tableau. `nominal_order` is what the literature claims; the analysis
+    /// checks it against the order conditions rather than trusting it.
+    pub fn new(
+        id: impl Into<String>,
+        name: impl Into<String>,
+        description: impl Into<String>,
+        tableau: ButcherTableau,
+    ) -> Self {
+        Self {
+            id: id.into(),
+            name: name.into(),
+            description: description.into(),
+            citation: String::new(),
+            nominal_order: None,
+            tableau,
+            shu_osher: None,
+        }
+    }
+
+    /// A scheme defined by its Shu–Osher form; the Butcher tableau is derived from it.
+    pub fn from_shu_osher(
+        id: impl Into<String>,
+        name: impl Into<String>,
+        description: impl Into<String>,
+        form: ShuOsher,
+    ) -> Self {
+        let mut s = Self::new(id, name, description, form.to_butcher());
+        s.shu_osher = Some(form);
+        s
+    }
+
+    /// Set the citation (author, year, title).
+    pub fn with_citation(mut self, citation: impl Into<String>) -> Self {
+        self.citation = citation.into();
+        self
+    }
+
+    /// Set the nominal order of accuracy.
+    pub fn with_nominal_order(mut self, order: u32) -> Self {
+        self.nominal_order = Some(order);
+        self
+    }
+
+    /// The id users type (`tvd-rk3`, `modified-euler:alpha=0.6`, or a tableau file's name).
+    pub fn id(&self) -> &str {
+        &self.id
+    }
+
+    /// The display name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// A one-line description, from the lecture where it has one.
+    pub fn description(&self) -> &str {
+        &self.description
+    }
+
+    /// Where the method comes from.
+    pub fn citation(&self) -> &str {
+        &self.citation
+    }
+
+    /// The order of accuracy the literature claims, if known.
+    pub fn nominal_order(&self) -> Option<u32> {
+        self.nominal_order
+    }
+
+    /// The Butcher tableau.
+    pub fn tableau(&self) -> &ButcherTableau {
+        &self.tableau
+    }
+
+    /// The Shu–Osher form, for methods defined as convex combinations of Forward Euler steps.
+    pub fn shu_osher(&self) -> Option<&ShuOsher> {
+        self.shu_osher.as_ref()
+    }
+
+    /// The number of stages s.
+    pub fn stages(&self) -> usize {
+        self.tableau.stages()
+    }
+
+    /// v-evaluations per step for an explicit method (one per stage). For implicit methods this
+    /// is the number of stage solves; each costs as many evaluations as Newton needs.
+    pub fn evaluations_per_step(&self) -> usize {
+        self.tableau.stages()
+    }
+
+    /// True when every stage is explicit.
+    pub fn is_explicit(&self) -> bool {
+        self.tableau.is_explicit()
+    }
+}
+
+impl std::str::FromStr for Scheme {
+    type Err = crate::error::SchemeError;
+
+    /// Parse a catalogue spec such as `rk4` or `modified-euler:alpha=0.6`; see [`by_spec`].
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        by_spec(s)
+    }
+}

@@ -1,0 +1,204 @@
+//! The Butcher tableau `(A, b, c)`: the canonical data of a Runge–Kutta method.
+//!
+//! One step of an s-stage method on `dx/dt = v(x, t)` is
+//! `k_i = v(x_n + Δt Σ_j a_ij k_j, t_n + c_i Δt)`, `x_{n+1} = x_n + Δt Σ_i b_i k_i`.
+//! The method is explicit when A is strictly lower triangular, diagonally implicit when A is lower
+//! triangular with a non-zero diagonal, and fully implicit otherwise.
+
+use crate::error::TableauError;
+
+/// A validated Butcher tableau. Fields are private so that `c` can never drift from `A`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ButcherTableau {
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+}
+
+impl ButcherTableau {
+    /// Build a tableau from its rows of A, its weights b and optionally its nodes c (default: the
+    /// row sums of A). Every row of A must have one entry per stage.
+    ///
+    /// ```
+    /// # use stepwise::scheme::ButcherTableau;
+    /// let heun = ButcherTableau::new(vec![vec![0.0, 0.0], vec![1.0, 0.0]], vec![0.5, 0.5], None).unwrap();
+    /// assert_eq!(heun.c(), &[0.0, 1.0]);
+    /// assert!(heun.is_explicit());
+    /// ```
+    pub fn new(a: Vec<Vec<f64>>, b: Vec<f64>, c: Option<Vec<f64>>) -> Result<Self, TableauError> {
+        let s = a.len();
+        if s == 0 || b.is_empty() {
+            return Err(TableauError::Empty);
+        }
+        for (row, r) in a.iter().enumerate() {
+            if r.len() != s {
+                return Err(TableauError::NotSquare {
+                    row,
+                    len: r.len(),
+                    stages: s,
+                });
+            }
+        }
+        if b.len() != s {
+            return Err(TableauError::WrongLength {
+                name: "b",
+                len: b.len(),
+                stages: s,
+            });
+        }
+        let c = match c {
+            Some(c) if c.len() != s => {
+                return Err(TableauError::WrongLength {
+                    name: "c",
+                    len: c.len(),
+                    stages: s,
+                });
+            }
+            Some(c) => c,
+            None => a.iter().map(|r| r.iter().sum()).collect(),
+        };
+        let check = |name: String, value: f64| {
+            if value.is_finite() {
+                Ok(())
+            } else {
+                Err(TableauError::NonFinite { name, value })
+            }
+        };
+        for (i, r) in a.iter().enumerate() {
+            for (j, &v) in r.iter().enumerate() {
+                check(format!("a[{i}][{j}]"), v)?;
+            }
+        }
+        for (i, &v) in b.iter().enumerate() {
+            check(format!("b[{i}]"), v)?;
+        }
+        for (i, &v) in c.iter().enumerate() {
+            check(format!("c[{i}]"), v)?;
+        }
+        Ok(Self { a, b, c })
+    }
+
+    /// An explicit tableau from the strictly-lower rows of A, written as in a paper: row i lists
+    /// `a_i0 … a_i,i-1` (row 0 is empty). Shorter rows are padded with zeros.
+    pub fn explicit(rows: &[&[f64]], b: &[f64]) -> Result<Self, TableauError> {
+        let s = b.len();
+        let a = (0..s)
+            .map(|i| {
+                let mut r = vec![0.0; s];
+                if let Some(given) = rows.get(i) {
+                    if given.len() > i {
+                        return Err(TableauError::NotSquare {
+                            row: i,
+                            len: given.len(),
+                            stages: s,
+                        });
+                    }
+                    r[..given.len()].copy_from_slice(given);
+                }
+                Ok(r)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        if rows.len() > s {
+            return Err(TableauError::WrongLength {
+                name: "b",
+                len: s,
+                stages: rows.len(),
+            });
+        }
+        Self::new(a, b.to_vec(), None)
+    }
+
+    /// The number of stages s.
+    pub fn stages(&self) -> usize {
+        self.b.len()
+    }
+
+    /// The stage matrix A, as rows.
+    pub fn a(&self) -> &[Vec<f64>] {
+        &self.a
+    }
+
+    /// The weights b.
+    pub fn b(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// The nodes c (the fraction of the step at which each stage evaluates v).
+    pub fn c(&self) -> &[f64] {
+        &self.c
+    }
+
+    /// True when A is strictly lower triangular: every stage is an explicit function of earlier ones.
+    pub fn is_explicit(&self) -> bool {
+        self.a
+            .iter()
+            .enumerate()
+            .all(|(i, r)| r[i..].iter().all(|&v| v == 0.0))
+    }
+
+    /// True when A is lower triangular (explicit or diagonally implicit): stages can be solved one
+    /// after another, each an equation of the system's size.
+    pub fn is_diagonally_implicit(&self) -> bool {
+        self.a
+            .iter()
+            .enumerate()
+            .all(|(i, r)| r[i + 1..].iter().all(|&v| v == 0.0))
+    }
+
+    /// True when the nodes c equal the row sums of A (to round-off), the usual simplifying
+    /// assumption under which the order conditions below are stated.
+    pub fn c_is_row_sum(&self) -> bool {
+        self.a.iter().zip(&self.c).all(|(r, &ci)| {
+            let sum: f64 = r.iter().sum();
+            (sum - ci).abs() <= 1e-14 * (1.0 + ci.abs())
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rejects_bad_shapes() {
+        assert_eq!(
+            ButcherTableau::new(vec![], vec![], None),
+            Err(TableauError::Empty)
+        );
+        assert!(matches!(
+            ButcherTableau::new(vec![vec![0.0], vec![1.0, 0.0]], vec![0.5, 0.5], None),
+            Err(TableauError::NotSquare {
+                row: 0,
+                len: 1,
+                stages: 2
+            })
+        ));
+        assert!(matches!(
+            ButcherTableau::new(vec![vec![1.0]], vec![0.5, 0.5], None),
+            Err(TableauError::WrongLength { name: "b", .. })
+        ));
+        assert!(matches!(
+            ButcherTableau::new(vec![vec![1.0]], vec![1.0], Some(vec![1.0, 0.0])),
+            Err(TableauError::WrongLength { name: "c", .. })
+        ));
+        assert!(matches!(
+            ButcherTableau::new(vec![vec![f64::NAN]], vec![1.0], None),
+            Err(TableauError::NonFinite { .. })
+        ));
+        assert!(ButcherTableau::explicit(&[&[], &[1.0, 2.0]], &[0.5, 0.5]).is_err());
+    }
+
+    #[test]
+    fn kinds() {
+        let be = ButcherTableau::new(vec![vec![1.0]], vec![1.0], None).unwrap();
+        assert!(!be.is_explicit());
+        assert!(be.is_diagonally_implicit());
+        let gauss = ButcherTableau::new(
+            vec![vec![0.25, -0.1], vec![0.6, 0.25]],
+            vec![0.5, 0.5],
+            None,
+        )
+        .unwrap();
+        assert!(!gauss.is_diagonally_implicit());
+    }
+}

@@ -33,6 +33,7 @@
 pub mod analysis;
 pub mod blowup;
 pub mod error;
+pub mod integrate;
 pub mod numbers;
 pub mod scheme;
 

@@ -1,1 +1,7 @@
-fn main() {}
+//! One integration-test binary. Each module says what belongs in it.
+
+mod common;
+
+mod analysis;
+mod catalogue;
+mod cli;

@@ -1,0 +1,1 @@
+//! Analytic values of the stability analysis: limits, flags, stable Δt.

@@ -1,0 +1,1 @@
+//! The conformance suite over the whole catalogue: tableau validity, order, R(z) against stepping.

@@ -90,6 +90,7 @@ pub fn format_complex(z: Complex64) -> String {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are intended: fractions, roots at integers
 mod tests {
     use super::*;
 

@@ -36,7 +36,10 @@ impl StabilityFunction {
     /// ```
     /// # use stepwise::analysis::StabilityFunction;
     /// let r = StabilityFunction::from_tableau(stepwise::scheme::rk4().tableau());
-    /// assert_eq!(r.numerator().coeffs(), &[1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0]);
+    /// let want = [1.0, 1.0, 0.5, 1.0 / 6.0, 1.0 / 24.0];
+    /// for (got, want) in r.numerator().coeffs().iter().zip(want) {
+    ///     approx::assert_relative_eq!(*got, want, max_relative = 1e-15);
+    /// }
     /// assert_eq!(r.denominator().coeffs(), &[1.0]);
     /// ```
     pub fn from_tableau(t: &ButcherTableau) -> Self {

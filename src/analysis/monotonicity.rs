@@ -20,7 +20,7 @@
 
 use super::Limit;
 use super::amplification::{StabilityFunction, series_quotient};
-use super::poly::{Polynomial, nonneg_extent};
+use super::poly::{Polynomial, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
 use crate::scheme::ButcherTableau;
 use nalgebra::DMatrix;
@@ -35,7 +35,8 @@ use nalgebra::DMatrix;
 pub fn monotone_limit(r: &StabilityFunction) -> Limit {
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
-    let sign = nonneg_extent(&p.mul(&q), &p.abs().mul(&q.abs()));
+    let direct = |t: f64| p.eval(t) * q.eval(t);
+    let sign = nonneg_extent_refined(&p.mul(&q), &p.abs().mul(&q.abs()), &direct);
     real_stability_limit(r).min(sign)
 }
 
@@ -207,7 +208,7 @@ pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
         return Limit::Finite(0.0);
     }
     match threshold_factor(&StabilityFunction::from_tableau(t)) {
-        Limit::Finite(b) if b == 0.0 => Limit::Finite(0.0),
+        Limit::Finite(0.0) => Limit::Finite(0.0),
         bound => largest_good(bound, |r| ssp_conditions_hold(&K, r)),
     }
 }

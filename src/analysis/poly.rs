@@ -175,7 +175,7 @@ fn polish_complex(p: &Polynomial, d: &Polynomial, mut z: Complex64) -> Complex64
         let step = p.eval_complex(z) / dz;
         let cand = z - step;
         let fc = p.eval_complex(cand).norm();
-        if !(fc < fz) {
+        if fc >= fz || fc.is_nan() {
             break;
         }
         z = cand;
@@ -198,7 +198,7 @@ fn polish_real(p: &Polynomial, mut x: f64) -> f64 {
         }
         let cand = x - p.eval(x) / dx;
         let fc = p.eval(cand).abs();
-        if !(fc < fx) {
+        if fc >= fx || fc.is_nan() {
             break;
         }
         x = cand;
@@ -237,6 +237,51 @@ fn sign_at(p: &Polynomial, scale: &Polynomial, x: f64) -> i8 {
 /// tested between consecutive candidates (where it is far from zero); and the crossing point is
 /// polished as a simple root of the derivative of the right order when it is a multiple root.
 pub fn nonneg_extent(p: &Polynomial, scale: &Polynomial) -> Limit {
+    nonneg_extent_refined(p, scale, &|x| p.eval(x))
+}
+
+/// [`nonneg_extent`], with the crossing point refined on `margin`, a function with the sign of
+/// `p` that is better conditioned to evaluate near the crossing (for `|Q|² − |P|²`, the
+/// difference `|Q| − |P|` of two Horner evaluations, instead of a polynomial of twice the degree
+/// whose monomial coefficients cancel). Refinement brackets the crossing within 1e-4 relative and
+/// bisects on the sign of `margin`; where no sign change of `margin` is found nearby (a root of
+/// even multiplicity in `margin`), the polished root of `p` stands.
+pub fn nonneg_extent_refined(
+    p: &Polynomial,
+    scale: &Polynomial,
+    margin: &dyn Fn(f64) -> f64,
+) -> Limit {
+    match nonneg_extent_unrefined(p, scale) {
+        Limit::Finite(x) if x > 0.0 => Limit::Finite(refine_crossing(x, margin)),
+        l => l,
+    }
+}
+
+fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {
+    let mut delta = 1e-12 * x;
+    while delta <= 1e-4 * x {
+        let (a, b) = (x - delta, x + delta);
+        if margin(a) >= 0.0 && margin(b) < 0.0 {
+            let (mut lo, mut hi) = (a, b);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if margin(mid) >= 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            return 0.5 * (lo + hi);
+        }
+        delta *= 4.0;
+    }
+    x
+}
+
+fn nonneg_extent_unrefined(p: &Polynomial, scale: &Polynomial) -> Limit {
     let p = p.cancel(scale, CANCELLATION_RTOL);
     if p.is_zero() {
         return Limit::Unbounded;
@@ -303,6 +348,7 @@ fn locate_crossing(q: &Polynomial, x: f64, mult: usize) -> f64 {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are intended: fractions, roots at integers
 mod tests {
     use super::*;
 

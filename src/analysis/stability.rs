@@ -6,13 +6,17 @@
 
 use super::Limit;
 use super::amplification::StabilityFunction;
-use super::poly::nonneg_extent;
+use super::poly::nonneg_extent_refined;
 use num_complex::Complex64;
 
 /// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
 pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
     let (margin, scale) = r.ray_margin(d);
-    nonneg_extent(&margin, &scale)
+    let direct = |t: f64| {
+        let z = d * t;
+        r.denominator().eval_complex(z).norm() - r.numerator().eval_complex(z).norm()
+    };
+    nonneg_extent_refined(&margin, &scale, &direct)
 }
 
 /// The largest r with `|R(x)| ≤ 1` on all of `[−r, 0]`.

@@ -125,6 +125,7 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are intended: fractions, roots at integers
 mod tests {
     use super::*;
 

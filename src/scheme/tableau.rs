@@ -156,6 +156,7 @@ impl ButcherTableau {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are intended: fractions, roots at integers
 mod tests {
     use super::*;
 

@@ -5,6 +5,9 @@ use crate::cli::InfoArgs;
 use stepwise::analysis::{Analysis, analyze};
 
 pub fn run(args: InfoArgs) -> Result<(), Failure> {
+    if !(args.fudge > 0.0 && args.fudge <= 1.0) {
+        return Err(stepwise::error::AnalysisError::BadFudge(args.fudge).into());
+    }
     let schemes = resolve_schemes(&args.schemes, true)?;
     let analyses = schemes
         .iter()

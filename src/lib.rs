@@ -38,3 +38,36 @@ pub mod numbers;
 pub mod scheme;
 
 pub use error::Error;
+
+/// Every Rust block of the book runs as a doctest (`cargo test --doc`).
+#[cfg(doctest)]
+mod book {
+    #[doc = include_str!("../book/src/intro.md")]
+    struct Intro;
+    #[doc = include_str!("../book/src/why.md")]
+    struct Why;
+    #[doc = include_str!("../book/src/particles.md")]
+    struct Particles;
+    #[doc = include_str!("../book/src/forward-euler.md")]
+    struct ForwardEuler;
+    #[doc = include_str!("../book/src/error.md")]
+    struct Error;
+    #[doc = include_str!("../book/src/test-equation.md")]
+    struct TestEquation;
+    #[doc = include_str!("../book/src/stability-region.md")]
+    struct StabilityRegion;
+    #[doc = include_str!("../book/src/runge-kutta.md")]
+    struct RungeKutta;
+    #[doc = include_str!("../book/src/time-steps.md")]
+    struct TimeSteps;
+    #[doc = include_str!("../book/src/implicit.md")]
+    struct Implicit;
+    #[doc = include_str!("../book/src/trapezoid.md")]
+    struct Trapezoid;
+    #[doc = include_str!("../book/src/monotonicity.md")]
+    struct Monotonicity;
+    #[doc = include_str!("../book/src/tableaux.md")]
+    struct Tableaux;
+    #[doc = include_str!("../book/src/which-scheme.md")]
+    struct WhichScheme;
+}

@@ -104,6 +104,114 @@ pub enum AnalysisError {
     BadNumber(String),
 }
 
+/// A time step that could not be taken, or stepping parameters that make no sense.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum StepError {
+    /// The state (or v at the state) became NaN or infinite; the last finite state is kept.
+    #[error("state became non-finite at step {step} (t = {t}); last finite state kept")]
+    NonFiniteState {
+        /// Zero-based index of the step that failed (counted over the stepper's life).
+        step: u64,
+        /// The time at the start of that step (the time of the kept state).
+        t: f64,
+    },
+    /// Newton's method did not converge, even after halving Δt `halvings` times.
+    #[error(
+        "Newton's method did not converge at t = {t} with Δt = {dt} after {halvings} halvings of the step; try a smaller Δt, the line search, or more Newton iterations"
+    )]
+    NewtonDiverged {
+        /// The time at the start of the failed (sub)step.
+        t: f64,
+        /// The smallest Δt tried.
+        dt: f64,
+        /// How often Δt was halved before giving up.
+        halvings: u32,
+    },
+    /// The scheme has no stable Δt for the bounded spectrum of the Jacobian.
+    #[error(
+        "{scheme} has no stable Δt for eigenvalue {eigenvalue} of the Jacobian; use a scheme that has one, e.g. {suggestion}"
+    )]
+    NoStableDt {
+        /// The scheme's id.
+        scheme: String,
+        /// The (estimated) eigenvalue whose ray leaves the stability region at once.
+        eigenvalue: num_complex::Complex64,
+        /// Schemes that do have a stable Δt for the same spectrum, comma separated.
+        suggestion: String,
+    },
+    /// Δt must be positive and finite.
+    #[error("time step Δt must be positive and finite, got {dt}")]
+    BadDt {
+        /// The Δt given.
+        dt: f64,
+    },
+    /// A frame interval or frame count that cannot be stepped to.
+    #[error("{what} must be positive and finite, got {value}")]
+    BadFrames {
+        /// What is wrong (`frame rate`, `frame count`, `frame time`).
+        what: &'static str,
+        /// The value given.
+        value: f64,
+    },
+    /// A stepping parameter is out of range.
+    #[error("step parameter `{name}` = {value} is out of range: {expected}")]
+    BadParameter {
+        /// The parameter (`fudge`, `newton_tol`, …).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// The state vector does not have the system's dimension.
+    #[error("state has {got} entries but the system has dimension {expected}")]
+    DimensionMismatch {
+        /// `System::dim()`.
+        expected: usize,
+        /// The length of the state slice.
+        got: usize,
+    },
+    /// The system's Jacobian came back with the wrong shape or block size.
+    #[error("Jacobian has shape {got} but the system needs {expected}")]
+    JacobianShape {
+        /// The shape needed, e.g. `3×3` or `blocks of 3 dividing 10`.
+        expected: String,
+        /// The shape the system produced.
+        got: String,
+    },
+    /// A tableau this stepper cannot execute.
+    #[error("scheme {scheme} cannot be stepped: {reason}")]
+    Unsupported {
+        /// The scheme's id.
+        scheme: String,
+        /// The limitation, in words.
+        reason: String,
+    },
+}
+
+/// A built-in problem that does not exist or has a bad parameter.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum ProblemError {
+    /// The name is not among the built-in problems.
+    #[error("unknown problem `{name}`; known: {known}")]
+    UnknownProblem {
+        /// What the user wrote.
+        name: String,
+        /// The known names, comma separated.
+        known: String,
+    },
+    /// A parameter the problem does not take, or a bad value.
+    #[error("problem `{name}`: {message}")]
+    BadParameter {
+        /// The problem.
+        name: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
 /// Any error stepwise reports.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -117,6 +225,12 @@ pub enum Error {
     /// From the analysis layer.
     #[error(transparent)]
     Analysis(#[from] AnalysisError),
+    /// From the stepping layer.
+    #[error(transparent)]
+    Step(#[from] StepError),
+    /// From the built-in problems.
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
     /// Any other invalid input, with its message.
     #[error("{0}")]
     Input(String),

@@ -8,6 +8,8 @@
 //! * [`scheme`] — what a method *is*: Butcher tableaux, Shu–Osher forms, the catalogue, TOML files.
 //! * [`analysis`] — what a method *does* on `dx/dt = λx`: `R(z)`, stability and monotonicity
 //!   limits, order, stable Δt.
+//! * [`integrate`] — how to advance a real system `dx/dt = v(x, t)`: [`integrate::Stepper`].
+//! * [`study`] — built-in problems with exact solutions.
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -36,6 +38,7 @@ pub mod error;
 pub mod integrate;
 pub mod numbers;
 pub mod scheme;
+pub mod study;
 
 pub use error::Error;
 

@@ -14,6 +14,7 @@ use std::path::PathBuf;
 ///   stability-plot info --scheme all --json
 ///   stability-plot info --scheme forward-euler --eigenvalue -10 --eigenvalue -1+2i
 ///   stability-plot blowup                           # Forward Euler, λ = −1, Δt = 11
+///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 0.1
 #[derive(Debug, Parser)]
 #[command(
     name = "stability-plot",
@@ -35,6 +36,8 @@ pub enum Command {
     Info(InfoArgs),
     /// The lecture's blow-up demo on dx/dt = λx, x(0) = 1, against the exact e^{λt}.
     Blowup(BlowupArgs),
+    /// Run a built-in problem with a scheme: the state at each frame, the error, the counters.
+    Simulate(SimulateArgs),
 }
 
 /// Which schemes to use: catalogue specs and tableau files.
@@ -124,6 +127,82 @@ pub struct BlowupArgs {
     #[arg(long, default_value_t = 5, value_name = "N", verbatim_doc_comment)]
     pub steps: usize,
     /// Print a JSON array of rows {n, t, x, exact, error} instead of a table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `simulate`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot simulate --scheme rk4 --problem rotation --dt 0.1 --frames 4
+///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 1
+///   stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
+///   stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 10 --t-end 3000
+///   stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
+///
+/// Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
+/// van-der-pol[:mu=M], robertson.
+/// A run that fails (NaN, Newton giving up after the allowed halvings, no stable Δt) exits 1 and
+/// says at which time and why; bad arguments exit 2.
+pub struct SimulateArgs {
+    /// The scheme (a catalogue spec).
+    /// Example: --scheme sdirk2
+    #[arg(
+        long,
+        value_name = "ID",
+        required_unless_present = "tableau",
+        verbatim_doc_comment
+    )]
+    pub scheme: Option<String>,
+    /// A tableau file to use instead of --scheme.
+    /// Example: --tableau ralston.toml
+    #[arg(
+        long,
+        value_name = "FILE",
+        conflicts_with = "scheme",
+        verbatim_doc_comment
+    )]
+    pub tableau: Option<PathBuf>,
+    /// The built-in problem, optionally with parameters.
+    /// Example: --problem van-der-pol:mu=100
+    #[arg(long, value_name = "NAME", verbatim_doc_comment)]
+    pub problem: String,
+    /// The time step: a positive number, or `stable` for the stability-based Δt (Gershgorin
+    /// bound on the Jacobian's spectrum, the scheme's stable Δt along it, times the fudge).
+    /// Example: --dt 0.01 or --dt stable
+    #[arg(
+        long,
+        default_value = "stable",
+        value_name = "DT|stable",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub dt: String,
+    /// Fudge factor in (0, 1] for --dt stable.
+    /// Example: --fudge 0.5
+    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, verbatim_doc_comment)]
+    pub fudge: f64,
+    /// The end time (default: the problem's own, a few time constants or periods).
+    /// Example: --t-end 10
+    #[arg(
+        long,
+        value_name = "T",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub t_end: Option<f64>,
+    /// Number of frames between 0 and the end time; the state is printed at each.
+    /// Example: --frames 24
+    #[arg(long, default_value_t = 10, value_name = "N", verbatim_doc_comment)]
+    pub frames: usize,
+    /// Solve implicit stages by plain Newton (no line search).
+    #[arg(long)]
+    pub no_line_search: bool,
+    /// The semi-implicit variant: one linearised solve per implicit stage instead of Newton.
+    #[arg(long)]
+    pub semi_implicit: bool,
+    /// Print one JSON object {"frames": [{"t", "x", "error"}], "stats": {...}} instead of a table.
     #[arg(long)]
     pub json: bool,
 }

@@ -2,6 +2,7 @@
 
 mod blowup;
 mod info;
+mod simulate;
 
 use crate::cli::{Cli, Command, SchemeArgs};
 use stepwise::scheme::{Scheme, catalogue};
@@ -12,7 +13,6 @@ pub enum Failure {
     /// The user's input is invalid.
     Usage(String),
     /// The computation itself failed.
-    #[allow(dead_code)]
     Run(String),
 }
 
@@ -43,6 +43,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Info(args)) => info::run(args),
         Some(Command::Blowup(args)) => blowup::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
         None => info::run(crate::cli::InfoArgs {
             schemes: SchemeArgs {
                 schemes: vec![],

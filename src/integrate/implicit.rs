@@ -5,16 +5,22 @@
 //! `h = Δt`, and Newton is exactly the lecture's "Newton's Method: B.E.":
 //! start from `Y⁰ = base`, solve `(I − h ∂v/∂x(Y^k)) ΔY = base + h v(Y^k) − Y^k`, update
 //! `Y^{k+1} = Y^k + α ΔY` with `0 < α ≤ 1` halved until `‖base + h v(Y^{k+1}) − Y^{k+1}‖`
-//! decreases (the line search), and stop when that residual is small. `K_i = v(Y_i)` is the last
-//! evaluation of the residual, so a converged stage costs no extra v.
+//! decreases (the line search; by at least the fraction `10⁻⁴ α`, Armijo's rule, so a stall at a
+//! non-zero local minimum of the residual fails quickly and Δt is halved), and stop when that
+//! residual is small. `K_i = v(Y_i)` is the last
+//! recovered as `(Y_i − base_i)/h`, so a converged stage costs no extra v and the stiffness does not
+//! amplify the Newton residual into the result.
 
 use super::linear::JacobianWork;
 use super::{ImplicitSolve, Stats, StepParams, System};
+use crate::error::StepError;
 use crate::scheme::ButcherTableau;
 
 /// Why an attempted step failed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub(super) enum Failure {
+    /// The system itself is malformed (a Jacobian of the wrong shape): report, do not retry.
+    Error(StepError),
     /// v is not finite at the start of the step: halving cannot help.
     NonFinite,
     /// Newton (or the linear solve) failed: retry with a smaller Δt.
@@ -50,12 +56,22 @@ impl NewtonWork {
     }
 }
 
+/// Armijo's constant: accept α when the residual norm drops by at least the fraction `ARMIJO α`.
+const ARMIJO: f64 = 1e-4;
+
 fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
 
 fn norm_inf(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// The size of the terms of the residual, `‖base‖∞ + |h| ‖v‖∞ + ‖y‖∞`: Newton's tolerance is
+/// relative to it, so tiny states (a stiff decay at 10⁻¹⁸) are solved as accurately as large
+/// ones, and round-off in `h v` never blocks convergence.
+fn residual_scale(base: &[f64], h: f64, v: &[f64], y: &[f64]) -> f64 {
+    norm_inf(base) + h.abs() * norm_inf(v) + norm_inf(y)
 }
 
 /// `res = base + h v − y`.
@@ -117,6 +133,13 @@ pub(super) fn dirk_step<S: System + ?Sized>(
             continue; // an explicit stage (the trapezoid's first): K_i = v(base)
         }
         solve_stage(sys, params, ti, h, y, ki, w, jac, stats)?;
+        // K_i = (Y_i − base_i)/h rather than v(Y_i): the same at convergence, but it does not
+        // amplify the Newton residual by the stiffness (Hairer & Wanner II, §IV.8), so a
+        // stiffly accurate method returns exactly x_{n+1} = Y_s, and the semi-implicit variant
+        // returns its linearised Y.
+        for ((k, yv), b) in ki.iter_mut().zip(y.iter()).zip(&w.base) {
+            *k = (yv - b) / h;
+        }
     }
     super::explicit::lincomb(
         out,
@@ -148,7 +171,7 @@ fn solve_stage<S: System + ?Sized>(
     let mut rnorm = norm2(&w.res);
     let linearised = params.implicit == ImplicitSolve::Linearised;
     for iter in 0..=params.max_newton_iters {
-        if !linearised && norm_inf(&w.res) <= params.newton_tol * norm_inf(y).max(1.0) {
+        if !linearised && norm_inf(&w.res) <= params.newton_tol * residual_scale(&w.base, h, v, y) {
             return Ok(());
         }
         if iter == params.max_newton_iters {
@@ -156,7 +179,8 @@ fn solve_stage<S: System + ?Sized>(
         }
         stats.newton_iterations += 1;
         // (I − h ∂v/∂x(Y^k)) ΔY = base + h v(Y^k) − Y^k
-        if jac.evaluate(sys, t, y, v, stats).is_err() || !jac.factor(h) {
+        jac.evaluate(sys, t, y, v, stats).map_err(Failure::Error)?;
+        if !jac.factor(h) {
             return Err(Failure::Newton);
         }
         w.dx.copy_from_slice(&w.res);
@@ -180,7 +204,9 @@ fn solve_stage<S: System + ?Sized>(
                 }
                 break;
             }
-            if finite && tnorm < rnorm {
+            // "choose 0 < α ≤ 1 that reduces the residual", with Armijo's sufficient decrease so
+            // that a stalled iteration (a non-zero local minimum of the residual) fails fast
+            if finite && tnorm <= (1.0 - ARMIJO * alpha) * rnorm {
                 break;
             }
             if backtracks >= params.max_backtracks {

@@ -89,15 +89,17 @@ pub enum ImplicitSolve {
 /// Parameters of a step (rapier's `IntegrationParameters`): a plain `Copy` struct with defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepParams {
-    /// Newton stops when `‖Y + … ‖∞`, the stage residual `‖base + h v(Y) − Y‖∞`, is at most
-    /// `newton_tol · max(1, ‖Y‖∞)`. Unitless, default `1e-10`.
+    /// Newton stops when the stage residual `‖base + h v(Y) − Y‖∞` is at most
+    /// `newton_tol · (‖base‖∞ + |h| ‖v(Y)‖∞ + ‖Y‖∞)`, relative to the size of its own terms.
+    /// Unitless, default `1e-10`.
     pub newton_tol: f64,
     /// Newton iterations allowed per stage before the step counts as failed. Default 50.
     pub max_newton_iters: u32,
     /// Choose `0 < α ≤ 1` (halving from 1) that reduces the residual norm, as the lecture's
     /// "include line-search for more robustness". Default `true`.
     pub line_search: bool,
-    /// Backtracks (halvings of α) allowed per Newton iteration. Default 30.
+    /// Backtracks (halvings of α) allowed per Newton iteration before the step counts as
+    /// failed (and Δt is halved). Default 30 (α ≥ 2⁻³⁰ ≈ 10⁻⁹).
     pub max_backtracks: u32,
     /// How often a failed step may be retried with Δt halved (the lecture's remedy), nested:
     /// `k` allows substeps down to `Δt / 2^k`. Default 10.

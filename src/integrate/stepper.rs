@@ -220,6 +220,7 @@ impl Stepper {
                 self.step_index += 1;
                 Ok(())
             }
+            Err(Failure::Error(e)) => Err(e),
             Err(Failure::NonFinite) => Err(StepError::NonFiniteState {
                 step: self.step_index,
                 t,

@@ -8,7 +8,7 @@
 //! | `rotation` | `(x, y)' = ω(−y, x)`, ω = 1 | (1, 0) | `(cos ωt, sin ωt)` |
 //! | `cubic-decay` | `x' = −x³` | 10 | `x₀ / √(1 + 2x₀²t)` |
 //! | `spring` | `(x, u)' = (u, −k x)`, k = 10⁴ (`spring:k=K`): stiff linear spring | (1, 0) | `(cos ωt, −ω sin ωt)`, `ω = √k` |
-//! | `van-der-pol` | `(x, y)' = (y, μ((1 − x²) y − x))`, μ = 1000 (`van-der-pol:mu=M`) | (2, 0) | none |
+//! | `van-der-pol` | `(x, y)' = (y, μ((1 − x²) y − x))`, μ = 1000 (`van-der-pol:mu=M`); period ≈ 1.61 | (2, 0) | none |
 //! | `robertson` | Robertson's chemical kinetics (3 species) | (1, 0, 0) | reference at t = 40 |
 //!
 //! # References
@@ -41,7 +41,9 @@ pub enum ProblemKind {
         /// Stiffness k.
         k: f64,
     },
-    /// The Van der Pol oscillator in Liénard-free form `(x, y)' = (y, μ((1 − x²)y − x))`.
+    /// The Van der Pol oscillator in Hairer & Wanner's scaling `(x, y)' = (y, μ((1 − x²)y − x))`
+    /// (their ε = 1/μ): for large μ, slow phases along `y = x/(1 − x²)` and jumps at `|x| = 1`,
+    /// period ≈ `3 − 2 ln 2 ≈ 1.61` whatever μ; the fast time scale is `1/μ`.
     VanDerPol {
         /// Stiffness parameter μ.
         mu: f64,
@@ -81,7 +83,7 @@ impl Problem {
             ProblemKind::Rotation { .. } => ("rotation", vec![1.0, 0.0], std::f64::consts::TAU),
             ProblemKind::CubicDecay => ("cubic-decay", vec![10.0], 100.0),
             ProblemKind::Spring { .. } => ("spring", vec![1.0, 0.0], 1.0),
-            ProblemKind::VanDerPol { .. } => ("van-der-pol", vec![2.0, 0.0], 3000.0),
+            ProblemKind::VanDerPol { .. } => ("van-der-pol", vec![2.0, 0.0], 5.0),
             ProblemKind::Robertson => ("robertson", vec![1.0, 0.0, 0.0], 40.0),
         };
         Self {

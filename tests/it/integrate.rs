@@ -1,0 +1,1078 @@
+//! The integrators on real systems: conformance of every scheme with its `R(z)`, the issue's hard
+//! cases (each with a variant that must fail), frame landing, stable Δt, block-diagonal solves,
+//! bad input, and the `simulate` command.
+
+use crate::common::{assert_rel, run_cli, stderr, stdout};
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use std::cell::RefCell;
+use stepwise::analysis::StabilityFunction;
+use stepwise::error::StepError;
+use stepwise::integrate::{
+    DtPolicy, ImplicitSolve, StepParams, Stepper, System, landing_dt, measured_amplification,
+};
+use stepwise::scheme::{self, ButcherTableau, Scheme};
+use stepwise::study::problems::{Problem, ProblemKind};
+
+/// The issue: the measured amplification reproduces `R(λΔt)` to 1e-12.
+const AMPLIFICATION_TOL: f64 = 1e-12;
+
+fn stepper(s: &Scheme) -> Stepper {
+    Stepper::new(s, StepParams::default()).unwrap()
+}
+
+fn run_steps<S: System>(st: &mut Stepper, sys: &S, x: &mut [f64], dt: f64, n: usize) {
+    let mut t = 0.0;
+    for _ in 0..n {
+        st.step(sys, &mut t, x, dt).unwrap();
+    }
+}
+
+// ---------------------------------------------------------------- conformance
+
+fn user_dirk() -> Scheme {
+    // A 2-stage SDIRK from a TOML file, as a user would load it (Crouzeix's order-3 SDIRK).
+    let g = 0.5 + 3f64.sqrt() / 6.0;
+    let text = format!("a = [[{g}, 0], [{}, {g}]]\nb = [0.5, 0.5]\n", 1.0 - 2.0 * g);
+    scheme::from_toml_str(&text, "crouzeix").unwrap()
+}
+
+fn user_ralston() -> Scheme {
+    scheme::from_toml_str(
+        "a = [[0, 0], [\"2/3\", 0]]\nb = [\"1/4\", \"3/4\"]\n",
+        "ralston",
+    )
+    .unwrap()
+}
+
+#[test]
+fn every_scheme_measures_its_own_stability_function() {
+    let zs = [
+        Complex64::new(-0.5, 0.0),
+        Complex64::new(-2.0, 1.0),
+        Complex64::new(0.0, 0.3),
+        Complex64::new(-10.0, 0.0),
+        Complex64::new(-0.2, 1.5),
+        Complex64::new(0.2, 0.0),
+        Complex64::new(-3.0, -4.0),
+    ];
+    let mut schemes = scheme::catalogue();
+    schemes.push(user_dirk());
+    schemes.push(user_ralston());
+    for s in &schemes {
+        let r = StabilityFunction::from_tableau(s.tableau());
+        for &z in &zs {
+            let want = r.amplification(z);
+            let got = measured_amplification(s, z).unwrap();
+            assert!(
+                (got - want).norm() <= AMPLIFICATION_TOL * want.norm().max(1.0),
+                "{}: R({z}) = {want}, measured {got}",
+                s.id()
+            );
+        }
+    }
+}
+
+#[test]
+fn fully_implicit_tableaux_are_refused_with_the_reason() {
+    // 2-stage Gauss–Legendre: A is full.
+    let r = 3f64.sqrt() / 6.0;
+    let gauss = Scheme::new(
+        "gauss2",
+        "Gauss 2",
+        "",
+        ButcherTableau::new(
+            vec![vec![0.25, 0.25 - r], vec![0.25 + r, 0.25]],
+            vec![0.5, 0.5],
+            None,
+        )
+        .unwrap(),
+    );
+    let e = Stepper::new(&gauss, StepParams::default()).unwrap_err();
+    assert!(matches!(e, StepError::Unsupported { .. }));
+    assert!(e.to_string().contains("fully implicit"), "{e}");
+}
+
+#[test]
+fn counters_match_stages_times_steps() {
+    let p = Problem::by_name("decay").unwrap();
+    let mut rk4 = stepper(&scheme::rk4());
+    run_steps(&mut rk4, &p, &mut p.initial_state(), 0.1, 40);
+    assert_eq!(rk4.stats().v_evaluations, 160);
+    assert_eq!(rk4.stats().steps, 40);
+    assert_eq!(rk4.stats().jacobian_evaluations, 0);
+    // Backward Euler on a linear problem: one Newton iteration per step (v at the guess, one
+    // Jacobian, one solve, v at the update, which is then converged).
+    let mut be = stepper(&scheme::backward_euler());
+    run_steps(&mut be, &p, &mut p.initial_state(), 0.1, 10);
+    let s = be.stats();
+    assert_eq!(
+        (s.v_evaluations, s.jacobian_evaluations, s.linear_solves),
+        (20, 10, 10)
+    );
+    assert_eq!((s.newton_iterations, s.line_search_backtracks), (10, 0));
+}
+
+#[test]
+fn tableau_rk4_equals_a_hand_written_rk4_on_a_nonlinear_problem() {
+    let p = Problem::by_name("van-der-pol:mu=2").unwrap();
+    let (dt, n) = (0.01, 300);
+    let mut x = p.initial_state();
+    run_steps(&mut stepper(&scheme::rk4()), &p, &mut x, dt, n);
+    let mut y = p.initial_state();
+    let f = |y: &[f64]| {
+        let mut o = vec![0.0; 2];
+        p.velocity(0.0, y, &mut o);
+        o
+    };
+    let add = |a: &[f64], s: f64, b: &[f64]| -> Vec<f64> {
+        a.iter().zip(b).map(|(a, b)| a + s * b).collect()
+    };
+    for _ in 0..n {
+        let k1 = f(&y);
+        let k2 = f(&add(&y, dt / 2.0, &k1));
+        let k3 = f(&add(&y, dt / 2.0, &k2));
+        let k4 = f(&add(&y, dt, &k3));
+        for i in 0..2 {
+            y[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+    }
+    for i in 0..2 {
+        assert_rel(x[i], y[i], 1e-13);
+    }
+}
+
+#[test]
+fn tvd_rk3_shu_osher_path_matches_its_butcher_form_and_the_lecture() {
+    let so = scheme::tvd_rk3();
+    assert!(so.shu_osher().is_some());
+    let butcher = Scheme::new("tvd-butcher", "TVD-RK3 (Butcher)", "", so.tableau().clone());
+    let p = Problem::by_name("van-der-pol:mu=3").unwrap();
+    let (dt, n) = (0.01, 400);
+    let mut a = p.initial_state();
+    let mut st = stepper(&so);
+    run_steps(&mut st, &p, &mut a, dt, n);
+    assert_eq!(st.stats().v_evaluations, 3 * n as u64);
+    let mut b = p.initial_state();
+    run_steps(&mut stepper(&butcher), &p, &mut b, dt, n);
+    // the lecture's five lines, written out
+    let mut c = p.initial_state();
+    let f = |y: &[f64]| {
+        let mut o = vec![0.0; 2];
+        p.velocity(0.0, y, &mut o);
+        o
+    };
+    for _ in 0..n {
+        let v0 = f(&c);
+        let x1: Vec<f64> = (0..2).map(|i| c[i] + dt * v0[i]).collect();
+        let v1 = f(&x1);
+        let x2: Vec<f64> = (0..2).map(|i| x1[i] + dt * v1[i]).collect();
+        let xh: Vec<f64> = (0..2).map(|i| 0.75 * c[i] + 0.25 * x2[i]).collect();
+        let vh = f(&xh);
+        let x32: Vec<f64> = (0..2).map(|i| xh[i] + dt * vh[i]).collect();
+        c = (0..2).map(|i| c[i] / 3.0 + 2.0 / 3.0 * x32[i]).collect();
+    }
+    for i in 0..2 {
+        // round-off only: a wrong stage would differ by O(Δt³) per step, ~1e-6 here
+        assert_rel(a[i], b[i], 1e-11);
+        assert_rel(a[i], c[i], 1e-11);
+    }
+}
+
+// ---------------------------------------------------------------- linear hard cases
+
+#[test]
+fn stiff_decay_backward_euler_is_monotone_and_trapezoid_flips_sign() {
+    let p = Problem::by_name("stiff-decay").unwrap();
+    let mut be = stepper(&scheme::backward_euler());
+    let mut tr = stepper(&scheme::trapezoid());
+    let (mut t1, mut t2) = (0.0, 0.0);
+    let (mut x, mut y) = (p.initial_state(), p.initial_state());
+    for n in 1..=8 {
+        let prev = x[0];
+        be.step(&p, &mut t1, &mut x, 1.0).unwrap();
+        tr.step(&p, &mut t2, &mut y, 1.0).unwrap();
+        // R(z) = 1/(1 − z) and (1 + z/2)/(1 − z/2) at z = −10⁶; the Newton update
+        // Y = x_n + Δx cancels 1 − 10⁻⁶ of x_n, losing ~10⁶ ε ≈ 2·10⁻¹⁰ relative per step
+        assert_rel(x[0], (1.0 / (1.0 + 1e6f64)).powi(n), 1e-8);
+        assert!(x[0] > 0.0 && x[0] < prev, "monotone decay");
+        assert_rel(y[0], ((1.0 - 5e5) / (1.0 + 5e5f64)).powi(n), 1e-10);
+        assert!(y[0].abs() <= 1.0, "bounded");
+        assert_eq!(y[0] < 0.0, n % 2 == 1, "sign flips every step");
+    }
+}
+
+#[test]
+fn rotation_trapezoid_and_implicit_midpoint_keep_the_radius_over_a_million_steps() {
+    let p = Problem::by_name("rotation").unwrap();
+    for s in [scheme::trapezoid(), scheme::implicit_midpoint()] {
+        let mut x = p.initial_state();
+        run_steps(&mut stepper(&s), &p, &mut x, 0.01, 1_000_000);
+        let r = x[0].hypot(x[1]);
+        assert!((r - 1.0).abs() < 1e-12, "{}: |x| = {r}", s.id());
+    }
+}
+
+#[test]
+fn rotation_forward_euler_grows_and_backward_euler_decays_by_the_predicted_factor() {
+    let p = Problem::by_name("rotation").unwrap();
+    let (dt, n) = (0.05, 2000);
+    for (s, sign) in [
+        (scheme::forward_euler(), 1.0),
+        (scheme::backward_euler(), -1.0),
+    ] {
+        let mut x = p.initial_state();
+        run_steps(&mut stepper(&s), &p, &mut x, dt, n);
+        let r = StabilityFunction::from_tableau(s.tableau())
+            .amplification(Complex64::new(0.0, dt))
+            .norm();
+        // |1 + iΔt| = √(1 + Δt²), |1/(1 − iΔt)| = 1/√(1 + Δt²)
+        assert_rel(r, (1.0 + dt * dt).powf(sign * 0.5), 1e-15);
+        assert_rel(x[0].hypot(x[1]), r.powi(n as i32), 1e-10);
+    }
+}
+
+#[test]
+fn forward_euler_just_below_and_above_two_over_lambda() {
+    let p = Problem::by_name("decay:lambda=-100").unwrap();
+    let n = 1000;
+    for (dt, grows) in [(0.0199, false), (0.0201, true)] {
+        let mut x = p.initial_state();
+        run_steps(&mut stepper(&scheme::forward_euler()), &p, &mut x, dt, n);
+        assert_rel(x[0], (1.0 - 100.0 * dt).powi(n as i32), 1e-10);
+        assert_eq!(x[0].abs() > 1.0, grows, "Δt = {dt}: x = {}", x[0]);
+    }
+}
+
+// ---------------------------------------------------------------- nonlinear hard cases
+
+/// `dx/dt = −k atan(x)`: Backward Euler's equation `y + Δt k atan(y) = x_n` is the textbook case
+/// where plain Newton from `x_n` overshoots and diverges (atan flattens), and the line search
+/// (or a smaller Δt) makes it converge.
+struct Atan;
+impl System for Atan {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = -x[0].atan();
+    }
+    fn jacobian(&self, _t: f64, x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+        jac[(0, 0)] = -1.0 / (1.0 + x[0] * x[0]);
+        true
+    }
+}
+
+/// The root of `y + Δt atan(y) = x` by bisection (independent of Newton).
+fn atan_be_root(x: f64, dt: f64) -> f64 {
+    let (mut lo, mut hi) = (-x.abs() - 1.0, x.abs() + 1.0);
+    for _ in 0..200 {
+        let m = 0.5 * (lo + hi);
+        if m + dt * m.atan() > x {
+            hi = m;
+        } else {
+            lo = m;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[test]
+fn atan_decay_needs_the_line_search_or_the_halving() {
+    let be = scheme::backward_euler();
+    let step = |params: StepParams| {
+        let mut st = Stepper::new(&be, params).unwrap();
+        let (mut t, mut x) = (0.0, vec![10.0]);
+        let r = st.step(&Atan, &mut t, &mut x, 100.0);
+        (r, x[0], *st.stats())
+    };
+    let plain = StepParams::default()
+        .with_line_search(false)
+        .with_max_halvings(0);
+    let (r, x, _) = step(plain);
+    assert!(matches!(r, Err(StepError::NewtonDiverged { .. })), "{r:?}");
+    assert_rel(x, 10.0, 0.0); // last good state kept
+    let (r, x, s) = step(plain.with_line_search(true));
+    r.unwrap();
+    assert_rel(x, atan_be_root(10.0, 100.0), 1e-9);
+    assert!(s.line_search_backtracks > 0 && s.rejected_steps == 0);
+    let (r, x, s) = step(plain.with_max_halvings(10));
+    r.unwrap();
+    assert!(s.halvings > 0 && s.rejected_steps == s.halvings);
+    assert!(x.is_finite() && x > 0.0 && x < 10.0);
+}
+
+#[test]
+fn cubic_decay_with_a_small_newton_budget_is_rescued_by_halving() {
+    // x' = −x³ from 10 with Δt = 100: Newton from x_n decreases the residual at every full step
+    // (the line search never backtracks), but needs 12 iterations; with a budget of 8 the step
+    // fails, and halving Δt is what makes it succeed.
+    let p = Problem::by_name("cubic-decay").unwrap();
+    let run = |params: StepParams| {
+        let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+        let (mut t, mut x) = (0.0, p.initial_state());
+        let r = st.step(&p, &mut t, &mut x, 100.0);
+        (r, x[0], *st.stats())
+    };
+    let (r, x, s) = run(StepParams::default());
+    r.unwrap();
+    assert_eq!(s.line_search_backtracks, 0);
+    // the Backward Euler root of y + 100 y³ = 10
+    assert_rel(x + 100.0 * x * x * x, 10.0, 1e-10);
+    let budget = StepParams::default().with_max_newton_iters(8);
+    let (r, x, _) = run(budget.with_max_halvings(0));
+    assert!(
+        matches!(r, Err(StepError::NewtonDiverged { halvings: 0, .. })),
+        "{r:?}"
+    );
+    assert_rel(x, 10.0, 0.0);
+    let (r, x, s) = run(budget);
+    r.unwrap();
+    assert!(s.halvings > 0, "{s:?}");
+    let exact = p.exact(100.0).unwrap()[0];
+    assert!(
+        x.is_finite() && x > exact && x < 10.0,
+        "{x} vs exact {exact}"
+    );
+}
+
+#[test]
+fn van_der_pol_stiff_backward_euler_over_three_periods_needs_the_halving() {
+    // μ = 1000: period ≈ 1.61, fast time scale 10⁻³; Δt = 0.01 is ten fast time scales. At the
+    // fold |x| → 1 the slow branch ends and the next state lies across the jump, out of Newton's
+    // reach from x_n: without halving the step fails there (t ≈ 0.8); with it, the run goes on.
+    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
+    let run = |params: StepParams| {
+        let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+        let (mut t, mut x) = (0.0, p.initial_state());
+        let mut crossings = 0;
+        while t < 5.0 - 1e-9 {
+            let last = x[0];
+            if let Err(e) = st.step(&p, &mut t, &mut x, 0.01) {
+                return (Err(e), t, x, *st.stats(), crossings);
+            }
+            assert!(
+                x.iter().all(|v| v.is_finite()) && x[0].abs() <= 2.0 + 1e-9,
+                "{x:?}"
+            );
+            if x[0] * last < 0.0 {
+                crossings += 1;
+            }
+        }
+        (Ok(()), t, x, *st.stats(), crossings)
+    };
+    let plain = StepParams::default().with_line_search(false);
+    let (r, t, _, _, _) = run(plain.with_max_halvings(0));
+    assert!(matches!(r, Err(StepError::NewtonDiverged { .. })), "{r:?}");
+    assert!(t > 0.7 && t < 0.9, "fails at the first fold, t = {t}");
+    let (r, _, _, s, crossings) = run(plain);
+    r.unwrap();
+    assert!(s.halvings > 0 && s.rejected_steps == s.halvings);
+    // an RK4 reference at Δt = 2·10⁻⁴ crosses zero 5 times by t = 5; Backward Euler's damped
+    // jumps land short of |x| = 2, so it crosses more often: stable, but not accurate
+    assert!(crossings >= 5, "{crossings}");
+}
+
+#[test]
+fn van_der_pol_line_search_can_stall_at_a_nonzero_residual_minimum() {
+    // A finding, kept as a test: at Δt = 1 plain Newton converges on every step, while the
+    // lecture's line search stalls at a local minimum of ‖base + Δt v(Y) − Y‖ and the step fails.
+    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
+    let run = |ls: bool| {
+        let params = StepParams::default()
+            .with_line_search(ls)
+            .with_max_halvings(0);
+        let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+        let mut x = p.initial_state();
+        st.run_frames(
+            &p,
+            0.0,
+            &mut x,
+            100.0,
+            5,
+            DtPolicy::Constant(1.0),
+            |_, _, _| {},
+        )
+    };
+    run(false).unwrap();
+    assert!(run(true).is_err());
+}
+
+#[test]
+fn robertson_to_1e5_in_ten_steps_converges_within_budget_only_with_the_line_search() {
+    // Backward Euler with Δt = 10⁴ from (1, 0, 0): plain Newton needs 24 iterations on the first
+    // step; with a budget of 20 it fails, while the line search converges in fewer.
+    let p = Problem::by_name("robertson").unwrap();
+    let run = |ls: bool| {
+        let params = StepParams::default()
+            .with_line_search(ls)
+            .with_max_newton_iters(20)
+            .with_max_halvings(0);
+        let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+        let (mut t, mut x) = (0.0, p.initial_state());
+        for _ in 0..10 {
+            st.step(&p, &mut t, &mut x, 1e4)?;
+            assert!(x.iter().all(|v| v.is_finite() && *v >= 0.0), "{x:?}");
+            assert_rel(x.iter().sum(), 1.0, 1e-9); // every RK method conserves the mass
+        }
+        Ok::<_, StepError>((x, *st.stats()))
+    };
+    assert!(matches!(run(false), Err(StepError::NewtonDiverged { .. })));
+    let (x, s) = run(true).unwrap();
+    assert!(s.line_search_backtracks > 0);
+    assert!(x[0] > 0.0 && x[0] < 0.05, "y₁ has mostly decayed: {x:?}");
+}
+
+#[test]
+fn robertson_to_1e5_stays_physical_and_meets_the_reference_at_40() {
+    let p = Problem::by_name("robertson").unwrap();
+    let (t_ref, x_ref) = p.reference().unwrap();
+    let mut st = stepper(&scheme::sdirk2());
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        t_ref / 4.0,
+        4,
+        DtPolicy::Constant(0.01),
+        |_, _, x| {
+            assert!(x.iter().all(|v| v.is_finite() && *v > -1e-12), "{x:?}");
+        },
+    )
+    .unwrap();
+    for i in 0..3 {
+        assert_rel(x[i], x_ref[i], 1e-4);
+    }
+    // then on to t = 10⁵ with Backward Euler frames of growing length
+    let mut be = stepper(&scheme::backward_euler());
+    let mut t = t_ref;
+    for t_frame in [1e2, 1e3, 1e4, 1e5] {
+        let len = t_frame - t;
+        be.advance_to(
+            &p,
+            &mut t,
+            &mut x,
+            t_frame,
+            len,
+            DtPolicy::FrameFraction(0.01),
+        )
+        .unwrap();
+        assert!(x.iter().all(|v| v.is_finite() && *v >= 0.0), "{x:?}");
+        assert_rel(x.iter().sum(), 1.0, 1e-9);
+    }
+    assert!(
+        x[0] < x_ref[0] && x[2] > x_ref[2],
+        "y₁ keeps decaying into y₃"
+    );
+}
+
+#[test]
+fn semi_implicit_is_one_linearised_backward_euler_solve() {
+    let p = Problem::by_name("cubic-decay").unwrap();
+    let params = StepParams::default().with_implicit(ImplicitSolve::Linearised);
+    let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+    let (mut t, mut x) = (0.0, vec![10.0]);
+    st.step(&p, &mut t, &mut x, 100.0).unwrap();
+    // x_{n+1} = x_n + Δt v(x_n) / (1 − Δt ∂v/∂x(x_n))
+    let want = 10.0 + 100.0 * (-1000.0) / (1.0 + 100.0 * 300.0);
+    assert_rel(x[0], want, 1e-14);
+    assert_eq!(st.stats().newton_iterations, 1);
+}
+
+// ---------------------------------------------------------------- frames and Δt
+
+/// Records the time of every v-evaluation: with Forward Euler, the start of every step.
+struct Recorder {
+    times: RefCell<Vec<f64>>,
+}
+impl System for Recorder {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn velocity(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        self.times.borrow_mut().push(t);
+        out[0] = -x[0];
+    }
+}
+
+#[test]
+fn frames_land_bit_exactly_without_sliver_steps() {
+    for (dt, fps) in [
+        (0.013, 24.0),
+        (0.01, 30.0),
+        (0.03, 24.0),
+        (0.05, 24.0),
+        (0.007, 60.0),
+    ] {
+        let sys = Recorder {
+            times: RefCell::new(Vec::new()),
+        };
+        let frame_dt = 1.0 / fps;
+        let mut st = stepper(&scheme::forward_euler());
+        let mut x = vec![1.0];
+        let mut frame_times = Vec::new();
+        st.run_frames(
+            &sys,
+            0.0,
+            &mut x,
+            frame_dt,
+            48,
+            DtPolicy::Constant(dt),
+            |k, t, _| {
+                assert_eq!(t.to_bits(), (k as f64 * frame_dt).to_bits(), "frame {k}");
+                frame_times.push(t);
+            },
+        )
+        .unwrap();
+        let mut times = sys.times.into_inner();
+        times.push(*frame_times.last().unwrap());
+        let steps: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+        for w in steps.windows(2) {
+            assert!(w[1] >= 0.25 * w[0], "Δt {dt}: step {} after {}", w[1], w[0]);
+        }
+        for f in &frame_times[1..] {
+            assert!(
+                times.contains(f),
+                "a step starts exactly at each frame time"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_half_remainder_rule_is_what_prevents_slivers() {
+    // Without the lecture's "t + 1.5Δt ≥ t_frame" branch, t = 0.96 towards 1 with Δt = 0.0399
+    // would step to 0.9999 and then take a sliver of 10⁻⁴.
+    let naive = |t: f64, t_frame: f64, dt: f64| if t + dt >= t_frame { t_frame - t } else { dt };
+    let dt = 0.0399;
+    let s1 = naive(0.96, 1.0, dt);
+    assert!(naive(0.96 + s1, 1.0, dt) < 0.25 * s1);
+    let (h1, lands) = landing_dt(0.96, 1.0, dt);
+    assert!(!lands);
+    let (h2, lands) = landing_dt(0.96 + h1, 1.0, dt);
+    assert!(lands && h2 >= 0.25 * h1);
+}
+
+#[test]
+fn stable_dt_keeps_rk4_stable_on_a_stiff_spring_and_a_larger_dt_does_not() {
+    let p = Problem::by_name("spring:k=1e4").unwrap();
+    let energy = |x: &[f64]| 1e4 * x[0] * x[0] + x[1] * x[1];
+    let run = |policy: DtPolicy| {
+        let mut st = stepper(&scheme::rk4());
+        let mut x = p.initial_state();
+        st.run_frames(&p, 0.0, &mut x, 1.0, 2, policy, |_, _, _| {})
+            .unwrap();
+        energy(&x)
+    };
+    let e0 = energy(&p.initial_state());
+    let stable = run(DtPolicy::Stable);
+    assert!(stable <= e0 * (1.0 + 1e-12), "{stable} vs {e0}");
+    // RK4's imaginary limit is 2√2: Δt = 0.03 > 2√2/100 grows
+    let unstable = run(DtPolicy::Constant(0.03));
+    assert!(unstable > 1e3 * e0, "{unstable}");
+}
+
+#[test]
+fn stable_dt_for_forward_euler_on_rotation_is_an_error_suggesting_schemes() {
+    let p = Problem::by_name("spring").unwrap();
+    let mut st = stepper(&scheme::forward_euler());
+    let mut x = p.initial_state();
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 0.1, 1, DtPolicy::Stable, |_, _, _| {})
+        .unwrap_err();
+    let StepError::NoStableDt {
+        eigenvalue,
+        suggestion,
+        ..
+    } = &e
+    else {
+        panic!("{e}")
+    };
+    assert!(eigenvalue.re.abs() < 1e-9 && eigenvalue.im.abs() > 0.0);
+    for id in ["rk4", "backward-euler", "trapezoid"] {
+        assert!(suggestion.contains(id), "{suggestion}");
+    }
+    assert!(!suggestion.split(", ").any(|s| s == "forward-euler"));
+}
+
+#[test]
+fn stable_dt_on_decay_is_the_analysis_limit_times_the_fudge() {
+    let p = Problem::by_name("decay:lambda=-50").unwrap();
+    let mut st = Stepper::new(&scheme::rk4(), StepParams::default().with_fudge(0.5)).unwrap();
+    let dt = match st.stable_dt(&p, 0.0, &p.initial_state()).unwrap() {
+        stepwise::analysis::StableDt::Finite { recommended, .. } => recommended,
+        other => panic!("{other:?}"),
+    };
+    assert_rel(dt, 0.5 * 2.785293563405282 / 50.0, 1e-9);
+}
+
+// ---------------------------------------------------------------- block-diagonal systems
+
+/// Independent damped cubic oscillators `(p, q)' = (q, −a p³ − q)`, one per particle.
+struct Oscillators {
+    a: Vec<f64>,
+    blocks: bool,
+    analytic: bool,
+}
+impl System for Oscillators {
+    fn dim(&self) -> usize {
+        2 * self.a.len()
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        for ((o, x), a) in out.chunks_exact_mut(2).zip(x.chunks_exact(2)).zip(&self.a) {
+            o[0] = x[1];
+            o[1] = -a * x[0] * x[0] * x[0] - x[1];
+        }
+    }
+    fn jacobian(&self, _t: f64, x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+        if !self.analytic {
+            return false;
+        }
+        for (i, a) in self.a.iter().enumerate() {
+            jac[(2 * i, 2 * i + 1)] = 1.0;
+            jac[(2 * i + 1, 2 * i)] = -3.0 * a * x[2 * i] * x[2 * i];
+            jac[(2 * i + 1, 2 * i + 1)] = -1.0;
+        }
+        true
+    }
+    fn jacobian_block_size(&self) -> Option<usize> {
+        self.blocks.then_some(2)
+    }
+    fn block_jacobian(&self, _t: f64, x: &[f64], blocks: &mut [f64]) -> bool {
+        if !self.analytic {
+            return false;
+        }
+        for ((b, x), a) in blocks
+            .chunks_exact_mut(4)
+            .zip(x.chunks_exact(2))
+            .zip(&self.a)
+        {
+            // column-major [[0, 1], [−3a p², −1]]
+            b[0] = 0.0;
+            b[1] = -3.0 * a * x[0] * x[0];
+            b[2] = 1.0;
+            b[3] = -1.0;
+        }
+        true
+    }
+}
+
+fn oscillators(n: usize, blocks: bool, analytic: bool) -> (Oscillators, Vec<f64>) {
+    let a = (0..n).map(|i| 1.0 + 50.0 * (i as f64 / n as f64)).collect();
+    let x0 = (0..2 * n)
+        .map(|i| {
+            if i % 2 == 0 {
+                2.0 + (i % 7) as f64
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    (
+        Oscillators {
+            a,
+            blocks,
+            analytic,
+        },
+        x0,
+    )
+}
+
+#[test]
+fn block_solves_agree_with_the_dense_solve() {
+    for s in [scheme::backward_euler(), scheme::sdirk2()] {
+        let mut results = Vec::new();
+        for (blocks, analytic) in [(false, true), (true, true), (true, false), (false, false)] {
+            let (sys, mut x) = oscillators(20, blocks, analytic);
+            let mut st = stepper(&s);
+            run_steps(&mut st, &sys, &mut x, 0.5, 6);
+            results.push((x, *st.stats()));
+        }
+        let (dense, _) = &results[0];
+        for (x, _) in &results[1..] {
+            for (a, b) in x.iter().zip(dense) {
+                assert!((a - b).abs() < 1e-8 * b.abs().max(1.0), "{a} vs {b}");
+            }
+        }
+        // finite differences over blocks cost 2 evaluations of v per Jacobian, dense ones 40
+        let (fd_blocks, fd_dense) = (&results[2].1, &results[3].1);
+        let extra = |s: &stepwise::integrate::Stats| s.v_evaluations - s.newton_iterations * 2;
+        assert!(extra(fd_blocks) < extra(fd_dense));
+    }
+}
+
+#[test]
+fn a_hundred_thousand_particle_implicit_step_stays_linear_in_memory() {
+    // A dense Jacobian here would be (2·10⁵)² × 8 bytes = 320 GB: this test could not run.
+    let (sys, mut x) = oscillators(100_000, true, false);
+    let mut st = stepper(&scheme::backward_euler());
+    let (mut t, x0) = (0.0, x.clone());
+    st.step(&sys, &mut t, &mut x, 0.1).unwrap();
+    // each particle solved its own Backward Euler equation: check the residual per unknown
+    let mut v = vec![0.0; x.len()];
+    sys.velocity(0.1, &x, &mut v);
+    for i in 0..x.len() {
+        assert!((x0[i] + 0.1 * v[i] - x[i]).abs() < 1e-8 * x[i].abs().max(1.0));
+    }
+}
+
+// ---------------------------------------------------------------- bad input
+
+/// `dx/dt = −x`, but NaN from t > 0.5 on (a user's v that breaks).
+struct Breaks;
+impl System for Breaks {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn velocity(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = if t > 0.5 { f64::NAN } else { -x[0] };
+    }
+}
+
+#[test]
+fn nan_from_the_users_v_stops_with_step_and_time_and_keeps_the_state() {
+    for s in [
+        scheme::forward_euler(),
+        scheme::backward_euler(),
+        scheme::rk4(),
+    ] {
+        let mut st = stepper(&s);
+        let (mut t, mut x) = (0.0, vec![1.0]);
+        let mut good = (t, x.clone());
+        let e = loop {
+            match st.step(&Breaks, &mut t, &mut x, 0.1) {
+                Ok(()) => good = (t, x.clone()),
+                Err(e) => break e,
+            }
+            assert!(t < 10.0, "{}: never stops", s.id());
+        };
+        assert_eq!(
+            (t.to_bits(), x[0].to_bits()),
+            (good.0.to_bits(), good.1[0].to_bits())
+        );
+        let StepError::NonFiniteState { step, t: at } = e else {
+            panic!("{}: {e}", s.id())
+        };
+        assert_rel(at, t, 0.0);
+        assert!(at > 0.4 && at < 0.6 + 1e-9, "{at}");
+        assert_eq!(step, st.stats().steps);
+        assert!(e.to_string().contains("non-finite"));
+    }
+}
+
+struct WrongJacobian;
+impl System for WrongJacobian {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(x);
+        out[0] = -out[0];
+    }
+    fn jacobian(&self, _t: f64, _x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+        *jac = DMatrix::zeros(3, 3);
+        true
+    }
+}
+
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let p = Problem::by_name("decay").unwrap();
+    let mut st = stepper(&scheme::backward_euler());
+    let (mut t, mut x) = (0.0, vec![1.0]);
+    for dt in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            st.step(&p, &mut t, &mut x, dt),
+            Err(StepError::BadDt { .. })
+        ));
+    }
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 0.1, 0, DtPolicy::Stable, |_, _, _| {})
+        .unwrap_err();
+    assert!(matches!(e, StepError::BadFrames { .. }), "{e}");
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 0.0, 3, DtPolicy::Stable, |_, _, _| {})
+        .unwrap_err();
+    assert!(matches!(e, StepError::BadFrames { .. }), "{e}");
+    let e = st
+        .run_frames(
+            &p,
+            0.0,
+            &mut x,
+            0.1,
+            3,
+            DtPolicy::Constant(-1.0),
+            |_, _, _| {},
+        )
+        .unwrap_err();
+    assert!(matches!(e, StepError::BadDt { .. }), "{e}");
+    let e = st.step(&p, &mut t, &mut [1.0, 2.0], 0.1).unwrap_err();
+    assert!(matches!(
+        e,
+        StepError::DimensionMismatch {
+            expected: 1,
+            got: 2
+        }
+    ));
+    let e = st
+        .step(&WrongJacobian, &mut t, &mut [1.0, 2.0], 0.1)
+        .unwrap_err();
+    assert!(matches!(e, StepError::JacobianShape { .. }), "{e}");
+    assert!(e.to_string().contains("3×3"));
+    assert!(Stepper::new(&scheme::rk4(), StepParams::default().with_fudge(1.5)).is_err());
+    assert!(Stepper::new(&scheme::rk4(), StepParams::default().with_newton_tol(0.0)).is_err());
+    assert_eq!(t.to_bits(), 0.0f64.to_bits());
+}
+
+#[test]
+fn frames_iterator_yields_the_same_frames_as_the_callback() {
+    let p = Problem::by_name("rotation").unwrap();
+    let mut a = Vec::new();
+    let mut x = p.initial_state();
+    stepper(&scheme::rk4())
+        .run_frames(
+            &p,
+            0.0,
+            &mut x,
+            0.25,
+            8,
+            DtPolicy::FrameFraction(0.1),
+            |_, t, x| a.push((t, x.to_vec())),
+        )
+        .unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let b: Vec<_> = st
+        .frames(
+            &p,
+            0.0,
+            p.initial_state(),
+            0.25,
+            8,
+            DtPolicy::FrameFraction(0.1),
+        )
+        .map(|f| f.unwrap())
+        .collect();
+    assert_eq!(a.len(), 9);
+    assert_eq!(b.len(), 9);
+    for ((t, x), f) in a.iter().zip(&b) {
+        assert_eq!(t.to_bits(), f.t.to_bits());
+        assert_eq!(x, &f.x);
+        let e = p.exact(f.t).unwrap();
+        assert!((e[0] - f.x[0]).abs() < 1e-5);
+    }
+}
+
+#[test]
+fn problems_know_their_exact_solutions() {
+    // each exact solution satisfies its ODE: central difference of x(t) equals v(x(t))
+    for name in ["decay", "stiff-decay", "rotation", "cubic-decay", "spring"] {
+        let p = Problem::by_name(name).unwrap();
+        let t = match p.kind() {
+            ProblemKind::Decay { lambda } => 0.5 / lambda.abs(),
+            _ => 0.3,
+        };
+        let h = 1e-6 * t;
+        let (a, b, m) = (
+            p.exact(t - h).unwrap(),
+            p.exact(t + h).unwrap(),
+            p.exact(t).unwrap(),
+        );
+        let mut v = vec![0.0; p.dim()];
+        p.velocity(t, &m, &mut v);
+        for i in 0..p.dim() {
+            let d = (b[i] - a[i]) / (2.0 * h);
+            assert!(
+                (d - v[i]).abs() < 1e-5 * v[i].abs().max(1.0),
+                "{name}: {d} vs {}",
+                v[i]
+            );
+        }
+        assert_eq!(p.exact(0.0).unwrap(), p.initial_state());
+    }
+    assert!(
+        Problem::by_name("van-der-pol:mu=5")
+            .unwrap()
+            .exact(1.0)
+            .is_none()
+    );
+    assert!(Problem::by_name("spring:k=-1").is_err());
+    assert!(Problem::by_name("decay:mu=1").is_err());
+}
+
+// ---------------------------------------------------------------- simulate
+
+#[test]
+fn simulate_json_has_frames_and_stats() {
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "backward-euler",
+        "--problem",
+        "stiff-decay",
+        "--dt",
+        "0.5",
+        "--t-end",
+        "1",
+        "--frames",
+        "2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON only");
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 3);
+    assert_eq!(frames[2]["t"].as_f64(), Some(1.0));
+    assert_rel(frames[1]["x"][0].as_f64().unwrap(), 1.0 / (1.0 + 5e5), 1e-9);
+    for key in [
+        "steps",
+        "v_evaluations",
+        "jacobian_evaluations",
+        "linear_solves",
+        "newton_iterations",
+        "line_search_backtracks",
+        "rejected_steps",
+        "halvings",
+    ] {
+        assert!(v["stats"][key].is_u64(), "missing {key}");
+    }
+    assert_eq!(v["stats"]["steps"].as_u64(), Some(2));
+}
+
+#[test]
+fn simulate_table_prints_frames_and_counters() {
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "rotation",
+        "--dt",
+        "0.1",
+        "--frames",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("v-evaluations"), "{out}");
+    assert_eq!(
+        out.lines()
+            .filter(|l| l.trim_start().starts_with(char::is_numeric))
+            .count(),
+        5
+    );
+}
+
+#[test]
+fn simulate_failures_exit_1_with_time_and_reason() {
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "forward-euler",
+        "--problem",
+        "stiff-decay",
+        "--dt",
+        "0.01",
+        "--t-end",
+        "100",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("non-finite") && e.contains("t = "), "{e}");
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "forward-euler",
+        "--problem",
+        "rotation",
+        "--dt",
+        "stable",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("rk4"), "{}", stderr(&o));
+}
+
+#[test]
+fn simulate_bad_arguments_exit_2() {
+    for args in [
+        &["simulate", "--scheme", "rk4", "--problem", "lorenz"][..],
+        &["simulate", "--scheme", "rk5", "--problem", "decay"],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--dt",
+            "0",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--dt",
+            "-1",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--dt",
+            "nan",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--dt",
+            "fast",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--frames",
+            "0",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--t-end",
+            "-1",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay",
+            "--fudge",
+            "2",
+        ],
+        &[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "van-der-pol:mu=x",
+        ],
+        &["simulate", "--problem", "decay"],
+        &["simulate", "--scheme", "rk4"],
+    ] {
+        let o = run_cli(args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(!e.trim().is_empty(), "{args:?}");
+    }
+}

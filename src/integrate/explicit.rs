@@ -78,23 +78,117 @@ pub(super) fn lincomb<'a>(out: &mut [f64], terms: impl IntoIterator<Item = (f64,
     }
 }
 
-/// True when every entry is finite (vectorisable: `v · 0` is NaN exactly for NaN and ±∞).
-pub(super) fn all_finite(v: &[f64]) -> bool {
-    let mut acc = [0.0f64; 8];
-    let chunks = v.chunks_exact(8);
-    let rest = chunks.remainder();
-    for c in chunks {
-        for i in 0..8 {
-            acc[i] += c[i] * 0.0;
-        }
-    }
-    let tail: f64 = rest.iter().map(|x| x * 0.0).sum();
-    (acc.iter().sum::<f64>() + tail) == 0.0
+const EXP: u64 = 0x7ff0_0000_0000_0000;
+
+/// 1 when `v` is NaN or ±∞ (all exponent bits set), else 0: an integer test that vectorises.
+#[inline(always)]
+fn non_finite(v: f64) -> u64 {
+    ((v.to_bits() & EXP) == EXP) as u64
 }
 
-/// One explicit Butcher step from `(t, x)`: stage slopes into `k`, the new state into `out`.
+/// True when every entry is finite.
+pub(super) fn all_finite(v: &[f64]) -> bool {
+    v.iter().fold(0u64, |bad, &x| bad | non_finite(x)) == 0
+}
+
+/// The final update of a step, in place: `x ← w x + Σ c_j t_j`, fused four terms per pass,
+/// saving the old `x` into `save` in the same pass (so a non-finite result can be undone
+/// exactly). Returns whether the new `x` is finite.
+pub(super) fn update_in_place<'a>(
+    x: &mut [f64],
+    w: f64,
+    save: &mut [f64],
+    terms: impl IntoIterator<Item = (f64, &'a [f64])>,
+) -> bool {
+    let n = x.len();
+    let save = &mut save[..n];
+    let mut it = terms.into_iter();
+    let mut g: [(f64, &[f64]); 4] = [(0.0, &[]); 4];
+    let mut len = 0;
+    while len < 4 {
+        match it.next() {
+            Some(t) => {
+                g[len] = t;
+                len += 1;
+            }
+            None => break,
+        }
+    }
+    let mut bad = 0u64;
+    match len {
+        0 => {
+            for i in 0..n {
+                let o = x[i];
+                save[i] = o;
+                let v = w * o;
+                x[i] = v;
+                bad |= non_finite(v);
+            }
+        }
+        1 => {
+            let (a, p) = (g[0].0, &g[0].1[..n]);
+            for i in 0..n {
+                let o = x[i];
+                save[i] = o;
+                let v = w * o + a * p[i];
+                x[i] = v;
+                bad |= non_finite(v);
+            }
+        }
+        2 => {
+            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
+            for i in 0..n {
+                let o = x[i];
+                save[i] = o;
+                let v = w * o + a * p[i] + b * q[i];
+                x[i] = v;
+                bad |= non_finite(v);
+            }
+        }
+        3 => {
+            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
+            let (c, r) = (g[2].0, &g[2].1[..n]);
+            for i in 0..n {
+                let o = x[i];
+                save[i] = o;
+                let v = w * o + a * p[i] + b * q[i] + c * r[i];
+                x[i] = v;
+                bad |= non_finite(v);
+            }
+        }
+        _ => {
+            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
+            let (c, r, d, u) = (g[2].0, &g[2].1[..n], g[3].0, &g[3].1[..n]);
+            for i in 0..n {
+                let o = x[i];
+                save[i] = o;
+                let v = w * o + a * p[i] + b * q[i] + c * r[i] + d * u[i];
+                x[i] = v;
+                bad |= non_finite(v);
+            }
+        }
+    }
+    if len < 4 {
+        return bad == 0;
+    }
+    let rest: Vec<(f64, &[f64])> = it.collect();
+    if rest.is_empty() {
+        return bad == 0;
+    }
+    // more than four terms (tableaux with more than four stages): further passes
+    for (a, p) in rest {
+        let p = &p[..n];
+        for i in 0..n {
+            x[i] += a * p[i];
+        }
+    }
+    all_finite(x)
+}
+
+/// The stages of an explicit Butcher step from `(t, x)`: slopes into `k` (the update
+/// `x + Δt Σ b_i K_i` is left to the caller).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn butcher_step<S: System + ?Sized>(
+pub(super) fn butcher_stages<S: System + ?Sized>(
     sys: &S,
     tab: &ButcherTableau,
     t: f64,
@@ -102,10 +196,9 @@ pub(super) fn butcher_step<S: System + ?Sized>(
     dt: f64,
     k: &mut [Vec<f64>],
     y: &mut [f64],
-    out: &mut [f64],
     stats: &mut Stats,
 ) {
-    let (a, b, c) = (tab.a(), tab.b(), tab.c());
+    let (a, c) = (tab.a(), tab.c());
     for i in 0..tab.stages() {
         let (done, rest) = k.split_at_mut(i);
         let row = &a[i][..i];
@@ -126,21 +219,13 @@ pub(super) fn butcher_step<S: System + ?Sized>(
         }
         stats.v_evaluations += 1;
     }
-    lincomb(
-        out,
-        std::iter::once((1.0, x)).chain(
-            b.iter()
-                .zip(k.iter())
-                .filter(|(bi, _)| **bi != 0.0)
-                .map(|(&bi, ki)| (dt * bi, ki.as_slice())),
-        ),
-    );
 }
 
-/// One Shu–Osher step: `f[j] = v(y_j)`, intermediate states `y_1 … y_{s−1}` in `ys`, and
-/// `y_s = x_{n+1}` into `out`. `c` are the stage times of the equivalent Butcher form.
+/// The stages of a Shu–Osher step: `f[j] = v(y_j)` and the intermediate states
+/// `y_1 … y_{s−1}` in `ys`; the last row (`y_s = x_{n+1}`) is left to the caller. `c` are the
+/// stage times of the equivalent Butcher form.
 #[allow(clippy::too_many_arguments)]
-pub(super) fn shu_osher_step<S: System + ?Sized>(
+pub(super) fn shu_osher_stages<S: System + ?Sized>(
     sys: &S,
     form: &ShuOsher,
     c: &[f64],
@@ -149,16 +234,15 @@ pub(super) fn shu_osher_step<S: System + ?Sized>(
     dt: f64,
     f: &mut [Vec<f64>],
     ys: &mut [Vec<f64>],
-    out: &mut [f64],
     stats: &mut Stats,
 ) {
     let s = form.stages();
     sys.velocity(t, x, &mut f[0]);
     stats.v_evaluations += 1;
-    for i in 1..=s {
+    for i in 1..s {
         let (alpha, beta) = (&form.alpha()[i - 1], &form.beta()[i - 1]);
         let (prev, rest) = ys.split_at_mut(i - 1);
-        let target: &mut [f64] = if i == s { out } else { &mut rest[0] };
+        let target: &mut [f64] = &mut rest[0];
         let state = |j: usize| -> &[f64] { if j == 0 { x } else { &prev[j - 1] } };
         let fs = &f[..i];
         lincomb(
@@ -172,11 +256,9 @@ pub(super) fn shu_osher_step<S: System + ?Sized>(
                         .map(|j| (dt * beta[j], fs[j].as_slice())),
                 ),
         );
-        if i < s {
-            let (_, fr) = f.split_at_mut(i);
-            sys.velocity(t + c[i] * dt, &rest[0], &mut fr[0]);
-            stats.v_evaluations += 1;
-        }
+        let (_, fr) = f.split_at_mut(i);
+        sys.velocity(t + c[i] * dt, &rest[0], &mut fr[0]);
+        stats.v_evaluations += 1;
     }
 }
 
@@ -201,6 +283,35 @@ mod tests {
                 approx::assert_relative_eq!(*o, want, max_relative = 1e-15);
             }
         }
+    }
+
+    #[test]
+    fn update_in_place_matches_a_plain_sum_and_saves_the_old_state() {
+        let bufs: Vec<Vec<f64>> = (0..7)
+            .map(|j| (0..5).map(|i| (i * 5 + j * 3) as f64 * 0.5).collect())
+            .collect();
+        for m in 0..=7 {
+            let x0: Vec<f64> = (0..5).map(|i| 1.0 + i as f64).collect();
+            let mut x = x0.clone();
+            let mut save = vec![0.0; 5];
+            let coef: Vec<f64> = (0..m).map(|j| 0.25 * (1 + j) as f64).collect();
+            let ok = update_in_place(
+                &mut x,
+                0.5,
+                &mut save,
+                coef.iter().zip(&bufs).map(|(&c, b)| (c, b.as_slice())),
+            );
+            assert!(ok);
+            assert_eq!(save, x0);
+            for i in 0..5 {
+                let want: f64 = 0.5 * x0[i] + (0..m).map(|j| coef[j] * bufs[j][i]).sum::<f64>();
+                approx::assert_relative_eq!(x[i], want, max_relative = 1e-15);
+            }
+        }
+        let mut x = vec![f64::MAX, 1.0];
+        let mut save = vec![0.0; 2];
+        assert!(!update_in_place(&mut x, 1.0, &mut save, [(2.0, &[f64::MAX, 0.0][..])]));
+        assert_eq!(save, vec![f64::MAX, 1.0]);
     }
 
     #[test]

@@ -81,9 +81,10 @@ fn residual(res: &mut [f64], base: &[f64], h: f64, v: &[f64], y: &[f64]) {
     }
 }
 
-/// One DIRK step from `(t, x)`: slopes into `k`, stage states in `y`, the new state into `out`.
+/// The stages of a DIRK step from `(t, x)`: slopes into `k`, stage states in `y` (the update
+/// `x + Δt Σ b_i K_i` is left to the caller).
 #[allow(clippy::too_many_arguments)]
-pub(super) fn dirk_step<S: System + ?Sized>(
+pub(super) fn dirk_stages<S: System + ?Sized>(
     sys: &S,
     tab: &ButcherTableau,
     params: &StepParams,
@@ -92,12 +93,11 @@ pub(super) fn dirk_step<S: System + ?Sized>(
     dt: f64,
     k: &mut [Vec<f64>],
     y: &mut [f64],
-    out: &mut [f64],
     w: &mut NewtonWork,
     jac: &mut JacobianWork,
     stats: &mut Stats,
 ) -> Result<(), Failure> {
-    let (a, b, c) = (tab.a(), tab.b(), tab.c());
+    let (a, c) = (tab.a(), tab.c());
     for i in 0..tab.stages() {
         let (done, rest) = k.split_at_mut(i);
         let row = &a[i][..i];
@@ -141,15 +141,6 @@ pub(super) fn dirk_step<S: System + ?Sized>(
             *k = (yv - b) / h;
         }
     }
-    super::explicit::lincomb(
-        out,
-        std::iter::once((1.0, x)).chain(
-            b.iter()
-                .zip(k.iter())
-                .filter(|(bi, _)| **bi != 0.0)
-                .map(|(&bi, ki)| (dt * bi, ki.as_slice())),
-        ),
-    );
     Ok(())
 }
 

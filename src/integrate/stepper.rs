@@ -1,8 +1,8 @@
 //! [`Stepper`]: built from a [`Scheme`], holds only scratch space and counters; the state is
 //! borrowed per call (diffsol's and rapier's shape).
 
-use super::explicit::{all_finite, butcher_step, shu_osher_step};
-use super::implicit::{Failure, NewtonWork, dirk_step};
+use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
+use super::implicit::{Failure, NewtonWork, dirk_stages};
 use super::linear::JacobianWork;
 use super::{Stats, StepParams, System};
 use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
@@ -44,7 +44,6 @@ pub struct Stepper {
     k: Vec<Vec<f64>>,
     ys: Vec<Vec<f64>>,
     y: Vec<f64>,
-    out: Vec<f64>,
     newton: NewtonWork,
     pub(super) jac: JacobianWork,
     pub(super) v0: Vec<f64>,
@@ -86,7 +85,6 @@ impl Stepper {
             k: Vec::new(),
             ys: Vec::new(),
             y: Vec::new(),
-            out: Vec::new(),
             newton: NewtonWork::default(),
             jac: JacobianWork::default(),
             v0: Vec::new(),
@@ -158,7 +156,6 @@ impl Stepper {
             Vec::new()
         };
         self.y = vec![0.0; n];
-        self.out = vec![0.0; n];
         self.v0 = vec![0.0; n];
         if self.engine == Engine::Dirk {
             self.newton.resize(n);
@@ -184,7 +181,8 @@ impl Stepper {
             return Err(StepError::BadDt { dt });
         }
         self.ensure(sys, x.len())?;
-        if !all_finite(x) || !t.is_finite() {
+        // (a non-finite x is caught by the result check, without a pass over x here)
+        if !t.is_finite() {
             return Err(StepError::NonFiniteState {
                 step: self.step_index,
                 t: *t,
@@ -206,8 +204,10 @@ impl Stepper {
     ) -> Result<(), StepError> {
         match self.attempt(sys, t, x, dt) {
             Ok(()) => {
-                if !all_finite(&self.out) {
+                if !self.finish(x, dt) {
+                    x.copy_from_slice(&self.y); // undo exactly: the last good state
                     if self.engine == Engine::Dirk && depth < self.params.max_halvings {
+                        self.stats.rejected_steps += 1;
                         return self.halve(sys, t, x, dt, depth);
                     }
                     return Err(StepError::NonFiniteState {
@@ -215,7 +215,6 @@ impl Stepper {
                         t,
                     });
                 }
-                x.copy_from_slice(&self.out);
                 self.stats.steps += 1;
                 self.step_index += 1;
                 Ok(())
@@ -263,7 +262,7 @@ impl Stepper {
         let tab = self.scheme.tableau();
         match self.engine {
             Engine::Explicit => {
-                butcher_step(
+                butcher_stages(
                     sys,
                     tab,
                     t,
@@ -271,7 +270,6 @@ impl Stepper {
                     dt,
                     &mut self.k,
                     &mut self.y,
-                    &mut self.out,
                     &mut self.stats,
                 );
                 Ok(())
@@ -281,7 +279,7 @@ impl Stepper {
                     .scheme
                     .shu_osher()
                     .expect("engine chosen from the form");
-                shu_osher_step(
+                shu_osher_stages(
                     sys,
                     form,
                     tab.c(),
@@ -290,12 +288,11 @@ impl Stepper {
                     dt,
                     &mut self.k,
                     &mut self.ys,
-                    &mut self.out,
                     &mut self.stats,
                 );
                 Ok(())
             }
-            Engine::Dirk => dirk_step(
+            Engine::Dirk => dirk_stages(
                 sys,
                 tab,
                 &self.params,
@@ -304,11 +301,42 @@ impl Stepper {
                 dt,
                 &mut self.k,
                 &mut self.y,
-                &mut self.out,
                 &mut self.newton,
                 &mut self.jac,
                 &mut self.stats,
             ),
+        }
+    }
+
+    /// The final update of a step, in place, with the old state saved in `self.y`: Butcher
+    /// `x ← x + Δt Σ b_i K_i`, Shu–Osher `x ← α_s0 x + Σ_{j≥1} α_sj y_j + Δt Σ β_sj v(y_j)`.
+    /// Returns whether the new state is finite.
+    fn finish(&mut self, x: &mut [f64], dt: f64) -> bool {
+        let tab = self.scheme.tableau();
+        match self.scheme.shu_osher() {
+            Some(form) => {
+                let s = form.stages();
+                let (alpha, beta) = (&form.alpha()[s - 1], &form.beta()[s - 1]);
+                let ys = &self.ys;
+                let terms = (1..s)
+                    .filter(|&j| alpha[j] != 0.0)
+                    .map(|j| (alpha[j], ys[j - 1].as_slice()))
+                    .chain(
+                        (0..s)
+                            .filter(|&j| beta[j] != 0.0)
+                            .map(|j| (dt * beta[j], self.k[j].as_slice())),
+                    );
+                update_in_place(x, alpha[0], &mut self.y, terms)
+            }
+            None => {
+                let terms = tab
+                    .b()
+                    .iter()
+                    .zip(&self.k)
+                    .filter(|(bi, _)| **bi != 0.0)
+                    .map(|(&bi, ki)| (dt * bi, ki.as_slice()));
+                update_in_place(x, 1.0, &mut self.y, terms)
+            }
         }
     }
 

@@ -185,13 +185,16 @@ fn implicit(c: &mut Criterion) {
         .collect();
     for s in [scheme::backward_euler(), scheme::sdirk2()] {
         let mut st = Stepper::new(&s, StepParams::default()).unwrap();
-        g.bench_function(BenchmarkId::new("10^5 particles, 3x3 blocks", s.id()), |b| {
-            b.iter_batched_ref(
-                || p0.clone(),
-                |x| st.step(&parts, &mut 0.0, black_box(x), 0.1).unwrap(),
-                BatchSize::LargeInput,
-            )
-        });
+        g.bench_function(
+            BenchmarkId::new("10^5 particles, 3x3 blocks", s.id()),
+            |b| {
+                b.iter_batched_ref(
+                    || p0.clone(),
+                    |x| st.step(&parts, &mut 0.0, black_box(x), 0.1).unwrap(),
+                    BatchSize::LargeInput,
+                )
+            },
+        );
     }
     g.finish();
 }

@@ -310,7 +310,12 @@ mod tests {
         }
         let mut x = vec![f64::MAX, 1.0];
         let mut save = vec![0.0; 2];
-        assert!(!update_in_place(&mut x, 1.0, &mut save, [(2.0, &[f64::MAX, 0.0][..])]));
+        assert!(!update_in_place(
+            &mut x,
+            1.0,
+            &mut save,
+            [(2.0, &[f64::MAX, 0.0][..])]
+        ));
         assert_eq!(save, vec![f64::MAX, 1.0]);
     }
 

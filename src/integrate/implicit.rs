@@ -15,6 +15,7 @@ use super::linear::JacobianWork;
 use super::{ImplicitSolve, Stats, StepParams, System};
 use crate::error::StepError;
 use crate::scheme::ButcherTableau;
+use nalgebra::DMatrix;
 
 /// Why an attempted step failed.
 #[derive(Debug, Clone, PartialEq)]
@@ -212,6 +213,175 @@ fn solve_stage<S: System + ?Sized>(
         std::mem::swap(&mut w.res, &mut w.res_trial);
         rnorm = norm2(&w.res);
         if linearised {
+            return Ok(());
+        }
+    }
+    Err(Failure::Newton)
+}
+
+/// Scratch for fully implicit tableaux: the `s·n` stacked stages and their Newton matrix.
+#[derive(Debug, Clone, Default)]
+pub(super) struct CoupledWork {
+    z: Vec<f64>,
+    v: Vec<f64>,
+    res: Vec<f64>,
+    dz: Vec<f64>,
+    trial: Vec<f64>,
+    v_trial: Vec<f64>,
+    res_trial: Vec<f64>,
+}
+
+impl CoupledWork {
+    pub fn resize(&mut self, len: usize) {
+        for b in [
+            &mut self.z,
+            &mut self.v,
+            &mut self.res,
+            &mut self.dz,
+            &mut self.trial,
+            &mut self.v_trial,
+            &mut self.res_trial,
+        ] {
+            b.clear();
+            b.resize(len, 0.0);
+        }
+    }
+}
+
+/// `F_i = x + Δt Σ_j a_ij V_j − Y_i` for the stacked stages.
+fn coupled_residual(res: &mut [f64], x: &[f64], a: &[Vec<f64>], dt: f64, v: &[f64], z: &[f64]) {
+    let n = x.len();
+    for (i, ri) in res.chunks_exact_mut(n).enumerate() {
+        let yi = &z[i * n..(i + 1) * n];
+        for e in 0..n {
+            let mut acc = x[e] - yi[e];
+            for (j, aij) in a[i].iter().enumerate() {
+                if *aij != 0.0 {
+                    acc += dt * aij * v[j * n + e];
+                }
+            }
+            ri[e] = acc;
+        }
+    }
+}
+
+/// The stages of a fully implicit tableau (A with entries above the diagonal, e.g. Gauss–
+/// Legendre): Newton on all `s·n` stage unknowns at once,
+/// `(I − Δt A ⊗ J(Y_j)) ΔZ = F(Z)` with the per-stage Jacobians `J(Y_j)` (block `(i, j)` is
+/// `δ_ij I − Δt a_ij J(Y_j)`), the same line search and stopping rule as the diagonal stages.
+/// Dense only: the Newton matrix has `(s·n)²` entries.
+#[allow(clippy::too_many_arguments)]
+#[allow(clippy::needless_range_loop)] // stage i addresses slices i·n..(i+1)·n of several buffers
+pub(super) fn coupled_stages<S: System + ?Sized>(
+    sys: &S,
+    tab: &ButcherTableau,
+    params: &StepParams,
+    t: f64,
+    x: &[f64],
+    dt: f64,
+    k: &mut [Vec<f64>],
+    w: &mut CoupledWork,
+    jac: &mut JacobianWork,
+    stats: &mut Stats,
+) -> Result<(), Failure> {
+    let (a, c) = (tab.a(), tab.c());
+    let (s, n) = (tab.stages(), x.len());
+    let m = s * n;
+    // Z⁰: every stage starts at x_n
+    for i in 0..s {
+        w.z[i * n..(i + 1) * n].copy_from_slice(x);
+        sys.velocity(t + c[i] * dt, x, &mut w.v[i * n..(i + 1) * n]);
+        stats.v_evaluations += 1;
+    }
+    if !super::explicit::all_finite(&w.v) {
+        return Err(Failure::NonFinite);
+    }
+    let amax = a.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    coupled_residual(&mut w.res, x, a, dt, &w.v, &w.z);
+    let mut rnorm = norm2(&w.res);
+    let linearised = params.implicit == ImplicitSolve::Linearised;
+    let mut big = DMatrix::<f64>::zeros(m, m);
+    for iter in 0..=params.max_newton_iters {
+        let scale = norm_inf(x) + dt * amax * s as f64 * norm_inf(&w.v) + norm_inf(&w.z);
+        if !linearised && norm_inf(&w.res) <= params.newton_tol * scale {
+            for (i, ki) in k.iter_mut().enumerate() {
+                ki.copy_from_slice(&w.v[i * n..(i + 1) * n]);
+            }
+            return Ok(());
+        }
+        if iter == params.max_newton_iters {
+            return Err(Failure::Newton);
+        }
+        stats.newton_iterations += 1;
+        big.fill(0.0);
+        for j in 0..s {
+            let (yj, vj) = (&w.z[j * n..(j + 1) * n], &w.v[j * n..(j + 1) * n]);
+            jac.evaluate(sys, t + c[j] * dt, yj, vj, stats)
+                .map_err(Failure::Error)?;
+            let jm = jac.dense();
+            for i in 0..s {
+                let f = dt * a[i][j];
+                for col in 0..n {
+                    for row in 0..n {
+                        let id = if i == j && row == col { 1.0 } else { 0.0 };
+                        big[(i * n + row, j * n + col)] = id - f * jm[(row, col)];
+                    }
+                }
+            }
+        }
+        if big.iter().any(|v| !v.is_finite()) {
+            return Err(Failure::Newton);
+        }
+        let lu = big.clone().lu();
+        w.dz.copy_from_slice(&w.res);
+        stats.linear_solves += 1;
+        {
+            let mut view = nalgebra::DVectorViewMut::from_slice(&mut w.dz, m);
+            if !lu.solve_mut(&mut view) {
+                return Err(Failure::Newton);
+            }
+        }
+        let mut alpha = 1.0;
+        let mut backtracks = 0;
+        loop {
+            for ((tr, z), d) in w.trial.iter_mut().zip(&w.z).zip(&w.dz) {
+                *tr = z + alpha * d;
+            }
+            for i in 0..s {
+                sys.velocity(
+                    t + c[i] * dt,
+                    &w.trial[i * n..(i + 1) * n],
+                    &mut w.v_trial[i * n..(i + 1) * n],
+                );
+                stats.v_evaluations += 1;
+            }
+            coupled_residual(&mut w.res_trial, x, a, dt, &w.v_trial, &w.trial);
+            let tnorm = norm2(&w.res_trial);
+            let finite = tnorm.is_finite();
+            if linearised || !params.line_search {
+                if !finite {
+                    return Err(Failure::Newton);
+                }
+                break;
+            }
+            if finite && tnorm <= (1.0 - ARMIJO * alpha) * rnorm {
+                break;
+            }
+            if backtracks >= params.max_backtracks {
+                return Err(Failure::Newton);
+            }
+            backtracks += 1;
+            stats.line_search_backtracks += 1;
+            alpha *= 0.5;
+        }
+        std::mem::swap(&mut w.z, &mut w.trial);
+        std::mem::swap(&mut w.v, &mut w.v_trial);
+        std::mem::swap(&mut w.res, &mut w.res_trial);
+        rnorm = norm2(&w.res);
+        if linearised {
+            for (i, ki) in k.iter_mut().enumerate() {
+                ki.copy_from_slice(&w.v[i * n..(i + 1) * n]);
+            }
             return Ok(());
         }
     }

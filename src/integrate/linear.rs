@@ -100,6 +100,11 @@ impl JacobianWork {
         Ok(())
     }
 
+    /// The dense Jacobian last evaluated (empty for block storage).
+    pub fn dense(&self) -> &DMatrix<f64> {
+        &self.dense
+    }
+
     /// The storage in use.
     pub fn structure(&self) -> Structure {
         self.structure

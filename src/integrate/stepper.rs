@@ -2,7 +2,7 @@
 //! borrowed per call (diffsol's and rapier's shape).
 
 use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
-use super::implicit::{Failure, NewtonWork, dirk_stages};
+use super::implicit::{CoupledWork, Failure, NewtonWork, coupled_stages, dirk_stages};
 use super::linear::JacobianWork;
 use super::{Stats, StepParams, System};
 use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
@@ -16,6 +16,7 @@ enum Engine {
     Explicit,
     ShuOsher,
     Dirk,
+    Coupled,
 }
 
 /// Advances a [`System`] with one scheme. Stage buffers are allocated when the dimension
@@ -45,6 +46,7 @@ pub struct Stepper {
     ys: Vec<Vec<f64>>,
     y: Vec<f64>,
     newton: NewtonWork,
+    coupled: CoupledWork,
     pub(super) jac: JacobianWork,
     pub(super) v0: Vec<f64>,
     step_index: u64,
@@ -53,10 +55,11 @@ pub struct Stepper {
 
 impl Stepper {
     /// A stepper for `scheme`. Explicit tableaux run stage by stage (Shu–Osher forms in that
-    /// form); lower-triangular (DIRK) tableaux by Newton per stage. A fully implicit tableau (A
-    /// with entries above the diagonal, e.g. 2-stage Gauss) is refused with
-    /// [`StepError::Unsupported`]: its stages are coupled into one `s·n` system, which this
-    /// stepper does not assemble.
+    /// form); lower-triangular (DIRK) tableaux by Newton per stage; fully implicit tableaux (A
+    /// with entries above the diagonal, e.g. 2-stage Gauss) by Newton on all `s·n` stage
+    /// unknowns at once with a dense `(s·n)²` matrix. That last path refuses systems that declare
+    /// a block-diagonal Jacobian ([`StepError::Unsupported`] at the first step): for many
+    /// particles use a diagonally implicit scheme.
     pub fn new(scheme: &Scheme, params: StepParams) -> Result<Self, StepError> {
         params.validate()?;
         let tab = scheme.tableau();
@@ -67,13 +70,7 @@ impl Stepper {
         } else if tab.is_diagonally_implicit() {
             Engine::Dirk
         } else {
-            return Err(StepError::Unsupported {
-                scheme: scheme.id().to_string(),
-                reason: "fully implicit tableau (A has entries above the diagonal): its stages \
-                         form one coupled system of s·n unknowns, and only explicit and \
-                         diagonally implicit (DIRK) tableaux are stepped"
-                    .to_string(),
-            });
+            Engine::Coupled
         };
         Ok(Self {
             r: StabilityFunction::from_tableau(tab),
@@ -86,6 +83,7 @@ impl Stepper {
             ys: Vec::new(),
             y: Vec::new(),
             newton: NewtonWork::default(),
+            coupled: CoupledWork::default(),
             jac: JacobianWork::default(),
             v0: Vec::new(),
             step_index: 0,
@@ -127,7 +125,7 @@ impl Stepper {
 
     /// True when the scheme has implicit stages (needs Jacobians and linear solves).
     pub fn is_implicit(&self) -> bool {
-        self.engine == Engine::Dirk
+        matches!(self.engine, Engine::Dirk | Engine::Coupled)
     }
 
     pub(super) fn ensure<S: System + ?Sized>(
@@ -142,7 +140,16 @@ impl Stepper {
                 got: len,
             });
         }
-        if self.engine == Engine::Dirk || self.jac_needed {
+        if self.engine == Engine::Coupled && sys.jacobian_block_size().is_some() {
+            return Err(StepError::Unsupported {
+                scheme: self.scheme.id().to_string(),
+                reason: "a fully implicit tableau couples its stages into one dense (s·n)² Newton \
+                         matrix, and this system declares a block-diagonal Jacobian; use a \
+                         diagonally implicit scheme (backward-euler, sdirk2, …)"
+                    .to_string(),
+            });
+        }
+        if self.is_implicit() || self.jac_needed {
             self.jac.prepare(sys)?;
         }
         if n == self.n {
@@ -159,6 +166,9 @@ impl Stepper {
         self.v0 = vec![0.0; n];
         if self.engine == Engine::Dirk {
             self.newton.resize(n);
+        }
+        if self.engine == Engine::Coupled {
+            self.coupled.resize(s * n);
         }
         self.n = n;
         Ok(())
@@ -206,7 +216,7 @@ impl Stepper {
             Ok(()) => {
                 if !self.finish(x, dt) {
                     x.copy_from_slice(&self.y); // undo exactly: the last good state
-                    if self.engine == Engine::Dirk && depth < self.params.max_halvings {
+                    if self.is_implicit() && depth < self.params.max_halvings {
                         self.stats.rejected_steps += 1;
                         return self.halve(sys, t, x, dt, depth);
                     }
@@ -302,6 +312,18 @@ impl Stepper {
                 &mut self.k,
                 &mut self.y,
                 &mut self.newton,
+                &mut self.jac,
+                &mut self.stats,
+            ),
+            Engine::Coupled => coupled_stages(
+                sys,
+                tab,
+                &self.params,
+                t,
+                x,
+                dt,
+                &mut self.k,
+                &mut self.coupled,
                 &mut self.jac,
                 &mut self.stats,
             ),

@@ -59,6 +59,7 @@ fn every_scheme_measures_its_own_stability_function() {
     let mut schemes = scheme::catalogue();
     schemes.push(user_dirk());
     schemes.push(user_ralston());
+    schemes.push(gauss2());
     for s in &schemes {
         let r = StabilityFunction::from_tableau(s.tableau());
         for &z in &zs {
@@ -73,11 +74,10 @@ fn every_scheme_measures_its_own_stability_function() {
     }
 }
 
-#[test]
-fn fully_implicit_tableaux_are_refused_with_the_reason() {
-    // 2-stage Gauss–Legendre: A is full.
+fn gauss2() -> Scheme {
+    // 2-stage Gauss–Legendre: A is full, order 4, R(z) is the (2, 2) Padé approximant of e^z.
     let r = 3f64.sqrt() / 6.0;
-    let gauss = Scheme::new(
+    Scheme::new(
         "gauss2",
         "Gauss 2",
         "",
@@ -87,10 +87,48 @@ fn fully_implicit_tableaux_are_refused_with_the_reason() {
             None,
         )
         .unwrap(),
-    );
-    let e = Stepper::new(&gauss, StepParams::default()).unwrap_err();
+    )
+}
+
+#[test]
+fn fully_implicit_gauss2_is_stepped_by_coupled_newton() {
+    let g = gauss2();
+    for z in [
+        Complex64::new(-1.0, 0.5),
+        Complex64::new(0.0, 2.0),
+        Complex64::new(-8.0, 0.0),
+    ] {
+        let pade = (1.0 + z / 2.0 + z * z / 12.0) / (1.0 - z / 2.0 + z * z / 12.0);
+        let got = measured_amplification(&g, z).unwrap();
+        assert!(
+            (got - pade).norm() < AMPLIFICATION_TOL,
+            "{z}: {got} vs {pade}"
+        );
+    }
+    // symplectic: the radius of a rotation is kept
+    let p = Problem::by_name("rotation").unwrap();
+    let mut x = p.initial_state();
+    run_steps(&mut stepper(&g), &p, &mut x, 0.1, 10_000);
+    assert!((x[0].hypot(x[1]) - 1.0).abs() < 1e-12);
+    // fourth order on a nonlinear problem: halving Δt divides the error by about 16
+    let q = Problem::by_name("cubic-decay").unwrap();
+    let err = |dt: f64| {
+        let mut x = vec![10.0];
+        let n = (0.01 / dt).round() as usize;
+        run_steps(&mut stepper(&g), &q, &mut x, dt, n);
+        (x[0] - 10.0 / (1.0f64 + 200.0 * 0.01).sqrt()).abs()
+    };
+    let ratio = err(0.0005) / err(0.00025);
+    assert!(ratio > 12.0 && ratio < 20.0, "{ratio}");
+}
+
+#[test]
+fn fully_implicit_tableaux_refuse_block_diagonal_systems_with_the_reason() {
+    let (sys, mut x) = oscillators(4, true, true);
+    let mut st = stepper(&gauss2());
+    let e = st.step(&sys, &mut 0.0, &mut x, 0.1).unwrap_err();
     assert!(matches!(e, StepError::Unsupported { .. }));
-    assert!(e.to_string().contains("fully implicit"), "{e}");
+    assert!(e.to_string().contains("diagonally implicit"), "{e}");
 }
 
 #[test]

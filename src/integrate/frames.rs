@@ -27,6 +27,11 @@ pub enum DtPolicy {
     /// Stability-based: the Jacobian's spectrum bounded at the current state, the scheme's
     /// largest stable Δt along those rays, times [`StepParams::fudge`](super::StepParams::fudge).
     /// When every Δt is stable (an A-stable scheme on decaying modes) the step runs to the frame.
+    ///
+    /// The bound is taken at the start of each step, so it is the lecture's heuristic, not a
+    /// guarantee: a nonlinear system whose Jacobian grows within a step (Van der Pol during a
+    /// jump) can still go unstable, and eigenvalues with a positive real part (growing physics)
+    /// are treated as if on the imaginary axis. Costs one v-evaluation and one Jacobian per step.
     Stable,
 }
 

@@ -7,7 +7,8 @@
 //! * Diagonally implicit tableaux (Backward Euler, trapezoid, implicit midpoint, SDIRK2, any DIRK)
 //!   solve each stage `Y = base + h v(Y)` by Newton's method with the lecture's line search, and
 //!   halve Δt when Newton fails. [`ImplicitSolve::Linearised`] is the lecture's semi-implicit
-//!   variant (one linearised step per stage).
+//!   variant (one linearised step per stage). Fully implicit tableaux (Gauss–Legendre) solve
+//!   all stages at once by Newton on the `s·n` coupled unknowns (dense systems only).
 //! * Linear solves are dense LU (nalgebra) or per-block LU for systems whose Jacobian is
 //!   block-diagonal ([`System::jacobian_block_size`]), which never forms an N × N matrix.
 //!

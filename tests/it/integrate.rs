@@ -1031,6 +1031,17 @@ fn simulate_failures_exit_1_with_time_and_reason() {
 }
 
 #[test]
+fn simulate_help_has_examples() {
+    let o = run_cli(&["simulate", "--help"]);
+    assert!(o.status.success());
+    let h = stdout(&o);
+    assert!(
+        h.contains("Examples:") && h.contains("stability-plot simulate --scheme"),
+        "{h}"
+    );
+}
+
+#[test]
 fn simulate_bad_arguments_exit_2() {
     for args in [
         &["simulate", "--scheme", "rk4", "--problem", "lorenz"][..],
@@ -1112,5 +1123,33 @@ fn simulate_bad_arguments_exit_2() {
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
         let e = stderr(&o);
         assert!(!e.trim().is_empty(), "{args:?}");
+    }
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// The lecture's controller for any good Δt and frame rate: every frame time hit bit for bit,
+    /// never past a frame, and no step below a quarter of the one before it.
+    #[test]
+    fn landing_holds_for_any_dt_and_frame_rate(dt in 1e-4f64..0.3, fps in 1u32..120, t0 in 0.0f64..10.0) {
+        let frame_dt = 1.0 / fps as f64;
+        let sys = Recorder { times: RefCell::new(Vec::new()) };
+        let mut st = stepper(&scheme::forward_euler());
+        let mut x = vec![1.0];
+        let mut last = t0;
+        st.run_frames(&sys, t0, &mut x, frame_dt, 6, DtPolicy::Constant(dt), |k, t, _| {
+            assert_eq!(t.to_bits(), (t0 + k as f64 * frame_dt).to_bits());
+            last = t;
+        }).unwrap();
+        let mut times = sys.times.into_inner();
+        times.push(last);
+        for w in times.windows(3) {
+            let (a, b) = (w[1] - w[0], w[2] - w[1]);
+            proptest::prop_assert!(b >= 0.25 * a, "step {} after {}", b, a);
+        }
+        for w in times.windows(2) {
+            proptest::prop_assert!(w[1] > w[0]);
+        }
     }
 }

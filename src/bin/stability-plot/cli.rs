@@ -37,6 +37,7 @@ pub enum Command {
     /// The lecture's blow-up demo on dx/dt = λx, x(0) = 1, against the exact e^{λt}.
     Blowup(BlowupArgs),
     /// Run a built-in problem with a scheme: the state at each frame, the error, the counters.
+    #[command(after_help = SIMULATE_EXAMPLES)]
     Simulate(SimulateArgs),
 }
 
@@ -131,20 +132,22 @@ pub struct BlowupArgs {
     pub json: bool,
 }
 
-/// Arguments of `simulate`.
+/// Shown after `simulate --help`.
+const SIMULATE_EXAMPLES: &str = "\
+Examples:
+  stability-plot simulate --scheme rk4 --problem rotation --dt 0.1 --frames 4
+  stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 1
+  stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
+  stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 0.01
+  stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
+
+Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
+van-der-pol[:mu=M], robertson.
+A run that fails (NaN, Newton giving up after the allowed halvings, no stable Δt) exits 1 and
+says at which time and why; bad arguments exit 2.";
+
+/// Arguments of `simulate` (examples in [`SIMULATE_EXAMPLES`]).
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot simulate --scheme rk4 --problem rotation --dt 0.1 --frames 4
-///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 1
-///   stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
-///   stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 10 --t-end 3000
-///   stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
-///
-/// Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
-/// van-der-pol[:mu=M], robertson.
-/// A run that fails (NaN, Newton giving up after the allowed halvings, no stable Δt) exits 1 and
-/// says at which time and why; bad arguments exit 2.
 pub struct SimulateArgs {
     /// The scheme (a catalogue spec).
     /// Example: --scheme sdirk2

@@ -158,11 +158,54 @@ impl Polynomial {
         }
         let reduced = Polynomial::new(c.to_vec());
         let d = reduced.derivative();
-        for z0 in comp.complex_eigenvalues().iter() {
-            roots.push(polish_complex(&reduced, &d, *z0));
+        // The QR iteration is bounded; in the rare case it cycles, Aberth's iteration takes over.
+        let guesses: Vec<Complex64> =
+            match nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 10_000) {
+                Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
+                None => aberth(&reduced),
+            };
+        for z0 in guesses {
+            roots.push(polish_complex(&reduced, &d, z0));
         }
         roots
     }
+}
+
+/// All roots by the Aberth–Ehrlich simultaneous iteration, from points on a circle of the
+/// Cauchy root bound (a fallback for the companion-matrix eigenvalues).
+fn aberth(p: &Polynomial) -> Vec<Complex64> {
+    let c = p.coeffs();
+    let n = c.len() - 1;
+    let lead = c[n];
+    let radius = 1.0 + c[..n].iter().map(|v| (v / lead).abs()).fold(0.0, f64::max);
+    let d = p.derivative();
+    let mut z: Vec<Complex64> = (0..n)
+        .map(|k| {
+            Complex64::from_polar(
+                0.5 * radius,
+                2.0 * std::f64::consts::PI * (k as f64 + 0.25) / n as f64,
+            )
+        })
+        .collect();
+    for _ in 0..500 {
+        let mut moved = 0.0_f64;
+        for k in 0..n {
+            let ratio = p.eval_complex(z[k]) / d.eval_complex(z[k]);
+            let repulsion: Complex64 = (0..n)
+                .filter(|&j| j != k)
+                .map(|j| 1.0 / (z[k] - z[j]))
+                .sum();
+            let step = ratio / (1.0 - ratio * repulsion);
+            if step.re.is_finite() && step.im.is_finite() {
+                z[k] -= step;
+                moved = moved.max(step.norm() / (1.0 + z[k].norm()));
+            }
+        }
+        if moved < 1e-15 {
+            break;
+        }
+    }
+    z
 }
 
 fn polish_complex(p: &Polynomial, d: &Polynomial, mut z: Complex64) -> Complex64 {
@@ -354,6 +397,18 @@ mod tests {
 
     fn p(c: &[f64]) -> Polynomial {
         Polynomial::new(c.to_vec())
+    }
+
+    #[test]
+    fn aberth_agrees_with_known_roots() {
+        let mut r: Vec<f64> = aberth(&p(&[6.0, -7.0, 0.0, 1.0]))
+            .iter()
+            .map(|z| z.re)
+            .collect();
+        r.sort_by(f64::total_cmp);
+        for (a, b) in r.iter().zip([-3.0, 1.0, 2.0]) {
+            assert!((a - b).abs() < 1e-12, "{a} vs {b}");
+        }
     }
 
     #[test]

@@ -326,3 +326,110 @@ fn analysis_summary_of_the_catalogue() {
     let spec = by_spec("modified-euler:alpha=0.5").unwrap();
     assert_eq!(analyze(&spec, &[], 0.9).unwrap().order, 2);
 }
+
+/// Ketcheson's optimal s-stage second-order SSP methods, SSPRK(s,2), in Shu–Osher form:
+/// `y_i = y_{i−1} + Δt/(s−1) v(y_{i−1})`, `x_{n+1} = x_n/s + (s−1)/s (y_{s−1} + Δt/(s−1) v(y_{s−1}))`.
+/// Their SSP coefficient is s − 1 (D. I. Ketcheson, SIAM J. Sci. Comput. 30 (2008) 2113–2136, §3.1).
+#[test]
+fn ssprk_s2_has_ssp_coefficient_s_minus_1() {
+    use stepwise::scheme::ShuOsher;
+    for s in 2..=6usize {
+        let h = 1.0 / (s - 1) as f64;
+        let mut alpha = Vec::new();
+        let mut beta = Vec::new();
+        for i in 1..s {
+            let mut a = vec![0.0; i];
+            let mut b = vec![0.0; i];
+            a[i - 1] = 1.0;
+            b[i - 1] = h;
+            alpha.push(a);
+            beta.push(b);
+        }
+        let mut a = vec![0.0; s];
+        let mut b = vec![0.0; s];
+        a[0] = 1.0 / s as f64;
+        a[s - 1] = (s - 1) as f64 / s as f64;
+        b[s - 1] = 1.0 / s as f64;
+        alpha.push(a);
+        beta.push(b);
+        let form = ShuOsher::new(alpha, beta).unwrap();
+        let scheme = Scheme::from_shu_osher("ssprk", "SSPRK(s,2)", "", form);
+        assert_eq!(
+            stepwise::analysis::order_of_accuracy(scheme.tableau()),
+            2,
+            "s = {s}"
+        );
+        let c = finite(ssp_coefficient(scheme.tableau()));
+        assert_rel(c, (s - 1) as f64, LIMIT_RTOL);
+        // The linear threshold factor is s − 1 as well (Kraaijevanger 1986, Theorem 5.1).
+        assert_rel(
+            finite(threshold_factor(&sf(&scheme))),
+            (s - 1) as f64,
+            LIMIT_RTOL,
+        );
+    }
+}
+
+mod limits_are_sharp {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn explicit_tableau() -> impl Strategy<Value = ButcherTableau> {
+        (1usize..=5).prop_flat_map(|s| {
+            (
+                prop::collection::vec(-1.0f64..1.5, s * s),
+                prop::collection::vec(0.0f64..1.0, s),
+            )
+                .prop_map(move |(a, w)| {
+                    let rows = (0..s)
+                        .map(|i| {
+                            (0..s)
+                                .map(|j| if j < i { a[i * s + j] } else { 0.0 })
+                                .collect()
+                        })
+                        .collect();
+                    // Normalise b so the method is consistent (Σ b = 1).
+                    let total: f64 = w.iter().sum::<f64>() + 1e-9;
+                    let b = w
+                        .iter()
+                        .map(|x| (x + 1e-9 / w.len() as f64) / total)
+                        .collect();
+                    ButcherTableau::new(rows, b, None).unwrap()
+                })
+        })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(200))]
+
+        /// Independent check by sampling: |R| ≤ 1 on a fine grid of [−r, 0] and |R| > 1 somewhere
+        /// just beyond r (unless the limit is a point where R only touches 1, which random
+        /// tableaux essentially never produce).
+        #[test]
+        fn real_limit_is_sharp(t in explicit_tableau()) {
+            let r = StabilityFunction::from_tableau(&t);
+            let Limit::Finite(lim) = real_stability_limit(&r) else { return Err(TestCaseError::fail("polynomial R is bounded")) };
+            prop_assume!(lim > 1e-6);
+            for k in 0..=2000 {
+                let x = -lim * k as f64 / 2000.0;
+                prop_assert!(r.amplification_real(x).abs() <= 1.0 + 1e-9, "|R({x})| > 1 inside [−{lim}, 0]");
+            }
+            let beyond = (1..=50).any(|k| r.amplification_real(-lim * (1.0 + 1e-6 * k as f64)).abs() > 1.0);
+            prop_assert!(beyond, "limit {lim} is not sharp");
+        }
+
+        /// The same for the imaginary axis, where R is complex.
+        #[test]
+        fn imag_limit_is_sharp(t in explicit_tableau()) {
+            let r = StabilityFunction::from_tableau(&t);
+            let Limit::Finite(lim) = imag_stability_limit(&r) else { return Err(TestCaseError::fail("bounded")) };
+            prop_assume!(lim > 1e-6);
+            for k in 0..=2000 {
+                let y = lim * k as f64 / 2000.0;
+                prop_assert!(r.amplification(Complex64::new(0.0, y)).norm() <= 1.0 + 1e-9);
+            }
+            let beyond = (1..=50).any(|k| r.amplification(Complex64::new(0.0, lim * (1.0 + 1e-6 * k as f64))).norm() > 1.0);
+            prop_assert!(beyond, "limit {lim} is not sharp");
+        }
+    }
+}

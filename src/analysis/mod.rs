@@ -10,6 +10,7 @@ mod amplification;
 mod monotonicity;
 mod order;
 pub mod poly;
+pub mod region;
 mod stability;
 mod timestep;
 

@@ -35,6 +35,17 @@ pub const MAX_RESOLUTION: usize = 10_000;
 /// The default resolution: cells along the longer side of the box.
 pub const DEFAULT_RESOLUTION: usize = 240;
 
+/// Check a user's grid resolution: 1..=[`MAX_RESOLUTION`].
+pub fn check_resolution(n: usize) -> Result<usize, Error> {
+    if n == 0 || n > MAX_RESOLUTION {
+        Err(Error::Input(format!(
+            "resolution must lie in 1..={MAX_RESOLUTION}, got {n}"
+        )))
+    } else {
+        Ok(n)
+    }
+}
+
 /// `ln|R|` is clamped to ±this so poles and zeros of R stay usable grid values.
 const CLAMP: f64 = 50.0;
 
@@ -572,7 +583,7 @@ pub fn auto_bounds(r: &StabilityFunction) -> Bounds {
     let im = hi.im.max(-lo.im);
     let span = (hi.re - lo.re).max(2.0 * im);
     // Stable surroundings of a bounded instability region get a wider margin.
-    let margin = if unbounded_stable { 0.35 } else { 0.12 } * span;
+    let margin = if unbounded_stable { 0.35 } else { 0.08 } * span;
     let re0 = -round_up(-(lo.re - margin).min(-margin));
     let re1 = round_up((hi.re + margin).max(margin));
     let im1 = round_up(im + margin);

@@ -14,6 +14,8 @@ use std::path::PathBuf;
 ///   stability-plot info --scheme all --json
 ///   stability-plot info --scheme forward-euler --eigenvalue -10 --eigenvalue -1+2i
 ///   stability-plot blowup                           # Forward Euler, λ = −1, Δt = 11
+///   stability-plot figures --out /tmp/figs          # the figure set elsewhere
+///   stability-plot region --scheme rk4 --scheme rk3 -o rk.svg
 #[derive(Debug, Parser)]
 #[command(
     name = "stability-plot",
@@ -35,6 +37,76 @@ pub enum Command {
     Info(InfoArgs),
     /// The lecture's blow-up demo on dx/dt = λx, x(0) = 1, against the exact e^{λt}.
     Blowup(BlowupArgs),
+    /// Write the whole lecture figure set (SVG) into a folder.
+    Figures(FiguresArgs),
+    /// Draw (or print as JSON) the stability regions of any schemes, user tableaux included.
+    Region(RegionArgs),
+}
+
+/// Arguments of `figures`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot figures                  # into figures/
+///   stability-plot figures --out /tmp/figs
+pub struct FiguresArgs {
+    /// The folder to write into (created if missing).
+    /// Example: --out /tmp/figs
+    #[arg(
+        long,
+        default_value = "figures",
+        value_name = "DIR",
+        verbatim_doc_comment
+    )]
+    pub out: PathBuf,
+}
+
+/// Arguments of `region`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot region --scheme rk4 -o rk4.svg
+///   stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3
+///   stability-plot region --scheme all --per-evaluation -o per-eval.svg
+///   stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg
+///   stability-plot region --tableau ralston.toml --json
+pub struct RegionArgs {
+    /// Schemes to overlay (at least one --scheme or --tableau).
+    #[command(flatten)]
+    pub schemes: SchemeArgs,
+    /// Real range of the box, MIN,MAX (default: automatic, the whole bounded region in view).
+    /// Example: --re -3,1
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true, value_parser = parse_range, verbatim_doc_comment)]
+    pub re: Option<(f64, f64)>,
+    /// Imaginary range of the box, MIN,MAX (default: automatic).
+    /// Example: --im -3,3
+    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true, value_parser = parse_range, verbatim_doc_comment)]
+    pub im: Option<(f64, f64)>,
+    /// Grid cells along the longer side of the box, 1..=10000.
+    /// Example: --resolution 400
+    #[arg(long, default_value_t = stepwise::analysis::region::DEFAULT_RESOLUTION, value_name = "N", verbatim_doc_comment)]
+    pub resolution: usize,
+    /// Scale each region by 1/(v-evaluations per step): stability per evaluation.
+    #[arg(long)]
+    pub per_evaluation: bool,
+    /// Draw the monotonicity figure instead: R(x) on the negative real axis with the monotone
+    /// limit (and, for one scheme, the complex plane with the contractivity disk).
+    #[arg(long, verbatim_doc_comment)]
+    pub monotonicity: bool,
+    /// The SVG file to write.
+    /// Example: -o rk4.svg
+    #[arg(
+        short = 'o',
+        long = "output",
+        default_value = "region.svg",
+        value_name = "FILE.svg",
+        verbatim_doc_comment
+    )]
+    pub output: PathBuf,
+    /// Print each scheme's polished boundary as JSON polylines instead of drawing:
+    /// [{"id": ..., "boundary": [[[re, im], ...], ...]}].
+    #[arg(long, verbatim_doc_comment)]
+    pub json: bool,
 }
 
 /// Which schemes to use: catalogue specs and tableau files.
@@ -126,6 +198,18 @@ pub struct BlowupArgs {
     /// Print a JSON array of rows {n, t, x, exact, error} instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let (a, b) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected MIN,MAX (like -3,1), got `{s}`"))?;
+    let num = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("cannot read `{}` as a number in range `{s}`", t.trim()))
+    };
+    Ok((num(a)?, num(b)?))
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {

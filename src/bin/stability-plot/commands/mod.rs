@@ -1,9 +1,11 @@
 //! One module per subcommand: arguments → library call → print.
 
 mod blowup;
+mod figures;
 mod info;
+mod region;
 
-use crate::cli::{Cli, Command, SchemeArgs};
+use crate::cli::{Cli, Command, FiguresArgs};
 use stepwise::scheme::{Scheme, catalogue};
 
 /// A command's failure: bad input (exit 2) or a run that failed (exit 1).
@@ -43,20 +45,19 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Info(args)) => info::run(args),
         Some(Command::Blowup(args)) => blowup::run(args),
-        None => info::run(crate::cli::InfoArgs {
-            schemes: SchemeArgs {
-                schemes: vec![],
-                tableaux: vec![],
-            },
-            eigenvalues: vec![],
-            fudge: stepwise::analysis::DEFAULT_FUDGE,
-            json: false,
+        Some(Command::Figures(args)) => figures::run(args),
+        Some(Command::Region(args)) => region::run(args),
+        None => figures::run(FiguresArgs {
+            out: "figures".into(),
         }),
     }
 }
 
 /// The schemes named by `--scheme` and `--tableau`, in order; `default_all` when none is given.
-pub fn resolve_schemes(args: &SchemeArgs, default_all: bool) -> Result<Vec<Scheme>, Failure> {
+pub fn resolve_schemes(
+    args: &crate::cli::SchemeArgs,
+    default_all: bool,
+) -> Result<Vec<Scheme>, Failure> {
     let mut out = Vec::new();
     for spec in &args.schemes {
         if spec == "all" {

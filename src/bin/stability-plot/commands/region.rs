@@ -1,0 +1,74 @@
+//! `stability-plot region`: stability regions of any schemes, drawn or as JSON polylines.
+
+use super::{Failure, print_json, resolve_schemes};
+use crate::cli::RegionArgs;
+use serde::Serialize;
+use stepwise::analysis::region::Bounds;
+use stepwise::plot::region::{
+    monotonicity_figure, monotonicity_overlay_figure, overlay_figure, overlay_layers,
+};
+
+#[derive(Serialize)]
+struct BoundaryJson {
+    id: String,
+    boundary: Vec<Vec<[f64; 2]>>,
+}
+
+pub fn run(args: RegionArgs) -> Result<(), Failure> {
+    let resolution = stepwise::analysis::region::check_resolution(args.resolution)?;
+    let schemes = resolve_schemes(&args.schemes, false)?;
+    if schemes.is_empty() {
+        return Err(Failure::Usage(
+            "region: give at least one --scheme ID or --tableau FILE".into(),
+        ));
+    }
+    let bounds = match (args.re, args.im) {
+        (None, None) => None,
+        (Some(re), Some(im)) => Some(Bounds::new(re, im)?),
+        (Some(re), None) => {
+            let b = Bounds::new(re, (-1.0, 1.0))?;
+            let h = 0.5 * b.width();
+            Some(Bounds::new(re, (-h, h))?)
+        }
+        (None, Some(im)) => {
+            let b = Bounds::new((-1.0, 1.0), im)?;
+            let w = b.height();
+            Some(Bounds::new((-w, 0.25 * w), im)?)
+        }
+    };
+    if args.json {
+        let layers = overlay_layers(&schemes, bounds, resolution, args.per_evaluation);
+        let out: Vec<BoundaryJson> = schemes
+            .iter()
+            .zip(&layers)
+            .map(|(s, l)| BoundaryJson {
+                id: s.id().to_string(),
+                boundary: l.region.boundary_points(),
+            })
+            .collect();
+        return print_json(&out);
+    }
+    let svg = if args.monotonicity {
+        if schemes.len() == 1 {
+            monotonicity_figure(&schemes[0])?
+        } else {
+            let x_range = bounds.map(|b| -b.re.0).filter(|x| *x > 0.0).unwrap_or(6.0);
+            monotonicity_overlay_figure(
+                "Monotonicity on the negative real axis",
+                &schemes,
+                x_range,
+            )?
+        }
+    } else {
+        let names: Vec<&str> = schemes.iter().map(|s| s.name()).collect();
+        let title = if args.per_evaluation {
+            format!("Stability per v-evaluation: {}", names.join(", "))
+        } else {
+            format!("Stability regions: {}", names.join(", "))
+        };
+        overlay_figure(&title, &schemes, bounds, resolution, args.per_evaluation)?
+    };
+    stepwise::plot::write_atomic(&args.output, &svg)?;
+    println!("wrote {}", args.output.display());
+    Ok(())
+}

@@ -81,6 +81,23 @@ impl Bounds {
         Ok(Self { re, im })
     }
 
+    /// Parse a range typed as `MIN,MAX` (`-3,1`); `what` names it in errors. Emptiness and
+    /// order are checked by [`Bounds::new`].
+    pub fn parse_range(what: &str, s: &str) -> Result<(f64, f64), Error> {
+        let (a, b) = s.split_once(',').ok_or_else(|| {
+            Error::Input(format!("{what}: expected MIN,MAX (like -3,1), got `{s}`"))
+        })?;
+        let num = |t: &str| {
+            t.trim().parse::<f64>().map_err(|_| {
+                Error::Input(format!(
+                    "{what}: cannot read `{}` as a number in `{s}`",
+                    t.trim()
+                ))
+            })
+        };
+        Ok((num(a)?, num(b)?))
+    }
+
     /// Width of the real range.
     pub fn width(&self) -> f64 {
         self.re.1 - self.re.0

@@ -76,12 +76,22 @@ pub struct RegionArgs {
     pub schemes: SchemeArgs,
     /// Real range of the box, MIN,MAX (default: automatic, the whole bounded region in view).
     /// Example: --re -3,1
-    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true, value_parser = parse_range, verbatim_doc_comment)]
-    pub re: Option<(f64, f64)>,
+    #[arg(
+        long,
+        value_name = "MIN,MAX",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub re: Option<String>,
     /// Imaginary range of the box, MIN,MAX (default: automatic).
     /// Example: --im -3,3
-    #[arg(long, value_name = "MIN,MAX", allow_hyphen_values = true, value_parser = parse_range, verbatim_doc_comment)]
-    pub im: Option<(f64, f64)>,
+    #[arg(
+        long,
+        value_name = "MIN,MAX",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub im: Option<String>,
     /// Grid cells along the longer side of the box, 1..=10000.
     /// Example: --resolution 400
     #[arg(long, default_value_t = stepwise::analysis::region::DEFAULT_RESOLUTION, value_name = "N", verbatim_doc_comment)]
@@ -198,18 +208,6 @@ pub struct BlowupArgs {
     /// Print a JSON array of rows {n, t, x, exact, error} instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-fn parse_range(s: &str) -> Result<(f64, f64), String> {
-    let (a, b) = s
-        .split_once(',')
-        .ok_or_else(|| format!("expected MIN,MAX (like -3,1), got `{s}`"))?;
-    let num = |t: &str| {
-        t.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("cannot read `{}` as a number in range `{s}`", t.trim()))
-    };
-    Ok((num(a)?, num(b)?))
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {

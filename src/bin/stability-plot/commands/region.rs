@@ -22,7 +22,14 @@ pub fn run(args: RegionArgs) -> Result<(), Failure> {
             "region: give at least one --scheme ID or --tableau FILE".into(),
         ));
     }
-    let bounds = match (args.re, args.im) {
+    let parse = |what: &str, s: &Option<String>| {
+        s.as_deref()
+            .map(|s| Bounds::parse_range(what, s))
+            .transpose()
+    };
+    let re = parse("--re", &args.re)?;
+    let im = parse("--im", &args.im)?;
+    let bounds = match (re, im) {
         (None, None) => None,
         (Some(re), Some(im)) => Some(Bounds::new(re, im)?),
         (Some(re), None) => {

@@ -28,6 +28,7 @@ use super::amplification::StabilityFunction;
 use super::{Limit, imag_stability_limit, real_stability_limit};
 use crate::error::Error;
 use num_complex::Complex64;
+use std::collections::{HashMap, HashSet};
 
 /// The largest grid resolution accepted (cells along the longer side of the box).
 pub const MAX_RESOLUTION: usize = 10_000;
@@ -267,55 +268,33 @@ pub fn stability_region<F: Fn(Complex64) -> Complex64>(
         };
         Complex64::new(x, y)
     };
-    let stride = nx + 1;
-    let mut f = vec![0.0; stride * (ny + 1)];
-    for j in 0..=ny {
-        for i in 0..=nx {
-            f[j * stride + i] = level(&amp, node(i, j));
-        }
-    }
-    let fv = |i: usize, j: usize| f[j * stride + i];
-    let inside = |i: usize, j: usize| fv(i, j) < 0.0;
-
     // Edge ids: horizontal edge (i, j)–(i+1, j) is j·nx + i; vertical edge (i, j)–(i, j+1) is
-    // H + j·(nx+1) + i. Each crossing point is computed once.
+    // H + j·(nx+1) + i. Only edges the boundary crosses are stored (maps keyed by edge id, never
+    // iterated, so the output order is the scan order), and the grid values are kept two rows at a
+    // time: memory grows with the boundary's length, not with the grid.
+    let stride = nx + 1;
     let n_h = nx * (ny + 1);
-    let n_edges = n_h + stride * ny;
-    let mut point: Vec<Option<Complex64>> = vec![None; n_edges];
-    let mut crossing = |e: usize| -> Complex64 {
-        if let Some(p) = point[e] {
-            return p;
-        }
-        let ((i0, j0), (i1, j1)) = if e < n_h {
-            let (i, j) = (e % nx, e / nx);
-            ((i, j), (i + 1, j))
-        } else {
-            let k = e - n_h;
-            let (i, j) = (k % stride, k / stride);
-            ((i, j), (i, j + 1))
-        };
-        let (a, b, fa, fb) = if inside(i0, j0) {
-            (node(i0, j0), node(i1, j1), fv(i0, j0), fv(i1, j1))
-        } else {
-            (node(i1, j1), node(i0, j0), fv(i1, j1), fv(i0, j0))
-        };
-        let p = polish(&amp, a, b, fa, fb);
-        point[e] = Some(p);
-        p
-    };
-
-    // Oriented segments (start edge → end edge), stable side on the left.
-    let mut next_of_start: Vec<usize> = vec![usize::MAX; n_edges];
+    let mut point: HashMap<usize, Complex64> = HashMap::new();
+    let mut next_of_start: HashMap<usize, usize> = HashMap::new();
     let mut starts: Vec<usize> = Vec::new();
+    let row = |j: usize| -> Vec<f64> { (0..=nx).map(|i| level(&amp, node(i, j))).collect() };
+    let mut lower = row(0);
+    let corner_inside = lower[0] < 0.0;
     for j in 0..ny {
+        let upper = row(j + 1);
         for i in 0..nx {
             // Corners counter-clockwise: (i,j), (i+1,j), (i+1,j+1), (i,j+1); edge k joins corner k
             // to corner k+1: bottom, right, top, left.
-            let c = [
-                inside(i, j),
-                inside(i + 1, j),
-                inside(i + 1, j + 1),
-                inside(i, j + 1),
+            let fc = [lower[i], lower[i + 1], upper[i + 1], upper[i]];
+            let c = fc.map(|v| v < 0.0);
+            if c.iter().all(|&v| v) || c.iter().all(|&v| !v) {
+                continue;
+            }
+            let zc = [
+                node(i, j),
+                node(i + 1, j),
+                node(i + 1, j + 1),
+                node(i, j + 1),
             ];
             let edges = [
                 j * nx + i,
@@ -323,50 +302,57 @@ pub fn stability_region<F: Fn(Complex64) -> Complex64>(
                 (j + 1) * nx + i,
                 n_h + j * stride + i,
             ];
-            let start_edges: Vec<usize> = (0..4).filter(|&k| c[k] && !c[(k + 1) % 4]).collect();
-            match start_edges.len() {
-                0 => {}
-                1 => {
-                    let s = start_edges[0];
-                    let e = (0..4)
-                        .find(|&k| !c[k] && c[(k + 1) % 4])
-                        .expect("one end edge");
-                    next_of_start[edges[s]] = edges[e];
-                    starts.push(edges[s]);
-                }
-                _ => {
-                    // Saddle: the centre decides whether the stable corners connect.
-                    let centre = node(i, j) + Complex64::new(0.5 * hx, 0.5 * hy);
-                    let centre_in = level(&amp, centre) < 0.0;
-                    for &s in &start_edges {
-                        let e = if centre_in { (s + 1) % 4 } else { (s + 3) % 4 };
-                        next_of_start[edges[s]] = edges[e];
-                        starts.push(edges[s]);
+            let mut ensure = |k: usize| {
+                let (a, b) = (k, (k + 1) % 4);
+                point.entry(edges[k]).or_insert_with(|| {
+                    if c[a] {
+                        polish(&amp, zc[a], zc[b], fc[a], fc[b])
+                    } else {
+                        polish(&amp, zc[b], zc[a], fc[b], fc[a])
                     }
-                }
+                });
+            };
+            let start_edges: Vec<usize> = (0..4).filter(|&k| c[k] && !c[(k + 1) % 4]).collect();
+            let pairs: Vec<(usize, usize)> = if start_edges.len() == 1 {
+                let e = (0..4)
+                    .find(|&k| !c[k] && c[(k + 1) % 4])
+                    .expect("one end edge");
+                vec![(start_edges[0], e)]
+            } else {
+                // Saddle: the centre decides whether the stable corners connect.
+                let centre = node(i, j) + Complex64::new(0.5 * hx, 0.5 * hy);
+                let centre_in = level(&amp, centre) < 0.0;
+                start_edges
+                    .iter()
+                    .map(|&s| (s, if centre_in { (s + 1) % 4 } else { (s + 3) % 4 }))
+                    .collect()
+            };
+            for (s, e) in pairs {
+                ensure(s);
+                ensure(e);
+                next_of_start.insert(edges[s], edges[e]);
+                starts.push(edges[s]);
             }
         }
+        lower = upper;
     }
     // Which edges some segment ends on: chains start where no segment ends.
-    let mut is_end = vec![false; n_edges];
-    for &s in &starts {
-        is_end[next_of_start[s]] = true;
-    }
-    let mut used = vec![false; n_edges];
+    let is_end: HashSet<usize> = starts.iter().map(|s| next_of_start[s]).collect();
+    let mut used: HashSet<usize> = HashSet::new();
     let mut boundary = Vec::new();
-    let mut follow = |s0: usize, closed: bool, used: &mut Vec<bool>| {
+    let follow = |s0: usize, closed: bool, used: &mut HashSet<usize>| {
         let mut pts = Vec::new();
         let mut e = s0;
         loop {
-            used[e] = true;
-            push_distinct(&mut pts, crossing(e));
-            let n = next_of_start[e];
-            if n == s0 || used[n] {
+            used.insert(e);
+            push_distinct(&mut pts, point[&e]);
+            let n = next_of_start[&e];
+            if n == s0 || used.contains(&n) {
                 break;
             }
-            if next_of_start[n] == usize::MAX {
+            if !next_of_start.contains_key(&n) {
                 // The chain leaves the box here.
-                push_distinct(&mut pts, crossing(n));
+                push_distinct(&mut pts, point[&n]);
                 break;
             }
             e = n;
@@ -380,19 +366,18 @@ pub fn stability_region<F: Fn(Complex64) -> Complex64>(
         }
     };
     for &s in &starts {
-        if !used[s] && !is_end[s] {
+        if !used.contains(&s) && !is_end.contains(&s) {
             boundary.push(follow(s, false, &mut used));
         }
     }
     for &s in &starts {
-        if !used[s] {
+        if !used.contains(&s) {
             let c = follow(s, true, &mut used);
             if c.points.len() >= 3 {
                 boundary.push(c);
             }
         }
     }
-    let corner_inside = inside(0, 0);
     let rings = assemble_rings(&boundary, &bounds, corner_inside);
     Region {
         bounds,

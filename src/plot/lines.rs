@@ -15,7 +15,7 @@ const PLOT: (u32, u32) = (620, 420);
 const MARGIN_TOP: u32 = 12;
 const MARGIN_RIGHT: u32 = 20;
 const X_LABEL: u32 = 50;
-const Y_LABEL: u32 = 70;
+const Y_LABEL: u32 = 62;
 
 fn real(v: Value) -> f64 {
     match v {

@@ -147,7 +147,7 @@ pub fn plane_size(b: &Bounds, max_w: u32, max_h: u32) -> (u32, u32) {
 const MARGIN_TOP: u32 = 12;
 const MARGIN_RIGHT: u32 = 20;
 const X_LABEL: u32 = 50;
-const Y_LABEL: u32 = 66;
+const Y_LABEL: u32 = 58;
 const TITLE: u32 = 44;
 const LEGEND_W: u32 = 340;
 

@@ -1,7 +1,7 @@
 //! The lecture figures: staleness of the committed `figures/`, boundary data against analytic
 //! values, monotonicity marks, SVG content, and bad input to `region` / `figures`.
 
-use crate::common::{run_cli, stderr, stdout};
+use crate::common::{LIMIT_RTOL, assert_rel, run_cli, stderr, stdout};
 use num_complex::Complex64;
 use std::path::Path;
 use stepwise::analysis::StabilityFunction;
@@ -178,7 +178,7 @@ fn monotonicity_marks() {
     let root = newton(&[1.0, 1.0, 0.5, 1.0 / 6.0], -1.6);
     assert!(root < -1.5 && root > -1.7);
     let d = MonotonicityData::of_scheme(&rk3());
-    assert!((d.monotone_mark().unwrap() - root).abs() < 1e-10);
+    assert_rel(d.monotone_mark().unwrap(), root, LIMIT_RTOL);
     assert!(d.x_range >= 2.5, "the real stability limit is in view");
     // Samples lie on R.
     for &(x, y) in &d.samples {

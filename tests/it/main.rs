@@ -3,6 +3,7 @@
 mod common;
 
 mod analysis;
+mod book;
 mod catalogue;
 mod cli;
 mod figures;

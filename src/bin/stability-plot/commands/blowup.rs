@@ -15,13 +15,14 @@ pub fn run(args: BlowupArgs) -> Result<(), Failure> {
         return print_json(&rows);
     }
     let r = StabilityFunction::from_tableau(scheme.tableau()).amplification(args.lambda * args.dt);
-    println!(
+    let mut out = format!(
         "{} on dx/dt = λx, λ = {}, Δt = {}, x(0) = 1; R(λΔt) = {}",
         scheme.name(),
         format_complex(args.lambda),
         args.dt,
         format_complex(r)
     );
+    out.push('\n');
     let cells: Vec<[String; 5]> = rows
         .iter()
         .map(|row| {
@@ -53,9 +54,11 @@ pub fn run(args: BlowupArgs) -> Result<(), Failure> {
             .collect::<Vec<_>>()
             .join("  ")
     };
-    println!("{}", line(&header.map(String::from)));
+    out.push_str(&line(&header.map(String::from)));
+    out.push('\n');
     for c in &cells {
-        println!("{}", line(c));
+        out.push_str(&line(c));
+        out.push('\n');
     }
-    Ok(())
+    super::print_text(&out)
 }

@@ -16,8 +16,7 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
     if args.json {
         return print_json(&analyses);
     }
-    print!("{}", table(&analyses));
-    Ok(())
+    super::print_text(&table(&analyses))
 }
 
 fn poly_string(c: &[f64]) -> String {

@@ -98,9 +98,20 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
-/// Print `value` as pretty JSON on stdout.
+/// Print `value` as pretty JSON on stdout. A closed pipe (`| head`) ends the output quietly.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
     let s = serde_json::to_string_pretty(value).map_err(|e| Failure::Run(e.to_string()))?;
-    println!("{s}");
-    Ok(())
+    print_text(&format!("{s}\n"))
+}
+
+/// Write text to stdout; a closed pipe is not an error (nothing more can be shown anyway).
+pub fn print_text(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(Failure::Run(format!("writing to stdout: {e}")))
+        }
+        _ => Ok(()),
+    }
 }

@@ -7,3 +7,4 @@ mod book;
 mod catalogue;
 mod cli;
 mod figures;
+mod integrate;

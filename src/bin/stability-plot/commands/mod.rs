@@ -4,6 +4,7 @@ mod blowup;
 mod figures;
 mod info;
 mod region;
+mod simulate;
 
 use crate::cli::{Cli, Command, FiguresArgs};
 use stepwise::scheme::{Scheme, catalogue};
@@ -14,7 +15,6 @@ pub enum Failure {
     /// The user's input is invalid.
     Usage(String),
     /// The computation itself failed.
-    #[allow(dead_code)]
     Run(String),
 }
 
@@ -47,6 +47,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Blowup(args)) => blowup::run(args),
         Some(Command::Figures(args)) => figures::run(args),
         Some(Command::Region(args)) => region::run(args),
+        Some(Command::Simulate(args)) => simulate::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),

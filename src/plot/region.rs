@@ -495,13 +495,22 @@ pub fn overlay_figure(
     per_evaluation: bool,
 ) -> Result<String, PlotError> {
     let layers = overlay_layers(schemes, bounds, resolution, per_evaluation);
-    let b = union_bounds(&layers).ok_or_else(|| PlotError::Input("no scheme to draw".into()))?;
+    overlay_figure_of_layers(title, &layers, per_evaluation)
+}
+
+/// Draw already computed layers (e.g. regions measured from the stepper) in one box.
+pub fn overlay_figure_of_layers(
+    title: &str,
+    layers: &[RegionLayer],
+    per_evaluation: bool,
+) -> Result<String, PlotError> {
+    let b = union_bounds(layers).ok_or_else(|| PlotError::Input("no scheme to draw".into()))?;
     let notes = if per_evaluation {
         vec!["axes: λΔt per v-evaluation".to_string()]
     } else {
         vec![]
     };
-    region_figure(title, &b, &layers, &notes)
+    region_figure(title, &b, layers, &notes)
 }
 
 /// The layers of an overlay: every scheme in one common box.

@@ -388,3 +388,36 @@ fn figures_command_writes_the_set_and_rejects_bad_folders() {
     let bad = file.join("sub");
     assert_usage_error(&["figures", "--out", bad.to_str().unwrap()], "plain-file");
 }
+
+/// `region --measured` draws the region of the implementation (one real 2×2 step per grid point,
+/// Newton and all); its polished boundary must lie on |R(z)| = 1 of the analysis.
+#[test]
+fn measured_region_boundary_lies_on_the_exact_boundary() {
+    use stepwise::analysis::StabilityFunction;
+    for id in ["rk4", "sdirk2", "backward-euler"] {
+        let o = crate::common::run_cli(&[
+            "region",
+            "--scheme",
+            id,
+            "--measured",
+            "--resolution",
+            "120",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", crate::common::stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&crate::common::stdout(&o)).unwrap();
+        let r = StabilityFunction::from_tableau(stepwise::scheme::by_spec(id).unwrap().tableau());
+        let curves = v[0]["boundary"].as_array().unwrap();
+        assert!(!curves.is_empty(), "{id}: a boundary was found");
+        for p in curves.iter().flat_map(|c| c.as_array().unwrap()) {
+            let z = num_complex::Complex64::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            let m = r.amplification(z).norm();
+            assert!(
+                (m - 1.0).abs() < 1e-8,
+                "{id}: |R({z})| = {m} on the measured boundary"
+            );
+        }
+    }
+    let o = crate::common::run_cli(&["region", "--scheme", "rk4", "--measured", "--monotonicity"]);
+    assert_eq!(o.status.code(), Some(2));
+}

@@ -73,6 +73,7 @@ pub struct FiguresArgs {
 ///   stability-plot region --scheme all --per-evaluation -o per-eval.svg
 ///   stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg
 ///   stability-plot region --tableau ralston.toml --json
+///   stability-plot region --scheme trapezoid --measured -o measured.svg
 pub struct RegionArgs {
     /// Schemes to overlay (at least one --scheme or --tableau).
     #[command(flatten)]
@@ -102,6 +103,12 @@ pub struct RegionArgs {
     /// Scale each region by 1/(v-evaluations per step): stability per evaluation.
     #[arg(long)]
     pub per_evaluation: bool,
+    /// Draw the region *measured from the implementation*: each grid point is one real step
+    /// (Newton and all) of dx/dt = λx in its 2×2 real form, read as x₁ + i·y₁, instead of the
+    /// formula R(z). For a correct stepper the two pictures agree.
+    /// Example: --scheme sdirk2 --measured
+    #[arg(long, verbatim_doc_comment)]
+    pub measured: bool,
     /// Draw the monotonicity figure instead: R(x) on the negative real axis with the monotone
     /// limit (and, for one scheme, the complex plane with the contractivity disk).
     #[arg(long, verbatim_doc_comment)]

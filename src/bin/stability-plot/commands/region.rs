@@ -5,8 +5,36 @@ use crate::cli::RegionArgs;
 use serde::Serialize;
 use stepwise::analysis::region::Bounds;
 use stepwise::plot::region::{
-    monotonicity_figure, monotonicity_overlay_figure, overlay_figure, overlay_layers,
+    RegionLayer, monotonicity_figure, monotonicity_overlay_figure, overlay_figure_of_layers,
+    overlay_layers,
 };
+use stepwise::scheme::Scheme;
+
+/// Replace a layer's region by the one measured from the stepper, in the same box. A step that
+/// fails (Newton diverging next to a pole of R) counts as unstable there.
+fn measure_layer(
+    scheme: &Scheme,
+    layer: &mut RegionLayer,
+    resolution: usize,
+    per_evaluation: bool,
+) {
+    let k = if per_evaluation {
+        scheme.evaluations_per_step() as f64
+    } else {
+        1.0
+    };
+    let amp = |w: num_complex::Complex64| {
+        stepwise::integrate::measured_amplification(scheme, w * k)
+            .ok()
+            .filter(|m| m.re.is_finite() && m.im.is_finite())
+            .unwrap_or(num_complex::Complex64::new(1e100, 0.0))
+    };
+    layer.region =
+        stepwise::analysis::region::stability_region(amp, layer.region.bounds, resolution);
+    layer
+        .details
+        .push("measured: one real 2×2 step per grid point".to_string());
+}
 
 #[derive(Serialize)]
 struct BoundaryJson {
@@ -43,8 +71,19 @@ pub fn run(args: RegionArgs) -> Result<(), Failure> {
             Some(Bounds::new((-w, 0.25 * w), im)?)
         }
     };
+    if args.measured && args.monotonicity {
+        return Err(Failure::Usage(
+            "region: --measured draws stability regions; it does not combine with --monotonicity"
+                .into(),
+        ));
+    }
+    let mut layers = overlay_layers(&schemes, bounds, resolution, args.per_evaluation);
+    if args.measured {
+        for (s, layer) in schemes.iter().zip(layers.iter_mut()) {
+            measure_layer(s, layer, resolution, args.per_evaluation);
+        }
+    }
     if args.json {
-        let layers = overlay_layers(&schemes, bounds, resolution, args.per_evaluation);
         let out: Vec<BoundaryJson> = schemes
             .iter()
             .zip(&layers)
@@ -68,12 +107,13 @@ pub fn run(args: RegionArgs) -> Result<(), Failure> {
         }
     } else {
         let names: Vec<&str> = schemes.iter().map(|s| s.name()).collect();
+        let measured = if args.measured { "Measured s" } else { "S" };
         let title = if args.per_evaluation {
-            format!("Stability per v-evaluation: {}", names.join(", "))
+            format!("{measured}tability per v-evaluation: {}", names.join(", "))
         } else {
-            format!("Stability regions: {}", names.join(", "))
+            format!("{measured}tability regions: {}", names.join(", "))
         };
-        overlay_figure(&title, &schemes, bounds, resolution, args.per_evaluation)?
+        overlay_figure_of_layers(&title, &layers, args.per_evaluation)?
     };
     stepwise::plot::write_atomic(&args.output, &svg)?;
     println!("wrote {}", args.output.display());

@@ -37,6 +37,7 @@ pub mod blowup;
 pub mod error;
 pub mod integrate;
 pub mod numbers;
+pub mod plot;
 pub mod scheme;
 pub mod study;
 

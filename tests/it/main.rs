@@ -3,6 +3,8 @@
 mod common;
 
 mod analysis;
+mod book;
 mod catalogue;
 mod cli;
+mod figures;
 mod integrate;

@@ -180,6 +180,19 @@ pub enum StepError {
         /// The shape the system produced.
         got: String,
     },
+    /// A dense Jacobian of this size would not fit: declare a block-diagonal Jacobian
+    /// (`System::jacobian_block_size`) or step with an explicit scheme and a fixed Δt.
+    #[error(
+        "a dense {n}×{n} Jacobian would need {gib:.1} GiB (limit: n ≤ {limit}); declare a block-diagonal Jacobian (jacobian_block_size) or use an explicit scheme with a fixed Δt"
+    )]
+    DenseTooLarge {
+        /// The system's dimension.
+        n: usize,
+        /// The largest dimension stepped with a dense Jacobian.
+        limit: usize,
+        /// Memory the n × n matrix would take, in GiB.
+        gib: f64,
+    },
     /// A tableau this stepper cannot execute.
     #[error("scheme {scheme} cannot be stepped: {reason}")]
     Unsupported {

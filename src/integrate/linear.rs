@@ -22,6 +22,9 @@ use crate::error::StepError;
 use nalgebra::{DMatrix, DVectorViewMut, Dyn, LU};
 use num_complex::Complex64;
 
+/// The largest dimension given a dense Jacobian (4096² doubles = 128 MiB, twice with its LU).
+pub const MAX_DENSE: usize = 4096;
+
 /// How the Jacobian is stored.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Structure {
@@ -77,6 +80,13 @@ impl JacobianWork {
         };
         if n == self.n && structure == self.structure {
             return Ok(());
+        }
+        if structure == Structure::Dense && n > MAX_DENSE {
+            return Err(StepError::DenseTooLarge {
+                n,
+                limit: MAX_DENSE,
+                gib: (n as f64).powi(2) * 8.0 / (1u64 << 30) as f64,
+            });
         }
         self.n = n;
         self.structure = structure;

@@ -757,6 +757,49 @@ fn a_hundred_thousand_particle_implicit_step_stays_linear_in_memory() {
 
 // ---------------------------------------------------------------- bad input
 
+/// 10⁵ independent decays declared without a block structure.
+struct ManyDense;
+impl System for ManyDense {
+    fn dim(&self) -> usize {
+        100_000
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        for (o, x) in out.iter_mut().zip(x) {
+            *o = -x;
+        }
+    }
+}
+
+#[test]
+fn a_huge_dense_jacobian_is_an_error_not_an_allocation() {
+    let mut x = vec![1.0; 100_000];
+    let e = stepper(&scheme::backward_euler())
+        .step(&ManyDense, &mut 0.0, &mut x, 0.1)
+        .unwrap_err();
+    assert!(
+        matches!(e, StepError::DenseTooLarge { n: 100_000, .. }),
+        "{e}"
+    );
+    assert!(e.to_string().contains("block-diagonal"), "{e}");
+    let e = stepper(&scheme::rk4())
+        .run_frames(
+            &ManyDense,
+            0.0,
+            &mut x,
+            0.1,
+            1,
+            DtPolicy::Stable,
+            |_, _, _| {},
+        )
+        .unwrap_err();
+    assert!(matches!(e, StepError::DenseTooLarge { .. }), "{e}");
+    // an explicit scheme with a fixed Δt needs no Jacobian
+    stepper(&scheme::rk4())
+        .step(&ManyDense, &mut 0.0, &mut x, 0.1)
+        .unwrap();
+    assert_rel(x[0], 0.9048375, 1e-6);
+}
+
 /// `dx/dt = −x`, but NaN from t > 0.5 on (a user's v that breaks).
 struct Breaks;
 impl System for Breaks {

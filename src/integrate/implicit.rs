@@ -60,6 +60,40 @@ impl NewtonWork {
 /// Armijo's constant: accept α when the residual norm drops by at least the fraction `ARMIJO α`.
 const ARMIJO: f64 = 1e-4;
 
+/// The line search's verdict on a trial point with residual norm `tnorm` (the current one is
+/// `rnorm`): `Ok(true)` to take it; `Ok(false)` after halving `alpha` to try again; an error when
+/// the backtracks are used up or, without a line search, the trial is not finite.
+/// "Choose 0 < α ≤ 1 that reduces the residual", with Armijo's sufficient decrease so that a
+/// stalled iteration (a non-zero local minimum of the residual) fails fast.
+fn accept_trial(
+    tnorm: f64,
+    rnorm: f64,
+    alpha: &mut f64,
+    backtracks: &mut u32,
+    linearised: bool,
+    params: &StepParams,
+    stats: &mut Stats,
+) -> Result<bool, Failure> {
+    let finite = tnorm.is_finite();
+    if linearised || !params.line_search {
+        return if finite {
+            Ok(true)
+        } else {
+            Err(Failure::Newton)
+        };
+    }
+    if finite && tnorm <= (1.0 - ARMIJO * *alpha) * rnorm {
+        return Ok(true);
+    }
+    if *backtracks >= params.max_backtracks {
+        return Err(Failure::Newton);
+    }
+    *backtracks += 1;
+    stats.line_search_backtracks += 1;
+    *alpha *= 0.5;
+    Ok(false)
+}
+
 fn norm2(v: &[f64]) -> f64 {
     v.iter().map(|x| x * x).sum::<f64>().sqrt()
 }
@@ -189,24 +223,17 @@ fn solve_stage<S: System + ?Sized>(
             stats.v_evaluations += 1;
             residual(&mut w.res_trial, &w.base, h, &w.v_trial, &w.trial);
             let tnorm = norm2(&w.res_trial);
-            let finite = tnorm.is_finite();
-            if linearised || !params.line_search {
-                if !finite {
-                    return Err(Failure::Newton);
-                }
+            if accept_trial(
+                tnorm,
+                rnorm,
+                &mut alpha,
+                &mut backtracks,
+                linearised,
+                params,
+                stats,
+            )? {
                 break;
             }
-            // "choose 0 < α ≤ 1 that reduces the residual", with Armijo's sufficient decrease so
-            // that a stalled iteration (a non-zero local minimum of the residual) fails fast
-            if finite && tnorm <= (1.0 - ARMIJO * alpha) * rnorm {
-                break;
-            }
-            if backtracks >= params.max_backtracks {
-                return Err(Failure::Newton);
-            }
-            backtracks += 1;
-            stats.line_search_backtracks += 1;
-            alpha *= 0.5;
         }
         y.copy_from_slice(&w.trial);
         std::mem::swap(v, &mut w.v_trial);
@@ -357,22 +384,17 @@ pub(super) fn coupled_stages<S: System + ?Sized>(
             }
             coupled_residual(&mut w.res_trial, x, a, dt, &w.v_trial, &w.trial);
             let tnorm = norm2(&w.res_trial);
-            let finite = tnorm.is_finite();
-            if linearised || !params.line_search {
-                if !finite {
-                    return Err(Failure::Newton);
-                }
+            if accept_trial(
+                tnorm,
+                rnorm,
+                &mut alpha,
+                &mut backtracks,
+                linearised,
+                params,
+                stats,
+            )? {
                 break;
             }
-            if finite && tnorm <= (1.0 - ARMIJO * alpha) * rnorm {
-                break;
-            }
-            if backtracks >= params.max_backtracks {
-                return Err(Failure::Newton);
-            }
-            backtracks += 1;
-            stats.line_search_backtracks += 1;
-            alpha *= 0.5;
         }
         std::mem::swap(&mut w.z, &mut w.trial);
         std::mem::swap(&mut w.v, &mut w.v_trial);

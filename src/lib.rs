@@ -35,6 +35,7 @@ pub mod blowup;
 pub mod error;
 pub mod integrate;
 pub mod numbers;
+pub mod particles;
 pub mod scheme;
 
 pub use error::Error;

@@ -26,5 +26,8 @@ pub fn stderr(o: &Output) -> String {
 /// Assert `a` and `b` agree to `rtol` relative.
 #[track_caller]
 pub fn assert_rel(a: f64, b: f64, rtol: f64) {
-    assert!((a - b).abs() <= rtol * b.abs().max(1e-300), "{a} vs {b} (rtol {rtol})");
+    assert!(
+        (a - b).abs() <= rtol * b.abs().max(1e-300),
+        "{a} vs {b} (rtol {rtol})"
+    );
 }

@@ -1,0 +1,186 @@
+//! Forces for second-order motion `dx/dt = v`, `dv/dt = a(x, v, t)`, and cooling.
+//!
+//! * [`Gravity`]: `a = g`.
+//! * [`Drag`]: `a = (k/m) (u(x, t) − v)`, linear drag toward the fields' velocity u. Its Jacobian
+//!   has the eigenvalue `λ = −k/m`: for large k/m the motion is stiff, and Forward Euler needs
+//!   `Δt < 2m/k`.
+//! * [`Spring`]: `a = −(k/m)(x − anchor) − (c/m) v`, eigenvalues the roots of
+//!   `λ² + (c/m)λ + k/m = 0` (imaginary `±i√(k/m)` without damping).
+//! * [`Cooling`]: `dT/dt = −c (T − T_ambient)`, eigenvalue `−c`, integrated by the same scheme as
+//!   the motion.
+//!
+//! Each force declares the attributes it reads and its eigenvalues, from which the stable Δt is
+//! computed.
+
+use super::attributes::Attribute;
+use num_complex::Complex64;
+use std::fmt::Debug;
+
+/// What a force sees for a batch of particles (all slices interleaved xyz, `n` particles).
+#[derive(Debug, Clone, Copy)]
+pub struct ForceInput<'a> {
+    /// Time of each particle (s).
+    pub t: &'a [f64],
+    /// Positions.
+    pub position: &'a [f64],
+    /// Velocities.
+    pub velocity: &'a [f64],
+    /// The fields' velocity `u(x, t)` at each particle (zeros when the scene has no field).
+    pub flow: &'a [f64],
+    /// Masses, when the scene stores them (otherwise every mass is 1 kg).
+    pub mass: Option<&'a [f64]>,
+}
+
+/// A force per unit mass acting on every particle.
+pub trait Force: Debug + Send + Sync {
+    /// The effect's name in scene files.
+    fn name(&self) -> &'static str;
+
+    /// Add the acceleration of every particle into `out` (interleaved xyz).
+    fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]);
+
+    /// The attributes the force reads (beyond position and velocity, which second-order motion
+    /// always stores).
+    fn reads(&self) -> &'static [Attribute] {
+        &[]
+    }
+
+    /// True when the force needs the fields' velocity.
+    fn needs_flow(&self) -> bool {
+        false
+    }
+
+    /// Eigenvalues of the force's Jacobian, for the lightest particle `min_mass`.
+    fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64>;
+}
+
+/// Uniform gravity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Gravity {
+    /// Acceleration (m/s²), e.g. `[0, −9.81, 0]`.
+    pub g: [f64; 3],
+}
+
+impl Force for Gravity {
+    fn name(&self) -> &'static str {
+        "gravity"
+    }
+    fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]) {
+        let _ = input;
+        for a in out.chunks_exact_mut(3) {
+            a[0] += self.g[0];
+            a[1] += self.g[1];
+            a[2] += self.g[2];
+        }
+    }
+    fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
+        Vec::new()
+    }
+}
+
+fn mass_of(mass: Option<&[f64]>, i: usize) -> f64 {
+    mass.map_or(1.0, |m| m[i])
+}
+
+/// Linear drag toward the fields' velocity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Drag {
+    /// Drag coefficient k (kg/s); the rate is k/m.
+    pub k: f64,
+}
+
+impl Force for Drag {
+    fn name(&self) -> &'static str {
+        "drag"
+    }
+    fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]) {
+        for (i, a) in out.chunks_exact_mut(3).enumerate() {
+            let r = self.k / mass_of(input.mass, i);
+            for (c, ac) in a.iter_mut().enumerate() {
+                *ac += r * (input.flow[3 * i + c] - input.velocity[3 * i + c]);
+            }
+        }
+    }
+    fn reads(&self) -> &'static [Attribute] {
+        &[Attribute::Velocity]
+    }
+    fn needs_flow(&self) -> bool {
+        true
+    }
+    fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64> {
+        vec![Complex64::new(-self.k / min_mass, 0.0)]
+    }
+}
+
+/// A damped spring pulling every particle toward `anchor`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spring {
+    /// Anchor point (m).
+    pub anchor: [f64; 3],
+    /// Stiffness k (N/m).
+    pub stiffness: f64,
+    /// Damping c (kg/s).
+    pub damping: f64,
+}
+
+impl Force for Spring {
+    fn name(&self) -> &'static str {
+        "spring"
+    }
+    fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]) {
+        for (i, a) in out.chunks_exact_mut(3).enumerate() {
+            let m = mass_of(input.mass, i);
+            for (c, ac) in a.iter_mut().enumerate() {
+                *ac += -(self.stiffness / m) * (input.position[3 * i + c] - self.anchor[c])
+                    - (self.damping / m) * input.velocity[3 * i + c];
+            }
+        }
+    }
+    fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64> {
+        // λ² + βλ + ω² = 0.
+        let beta = self.damping / min_mass;
+        let w2 = self.stiffness / min_mass;
+        let disc = Complex64::new(beta * beta - 4.0 * w2, 0.0).sqrt();
+        vec![(-beta + disc) / 2.0, (-beta - disc) / 2.0]
+    }
+}
+
+/// Newtonian cooling `dT/dt = −rate (T − ambient)`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cooling {
+    /// Rate c (1/s) ≥ 0.
+    pub rate: f64,
+    /// Ambient temperature (K).
+    pub ambient: f64,
+}
+
+impl Cooling {
+    /// `dT/dt` at temperature `temp`.
+    pub fn rate_of_change(&self, temp: f64) -> f64 {
+        -self.rate * (temp - self.ambient)
+    }
+
+    /// The eigenvalue `−c`.
+    pub fn eigenvalues(&self) -> Vec<Complex64> {
+        vec![Complex64::new(-self.rate, 0.0)]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn undamped_spring_eigenvalues_are_imaginary() {
+        let s = Spring {
+            anchor: [0.0; 3],
+            stiffness: 4.0,
+            damping: 0.0,
+        };
+        let ev = s.eigenvalues(1.0);
+        assert!(
+            ev.iter()
+                .all(|l| l.re.abs() < 1e-15 && (l.im.abs() - 2.0).abs() < 1e-15)
+        );
+    }
+}

@@ -1,0 +1,668 @@
+//! Particle systems on top of [`integrate`](crate::integrate): the lecture's campfire sparks,
+//! rain, snow and fountains, composed from small effects.
+//!
+//! Each particle has a position and only the attributes its scene's effects declare
+//! ([`Particles`], structure of arrays). Per frame the [`ParticleWorld`]:
+//! 1. asks every [`Emitter`] for the births of the frame, each at its exact sub-frame time;
+//! 2. advances every particle from `max(t_frame, t_birth)` to the next frame time with the scene's
+//!    scheme, as one [`System`](crate::integrate::System) in a normalised time `s ∈ [0, 1]`:
+//!    particle i, with start `t₀ᵢ` and duration `τᵢ`, obeys `dy/ds = τᵢ f(y, t₀ᵢ + s τᵢ)`. A
+//!    Runge–Kutta step of size Δs on that system is exactly a step of size `τᵢ Δs` on particle i,
+//!    so all particles, old and newborn, step together;
+//! 3. resolves collisions after every substep (segment tests: no tunnelling);
+//! 4. ages the particles and removes the dead (one compaction pass; ids are stable).
+//!
+//! The ODE state of a particle is `[x (3), v (3) for second-order motion, T for cooling]`. Which
+//! of these exist is decided by the effects ([`Motion`]): a scene with only fields moves particles
+//! by `dx/dt = u(x, t)`; a scene with forces integrates `dx/dt = v, dv/dt = a`.
+//!
+//! # References
+//! * R. Bridson, CS533D lecture "Particle Systems" (particle basics, the campfire example).
+//! * W. T. Reeves, "Particle systems", SIGGRAPH 1983.
+
+mod attributes;
+pub mod collide;
+pub mod emit;
+pub mod field;
+pub mod force;
+pub mod render;
+mod rk;
+pub mod scene;
+
+pub use attributes::{Attribute, AttributeSet, Particles};
+pub use collide::Collider;
+pub use emit::{Death, Defaults, Emitter, SceneRng, Shape};
+pub use field::{CurlNoise, Field, Plume, Vortex, Wind};
+pub use force::{Cooling, Drag, Force, ForceInput, Gravity, Spring};
+pub use scene::{Scene, SceneError};
+
+use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
+use crate::integrate::System;
+use crate::scheme::Scheme;
+use num_complex::Complex64;
+use std::cell::RefCell;
+use std::fmt::Write as _;
+
+/// How positions move: decided explicitly by the scene (bevy_hanabi's `MotionIntegration`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Motion {
+    /// First order: `dx/dt = u(x, t)`, the sum of the fields; no velocity attribute.
+    Advect,
+    /// Second order: `dx/dt = v`, `dv/dt = Σ forces`, integrated together by the scheme.
+    Dynamic,
+}
+
+/// How many substeps a frame takes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DtPolicy {
+    /// A fixed number of equal substeps per frame (1: Δt = the frame time).
+    Substeps(u32),
+    /// The largest substep (s); the frame is split into equal substeps no longer than it.
+    Max(f64),
+    /// The stability bound of the scheme for the active effects' eigenvalues, times `fudge`.
+    Stable {
+        /// Fudge factor in (0, 1].
+        fudge: f64,
+    },
+    /// As `Stable`, but when the explicit scheme would need more than `max_substeps`, switch to
+    /// the implicit `fallback` scheme (Backward Euler by default).
+    Auto {
+        /// Fudge factor in (0, 1].
+        fudge: f64,
+    },
+}
+
+/// Errors while running a world.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParticleError {
+    /// The state became NaN or infinite.
+    #[error(
+        "state became non-finite in frame {frame} (t = {t} s, scheme {scheme}, Δt = {dt} s); the scheme is unstable at this Δt: try an implicit scheme such as backward-euler or dt = \"stable\""
+    )]
+    NonFinite {
+        /// The frame being computed.
+        frame: u64,
+        /// Its start time.
+        t: f64,
+        /// The scheme id.
+        scheme: String,
+        /// The substep.
+        dt: f64,
+    },
+    /// Newton's method failed on an implicit stage.
+    #[error("Newton's method did not converge in frame {frame} (stage {stage} of {scheme})")]
+    Newton {
+        /// The frame.
+        frame: u64,
+        /// The stage.
+        stage: usize,
+        /// The scheme id.
+        scheme: String,
+    },
+    /// The scheme is fully implicit (not diagonally implicit), which the stepper cannot run.
+    #[error(
+        "scheme `{0}` is fully implicit; particles need an explicit or diagonally implicit scheme"
+    )]
+    Unsupported(String),
+    /// No Δt > 0 is stable for the scheme and the effects' eigenvalues.
+    #[error(
+        "no Δt is stable for scheme `{scheme}` with eigenvalue {eigenvalue}; choose another scheme"
+    )]
+    NoneStable {
+        /// The scheme id.
+        scheme: String,
+        /// The offending eigenvalue.
+        eigenvalue: String,
+    },
+}
+
+/// Counters of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Stats {
+    /// Frames computed.
+    pub frames: u64,
+    /// Substeps taken.
+    pub substeps: u64,
+    /// Particle-substeps (Σ over substeps of the live count).
+    pub particle_steps: u64,
+    /// Velocity evaluations of the whole batch.
+    pub evaluations: u64,
+    /// Particles born.
+    pub born: u64,
+    /// Particles removed.
+    pub died: u64,
+    /// Collisions resolved.
+    pub collisions: u64,
+}
+
+/// A particle world: rapier's `PhysicsWorld` shape, with `pub` parts and [`step_frame`](Self::step_frame).
+#[derive(Debug)]
+pub struct ParticleWorld {
+    /// The live particles.
+    pub particles: Particles,
+    /// Emitters, in scene order.
+    pub emitters: Vec<Emitter>,
+    /// Velocity fields (summed).
+    pub fields: Vec<Box<dyn Field>>,
+    /// Forces (summed; present ⇒ [`Motion::Dynamic`]).
+    pub forces: Vec<Box<dyn Force>>,
+    /// Temperature cooling, if any.
+    pub cooling: Option<Cooling>,
+    /// Death rules.
+    pub deaths: Vec<Death>,
+    /// Colliders.
+    pub colliders: Vec<Collider>,
+    /// First or second order motion.
+    pub motion: Motion,
+    /// The integration scheme.
+    pub scheme: Scheme,
+    /// Substeps per frame, resolved from the Δt policy by [`resolve_substeps`](Self::resolve_substeps).
+    pub substeps: u32,
+    /// Values for attributes emitters do not set.
+    pub defaults: Defaults,
+    /// Frames per second.
+    pub fps: f64,
+    /// Frames computed so far; the current time is `frame / fps`.
+    pub frame: u64,
+    /// Counters.
+    pub stats: Stats,
+    stepper: Option<rk::Rk>,
+}
+
+impl ParticleWorld {
+    /// A world with the given parts; storage columns are exactly the attributes the parts declare.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        emitters: Vec<Emitter>,
+        fields: Vec<Box<dyn Field>>,
+        forces: Vec<Box<dyn Force>>,
+        cooling: Option<Cooling>,
+        deaths: Vec<Death>,
+        colliders: Vec<Collider>,
+        scheme: Scheme,
+        fps: f64,
+        defaults: Defaults,
+    ) -> Self {
+        let motion = if forces.is_empty() {
+            Motion::Advect
+        } else {
+            Motion::Dynamic
+        };
+        let mut set = AttributeSet::new().with(Attribute::Position);
+        if motion == Motion::Dynamic {
+            set.insert(Attribute::Velocity);
+        }
+        for f in &fields {
+            set.extend(f.reads());
+        }
+        for f in &forces {
+            set.extend(f.reads());
+        }
+        if cooling.is_some() {
+            set.insert(Attribute::Temperature);
+        }
+        for d in &deaths {
+            set.extend(d.reads());
+        }
+        for e in &emitters {
+            for a in e.writes().iter() {
+                // Emitters only fill columns someone uses; velocity without forces is unused, but
+                // radius and mass are read by rendering and forces respectively.
+                if a != Attribute::Velocity || motion == Motion::Dynamic {
+                    set.insert(a);
+                }
+            }
+        }
+        if set.contains(Attribute::Lifetime) || set.contains(Attribute::Age) {
+            set.insert(Attribute::Age);
+            set.insert(Attribute::Lifetime);
+        }
+        ParticleWorld {
+            particles: Particles::new(set),
+            emitters,
+            fields,
+            forces,
+            cooling,
+            deaths,
+            colliders,
+            motion,
+            scheme,
+            substeps: 1,
+            defaults,
+            fps,
+            frame: 0,
+            stats: Stats::default(),
+            stepper: None,
+        }
+    }
+
+    /// The current time `frame / fps` (s).
+    pub fn time(&self) -> f64 {
+        self.frame as f64 / self.fps
+    }
+
+    /// The frame time `1 / fps` (s).
+    pub fn frame_dt(&self) -> f64 {
+        1.0 / self.fps
+    }
+
+    /// Eigenvalues of the active effects' Jacobian (for the stable Δt): drag −k/m, springs,
+    /// cooling −c, and for first-order motion `±L, ±iL` with L the fields' Jacobian bound.
+    pub fn eigenvalues(&self) -> Vec<Complex64> {
+        let min_mass = if self.particles.column(Attribute::Mass).is_some() {
+            self.emitters
+                .iter()
+                .map(|e| e.mass.map_or(1.0, |m| m.mean - m.spread))
+                .fold(f64::INFINITY, f64::min)
+                .max(1e-12)
+        } else {
+            1.0
+        };
+        let mut ev = Vec::new();
+        for f in &self.forces {
+            ev.extend(f.eigenvalues(min_mass));
+        }
+        if let Some(c) = &self.cooling {
+            ev.extend(c.eigenvalues());
+        }
+        let l: f64 = self.fields.iter().map(|f| f.jacobian_bound()).sum();
+        if self.motion == Motion::Advect && l > 0.0 {
+            ev.push(Complex64::new(-l, 0.0));
+            ev.push(Complex64::new(0.0, l));
+        }
+        ev.retain(|z| z.norm() > 0.0);
+        ev
+    }
+
+    /// Resolve `policy` into [`substeps`](Self::substeps) (and, for `Auto`, possibly switch to
+    /// `fallback`). Returns notes for the user (e.g. "forward-euler needs 40 substeps …").
+    pub fn resolve_substeps(
+        &mut self,
+        policy: DtPolicy,
+        max_substeps: u32,
+        fallback: &Scheme,
+    ) -> Result<Vec<String>, ParticleError> {
+        let frame = self.frame_dt();
+        let mut notes = Vec::new();
+        self.substeps = match policy {
+            DtPolicy::Substeps(n) => n.max(1),
+            DtPolicy::Max(dt) => (frame / dt).ceil().max(1.0) as u32,
+            DtPolicy::Stable { fudge } | DtPolicy::Auto { fudge } => {
+                let n = self.stable_substeps(&self.scheme, fudge)?;
+                if n > max_substeps {
+                    if matches!(policy, DtPolicy::Auto { .. }) && self.scheme.is_explicit() {
+                        let m = self.stable_substeps(fallback, fudge)?.min(max_substeps);
+                        notes.push(format!(
+                            "{} would need {n} substeps per frame (more than {max_substeps}); using {} with {m}",
+                            self.scheme.id(),
+                            fallback.id()
+                        ));
+                        self.scheme = fallback.clone();
+                        self.stepper = None;
+                        m
+                    } else {
+                        notes.push(format!(
+                            "{} needs {n} substeps per frame (more than {max_substeps}) to be stable; an implicit scheme such as {} would not",
+                            self.scheme.id(),
+                            fallback.id()
+                        ));
+                        n
+                    }
+                } else {
+                    n
+                }
+            }
+        };
+        Ok(notes)
+    }
+
+    fn stable_substeps(&self, scheme: &Scheme, fudge: f64) -> Result<u32, ParticleError> {
+        let r = StabilityFunction::from_tableau(scheme.tableau());
+        let ev = self.eigenvalues();
+        match max_stable_dt(&r, &ev, fudge.clamp(1e-6, 1.0)) {
+            Ok(StableDt::Unbounded) => Ok(1),
+            Ok(StableDt::Finite { recommended, .. }) => {
+                let n = (self.frame_dt() / recommended).ceil();
+                Ok(if n.is_finite() {
+                    n.clamp(1.0, 1e9) as u32
+                } else {
+                    1
+                })
+            }
+            Ok(StableDt::NoneStable { eigenvalue }) => Err(ParticleError::NoneStable {
+                scheme: scheme.id().to_string(),
+                eigenvalue: format!("{eigenvalue}"),
+            }),
+            Err(_) => Ok(1),
+        }
+    }
+
+    /// The ODE layout: floats per particle and offsets of velocity and temperature.
+    fn layout(&self) -> Layout {
+        let mut d = 3;
+        let vel = (self.motion == Motion::Dynamic).then(|| {
+            d += 3;
+            3
+        });
+        let temp = self.cooling.is_some().then(|| {
+            d += 1;
+            d - 1
+        });
+        Layout {
+            block: d,
+            vel,
+            temp,
+        }
+    }
+
+    /// Advance one frame: emit, integrate, collide, age, kill.
+    pub fn step_frame(&mut self) -> Result<(), ParticleError> {
+        let t0 = self.time();
+        let t1 = (self.frame + 1) as f64 / self.fps;
+        // 1. Births of this frame, every emitter, ordered by time (ties: emitter order).
+        let mut births = Vec::new();
+        for e in &mut self.emitters {
+            let mut b = Vec::new();
+            e.births(t0, t1, &mut b);
+            births.extend(b);
+        }
+        births.sort_by(|a, b| a.time.total_cmp(&b.time));
+        let n_old = self.particles.len();
+        let mut start = vec![t0; n_old];
+        for b in &births {
+            let defaults = self.defaults;
+            self.particles.push(|a| b.value(a, &defaults));
+            start.push(b.time.max(t0));
+        }
+        self.stats.born += births.len() as u64;
+        let n = self.particles.len();
+        let tau: Vec<f64> = start.iter().map(|&s| t1 - s).collect();
+
+        // 2. Gather the ODE state.
+        let lay = self.layout();
+        let d = lay.block;
+        let mut x = vec![0.0; n * d];
+        {
+            let pos = self
+                .particles
+                .column(Attribute::Position)
+                .expect("always stored");
+            for i in 0..n {
+                x[i * d..i * d + 3].copy_from_slice(&pos[3 * i..3 * i + 3]);
+            }
+            if let Some(o) = lay.vel {
+                let vel = self.particles.column(Attribute::Velocity).expect("dynamic");
+                for i in 0..n {
+                    x[i * d + o..i * d + o + 3].copy_from_slice(&vel[3 * i..3 * i + 3]);
+                }
+            }
+            if let Some(o) = lay.temp {
+                let temp = self
+                    .particles
+                    .column(Attribute::Temperature)
+                    .expect("cooling");
+                for i in 0..n {
+                    x[i * d + o] = temp[i];
+                }
+            }
+        }
+
+        // 3. Integrate in s ∈ [0, 1] with collisions after each substep.
+        if self.stepper.is_none() {
+            self.stepper = Some(
+                rk::Rk::new(&self.scheme)
+                    .ok_or_else(|| ParticleError::Unsupported(self.scheme.id().to_string()))?,
+            );
+        }
+        let m = self.substeps.max(1);
+        let ds = 1.0 / f64::from(m);
+        let mass = self.particles.column(Attribute::Mass);
+        let ode = ParticleOde {
+            fields: &self.fields,
+            forces: &self.forces,
+            cooling: self.cooling.as_ref(),
+            layout: lay,
+            start: &start,
+            tau: &tau,
+            mass,
+            scratch: RefCell::new(Scratch::default()),
+        };
+        let stepper = self.stepper.as_mut().expect("set above");
+        let before = stepper.evaluations;
+        let mut prev = vec![0.0; 3 * n];
+        let mut collisions = 0;
+        for k in 0..m {
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+                }
+            }
+            let s = f64::from(k) * ds;
+            stepper
+                .step(&ode, s, &mut x, ds)
+                .map_err(|rk::StepFail::Newton { stage }| ParticleError::Newton {
+                    frame: self.frame,
+                    stage,
+                    scheme: self.scheme.id().to_string(),
+                })?;
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err(ParticleError::NonFinite {
+                    frame: self.frame,
+                    t: t0,
+                    scheme: self.scheme.id().to_string(),
+                    dt: self.frame_dt() * ds,
+                });
+            }
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    let blk = &mut x[i * d..(i + 1) * d];
+                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
+                    let (pos, rest) = blk.split_at_mut(3);
+                    let vel = lay.vel.map(|_| &mut rest[..3]);
+                    let mut vel = vel;
+                    for c in &self.colliders {
+                        if c.resolve(p, pos, vel.as_deref_mut()) {
+                            collisions += 1;
+                        }
+                    }
+                }
+            }
+        }
+        self.stats.evaluations += stepper.evaluations - before;
+        self.stats.substeps += u64::from(m);
+        self.stats.particle_steps += u64::from(m) * n as u64;
+        self.stats.collisions += collisions;
+
+        // 4. Scatter back, age, kill.
+        {
+            let pos = self
+                .particles
+                .column_mut(Attribute::Position)
+                .expect("always stored");
+            for i in 0..n {
+                pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+            }
+        }
+        if let Some(o) = lay.vel {
+            let vel = self
+                .particles
+                .column_mut(Attribute::Velocity)
+                .expect("dynamic");
+            for i in 0..n {
+                vel[3 * i..3 * i + 3].copy_from_slice(&x[i * d + o..i * d + o + 3]);
+            }
+        }
+        if let Some(o) = lay.temp {
+            let temp = self
+                .particles
+                .column_mut(Attribute::Temperature)
+                .expect("cooling");
+            for i in 0..n {
+                temp[i] = x[i * d + o];
+            }
+        }
+        if let Some(age) = self.particles.column_mut(Attribute::Age) {
+            for (a, t) in age.iter_mut().zip(&tau) {
+                *a += t;
+            }
+        }
+        let mut alive = vec![true; n];
+        for rule in &self.deaths {
+            rule.apply(&self.particles, &mut alive);
+        }
+        self.stats.died += self.particles.retain(&alive) as u64;
+        self.frame += 1;
+        self.stats.frames += 1;
+        Ok(())
+    }
+
+    /// The CSV header of [`dump_rows`](Self::dump_rows): `frame,time,id` then every stored
+    /// attribute (vectors as `_x,_y,_z`).
+    pub fn dump_header(&self) -> String {
+        let mut h = String::from("frame,time,id");
+        for a in self.particles.attributes().iter() {
+            if a.width() == 3 {
+                for c in ["x", "y", "z"] {
+                    let _ = write!(h, ",{}_{c}", a.name());
+                }
+            } else {
+                let _ = write!(h, ",{}", a.name());
+            }
+        }
+        h.push('\n');
+        h
+    }
+
+    /// One CSV row per live particle at the current frame (shortest round-trip float format, so
+    /// equal states give equal bytes).
+    pub fn dump_rows(&self, out: &mut String) {
+        let p = &self.particles;
+        let t = self.time();
+        let cols: Vec<(Attribute, &[f64])> = p
+            .attributes()
+            .iter()
+            .map(|a| (a, p.column(a).expect("stored")))
+            .collect();
+        for (i, id) in p.ids().iter().enumerate() {
+            let _ = write!(out, "{},{t},{id}", self.frame);
+            for (a, col) in &cols {
+                let w = a.width();
+                for v in &col[i * w..(i + 1) * w] {
+                    let _ = write!(out, ",{v}");
+                }
+            }
+            out.push('\n');
+        }
+    }
+}
+
+/// Where each part of a particle's ODE state sits in its block.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Layout {
+    block: usize,
+    vel: Option<usize>,
+    temp: Option<usize>,
+}
+
+#[derive(Debug, Default)]
+struct Scratch {
+    t: Vec<f64>,
+    pos: Vec<f64>,
+    vel: Vec<f64>,
+    flow: Vec<f64>,
+    acc: Vec<f64>,
+}
+
+/// The world's particles as one [`System`] in normalised time (see the module docs).
+#[derive(Debug)]
+pub(crate) struct ParticleOde<'a> {
+    fields: &'a [Box<dyn Field>],
+    forces: &'a [Box<dyn Force>],
+    cooling: Option<&'a Cooling>,
+    layout: Layout,
+    start: &'a [f64],
+    tau: &'a [f64],
+    mass: Option<&'a [f64]>,
+    scratch: RefCell<Scratch>,
+}
+
+impl ParticleOde<'_> {
+    /// Floats per particle.
+    pub(crate) fn block(&self) -> usize {
+        self.layout.block
+    }
+}
+
+impl System for ParticleOde<'_> {
+    fn dim(&self) -> usize {
+        self.start.len() * self.layout.block
+    }
+
+    fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
+        let n = self.start.len();
+        let d = self.layout.block;
+        let mut guard = self.scratch.borrow_mut();
+        let sc = &mut *guard;
+        sc.t.clear();
+        sc.t.extend(
+            self.start
+                .iter()
+                .zip(self.tau)
+                .map(|(t0, tau)| t0 + s * tau),
+        );
+        sc.pos.resize(3 * n, 0.0);
+        for i in 0..n {
+            sc.pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+        }
+        let need_flow = !self.fields.is_empty()
+            && (self.layout.vel.is_none() || self.forces.iter().any(|f| f.needs_flow()));
+        sc.flow.clear();
+        sc.flow.resize(3 * n, 0.0);
+        if need_flow {
+            for f in self.fields {
+                f.add_velocity(&sc.t, &sc.pos, &mut sc.flow);
+            }
+        }
+        match self.layout.vel {
+            None => {
+                for i in 0..n {
+                    let tau = self.tau[i];
+                    for c in 0..3 {
+                        out[i * d + c] = tau * sc.flow[3 * i + c];
+                    }
+                }
+            }
+            Some(o) => {
+                sc.vel.resize(3 * n, 0.0);
+                for i in 0..n {
+                    sc.vel[3 * i..3 * i + 3].copy_from_slice(&x[i * d + o..i * d + o + 3]);
+                }
+                sc.acc.clear();
+                sc.acc.resize(3 * n, 0.0);
+                let input = ForceInput {
+                    t: &sc.t,
+                    position: &sc.pos,
+                    velocity: &sc.vel,
+                    flow: &sc.flow,
+                    mass: self.mass,
+                };
+                for f in self.forces {
+                    f.add_acceleration(&input, &mut sc.acc);
+                }
+                for i in 0..n {
+                    let tau = self.tau[i];
+                    for c in 0..3 {
+                        out[i * d + c] = tau * sc.vel[3 * i + c];
+                        out[i * d + o + c] = tau * sc.acc[3 * i + c];
+                    }
+                }
+            }
+        }
+        if let (Some(o), Some(cool)) = (self.layout.temp, self.cooling) {
+            for i in 0..n {
+                out[i * d + o] = self.tau[i] * cool.rate_of_change(x[i * d + o]);
+            }
+        }
+    }
+}

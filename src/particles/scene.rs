@@ -1,0 +1,1008 @@
+//! Scene files: TOML (serde) describing which effects a particle world runs.
+//!
+//! Every table and key is documented on the types below and printed by
+//! `particles --list-effects`. Unknown keys and effect kinds are errors
+//! (`deny_unknown_fields`), and every value is checked while it is read (finite numbers,
+//! non-negative rates, restitution in [0, 1], a known scheme id), so an error always names the
+//! file, the line and the key.
+//!
+//! ```toml
+//! [scene]
+//! fps = 24
+//! frames = 48
+//! scheme = "rk4"
+//!
+//! [[emitter]]
+//! rate = 2.5
+//! variance = 0.5
+//! shape = { kind = "point", center = [0, 0, 0] }
+//! velocity = { mean = [0, 5, 0] }
+//!
+//! [[force]]
+//! kind = "gravity"
+//! ```
+
+use super::{
+    Collider, Cooling, CurlNoise, Death, Defaults, DtPolicy, Emitter, Field, Force, Gravity,
+    ParticleError, ParticleWorld, Plume, Shape, Vortex, Wind, emit, force,
+};
+use crate::scheme::{Scheme, by_spec};
+use serde::{Deserialize, Deserializer, de::Error as _};
+use std::path::Path;
+
+/// A scene file that cannot be used.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// The file could not be read.
+    #[error("{path}: cannot read scene: {message}")]
+    Io {
+        /// The path as given.
+        path: String,
+        /// The OS error.
+        message: String,
+    },
+    /// The file is not a valid scene.
+    #[error("{path}:{line}:{column}: key `{key}`: {message}")]
+    Invalid {
+        /// The path as given.
+        path: String,
+        /// 1-based line.
+        line: usize,
+        /// 1-based column.
+        column: usize,
+        /// The key at fault (or the table, when the key is missing).
+        key: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The world could not be set up (e.g. no stable Δt for the scheme).
+    #[error("{path}: {source}")]
+    World {
+        /// The path as given.
+        path: String,
+        /// The cause.
+        source: ParticleError,
+    },
+}
+
+// ---------- checked scalar types: every value is validated where it is read ----------
+
+/// A finite number.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Finite(pub f64);
+impl<'de> Deserialize<'de> for Finite {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v.is_finite() {
+            Ok(Finite(v))
+        } else {
+            Err(D::Error::custom(format!(
+                "must be a finite number, got {v}"
+            )))
+        }
+    }
+}
+
+/// A finite number ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NonNeg(pub f64);
+impl<'de> Deserialize<'de> for NonNeg {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v.is_finite() && v >= 0.0 {
+            Ok(NonNeg(v))
+        } else {
+            Err(D::Error::custom(format!(
+                "must be a finite number ≥ 0, got {v}"
+            )))
+        }
+    }
+}
+
+/// A finite number > 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Positive(pub f64);
+impl<'de> Deserialize<'de> for Positive {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v.is_finite() && v > 0.0 {
+            Ok(Positive(v))
+        } else {
+            Err(D::Error::custom(format!(
+                "must be a finite number > 0, got {v}"
+            )))
+        }
+    }
+}
+
+/// A number in [0, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unit(pub f64);
+impl<'de> Deserialize<'de> for Unit {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if (0.0..=1.0).contains(&v) {
+            Ok(Unit(v))
+        } else {
+            Err(D::Error::custom(format!("must lie in [0, 1], got {v}")))
+        }
+    }
+}
+
+/// A vector of three finite numbers.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vec3(pub [f64; 3]);
+impl<'de> Deserialize<'de> for Vec3 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = <[f64; 3]>::deserialize(d)?;
+        if v.iter().all(|c| c.is_finite()) {
+            Ok(Vec3(v))
+        } else {
+            Err(D::Error::custom(format!(
+                "components must be finite, got {v:?}"
+            )))
+        }
+    }
+}
+
+/// A non-zero direction, normalised.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Direction(pub [f64; 3]);
+impl<'de> Deserialize<'de> for Direction {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let Vec3(v) = Vec3::deserialize(d)?;
+        let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+        if l > 0.0 {
+            Ok(Direction(v.map(|c| c / l)))
+        } else {
+            Err(D::Error::custom("must be a non-zero vector"))
+        }
+    }
+}
+
+/// A scheme: a catalogue spec such as `"rk4"` or `"modified-euler:alpha=0.6"`.
+#[derive(Debug, Clone)]
+pub struct SchemeSpec(pub Scheme);
+impl<'de> Deserialize<'de> for SchemeSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        by_spec(&s).map(SchemeSpec).map_err(D::Error::custom)
+    }
+}
+
+/// The Δt policy: `"frame"` (Δt = frame time / substeps), `"stable"`, `"auto"`, or a number
+/// (the largest Δt in seconds).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DtSpec {
+    /// `"frame"`.
+    Frame,
+    /// `"stable"`.
+    Stable,
+    /// `"auto"`.
+    Auto,
+    /// A largest Δt (s).
+    Max(f64),
+}
+impl<'de> Deserialize<'de> for DtSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        #[derive(Deserialize)]
+        #[serde(untagged)]
+        enum Raw {
+            S(String),
+            N(f64),
+        }
+        match Raw::deserialize(d).map_err(|_| {
+            D::Error::custom("expected \"frame\", \"stable\", \"auto\" or a Δt in seconds")
+        })? {
+            Raw::S(s) => match s.as_str() {
+                "frame" => Ok(DtSpec::Frame),
+                "stable" => Ok(DtSpec::Stable),
+                "auto" => Ok(DtSpec::Auto),
+                _ => Err(D::Error::custom(format!(
+                    "unknown dt policy `{s}`; expected \"frame\", \"stable\", \"auto\" or a Δt in seconds"
+                ))),
+            },
+            Raw::N(v) if v.is_finite() && v > 0.0 => Ok(DtSpec::Max(v)),
+            Raw::N(v) => Err(D::Error::custom(format!("dt must be > 0, got {v}"))),
+        }
+    }
+}
+
+// ---------- the file's tables ----------
+
+/// A whole scene file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// `[scene]`: timing, scheme and Δt policy.
+    pub scene: SceneTable,
+    /// `[render]`: the picture.
+    #[serde(default)]
+    pub render: RenderTable,
+    /// `[[emitter]]`: where and how particles are born.
+    #[serde(default)]
+    pub emitter: Vec<EmitterTable>,
+    /// `[[field]]`: velocity fields.
+    #[serde(default)]
+    pub field: Vec<FieldTable>,
+    /// `[[force]]`: forces (their presence makes motion second order).
+    #[serde(default)]
+    pub force: Vec<ForceTable>,
+    /// `[cooling]`: temperature relaxation.
+    pub cooling: Option<CoolingTable>,
+    /// `[[death]]`: death rules.
+    #[serde(default)]
+    pub death: Vec<DeathTable>,
+    /// `[[collider]]`: static colliders.
+    #[serde(default)]
+    pub collider: Vec<ColliderTable>,
+}
+
+fn default_fps() -> Positive {
+    Positive(24.0)
+}
+fn default_frames() -> u32 {
+    48
+}
+fn default_scheme() -> SchemeSpec {
+    SchemeSpec(crate::scheme::rk4())
+}
+fn default_dt() -> DtSpec {
+    DtSpec::Frame
+}
+fn default_substeps() -> u32 {
+    1
+}
+fn default_fudge() -> Unit {
+    Unit(0.9)
+}
+fn default_max_substeps() -> u32 {
+    16
+}
+fn default_fallback() -> SchemeSpec {
+    SchemeSpec(crate::scheme::backward_euler())
+}
+
+/// `[scene]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneTable {
+    /// A name for the output (default: the file stem).
+    pub name: Option<String>,
+    /// Frames per second (default 24).
+    #[serde(default = "default_fps")]
+    pub fps: Positive,
+    /// Frames to compute (default 48).
+    #[serde(default = "default_frames")]
+    pub frames: u32,
+    /// Random seed (default 0).
+    #[serde(default)]
+    pub seed: u64,
+    /// Scheme id (default `"rk4"`), any catalogue spec.
+    #[serde(default = "default_scheme")]
+    pub scheme: SchemeSpec,
+    /// Δt policy (default `"frame"`).
+    #[serde(default = "default_dt")]
+    pub dt: DtSpec,
+    /// Substeps per frame with `dt = "frame"` (default 1).
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// Fudge factor for `"stable"`/`"auto"` (default 0.9).
+    #[serde(default = "default_fudge")]
+    pub fudge: Unit,
+    /// Most substeps per frame before `"auto"` switches to `fallback` (default 16).
+    #[serde(default = "default_max_substeps")]
+    pub max_substeps: u32,
+    /// The implicit scheme `"auto"` switches to (default `"backward-euler"`).
+    #[serde(default = "default_fallback")]
+    pub fallback: SchemeSpec,
+}
+
+fn default_size() -> u32 {
+    480
+}
+fn default_view() -> [Finite; 4] {
+    [Finite(-1.0), Finite(1.0), Finite(-0.2), Finite(1.8)]
+}
+fn default_color() -> [Unit; 3] {
+    [Unit(1.0), Unit(1.0), Unit(1.0)]
+}
+fn default_radius() -> Positive {
+    Positive(0.01)
+}
+fn default_exposure() -> Positive {
+    Positive(1.0)
+}
+fn default_white() -> Positive {
+    Positive(2000.0)
+}
+
+/// `[render]`: an orthographic view of the x–y plane (y up).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderTable {
+    /// Image width in pixels (default 480).
+    #[serde(default = "default_size")]
+    pub width: u32,
+    /// Image height in pixels (default 480).
+    #[serde(default = "default_size")]
+    pub height: u32,
+    /// `[x_min, x_max, y_min, y_max]` in metres (default `[-1, 1, -0.2, 1.8]`).
+    #[serde(default = "default_view")]
+    pub view: [Finite; 4],
+    /// sRGB colour of particles without temperature, components in [0, 1] (default white).
+    #[serde(default = "default_color")]
+    pub color: [Unit; 3],
+    /// Drawing radius (m) of particles without a radius attribute (default 0.01).
+    #[serde(default = "default_radius")]
+    pub radius: Positive,
+    /// Exposure multiplying the blackbody luminance before tone mapping (default 1).
+    #[serde(default = "default_exposure")]
+    pub exposure: Positive,
+    /// Temperature (K) whose blackbody luminance maps to mid-grey brightness (default 2000).
+    #[serde(default = "default_white")]
+    pub white_temperature: Positive,
+}
+
+impl Default for RenderTable {
+    fn default() -> Self {
+        RenderTable {
+            width: default_size(),
+            height: default_size(),
+            view: default_view(),
+            color: default_color(),
+            radius: default_radius(),
+            exposure: default_exposure(),
+            white_temperature: default_white(),
+        }
+    }
+}
+
+fn default_period() -> Positive {
+    Positive(1.0 / 24.0)
+}
+
+/// `[[emitter]]`: `rate ± variance` particles every `period` seconds.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EmitterTable {
+    /// Mean particles per period (≥ 0).
+    pub rate: NonNeg,
+    /// Uniform variation of the count per period (≥ 0, default 0).
+    #[serde(default = "zero")]
+    pub variance: NonNeg,
+    /// Emission period in seconds (default 1/24: Reeves' frame).
+    #[serde(default = "default_period")]
+    pub period: Positive,
+    /// Emission start time (s, default 0).
+    #[serde(default = "zero")]
+    pub start: NonNeg,
+    /// Emission stop time (s, default never).
+    pub stop: Option<NonNeg>,
+    /// Birth shape.
+    pub shape: ShapeTable,
+    /// Initial velocity `mean ± spread` (m/s).
+    pub velocity: Option<VectorDist>,
+    /// Initial temperature `mean ± spread` (K).
+    pub temperature: Option<ScalarDist>,
+    /// Lifetime `mean ± spread` (s).
+    pub lifetime: Option<ScalarDist>,
+    /// Radius `mean ± spread` (m).
+    pub radius: Option<ScalarDist>,
+    /// Mass `mean ± spread` (kg), must stay > 0.
+    pub mass: Option<ScalarDist>,
+}
+
+fn zero() -> NonNeg {
+    NonNeg(0.0)
+}
+
+/// `{ mean = …, spread = … }`: uniform on `[mean − spread, mean + spread]`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScalarDist {
+    /// Mean.
+    pub mean: Finite,
+    /// Half-width (≥ 0, default 0).
+    #[serde(default = "zero")]
+    pub spread: NonNeg,
+}
+
+/// `{ mean = [x, y, z], spread = [sx, sy, sz] }`: uniform per component.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VectorDist {
+    /// Mean.
+    pub mean: Vec3,
+    /// Half-widths (each ≥ 0, default zeros).
+    #[serde(default)]
+    pub spread: Option<Vec3>,
+}
+
+/// `shape = { kind = "point" | "box" | "sphere" | "disk", … }`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ShapeTable {
+    /// `{ kind = "point", center }`.
+    Point {
+        /// The point.
+        center: Vec3,
+    },
+    /// `{ kind = "box", center, half_size }`.
+    Box {
+        /// Centre.
+        center: Vec3,
+        /// Half extents (≥ 0).
+        half_size: Vec3,
+    },
+    /// `{ kind = "sphere", center, radius }`.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius.
+        radius: NonNeg,
+    },
+    /// `{ kind = "disk", center, radius, normal }`.
+    Disk {
+        /// Centre.
+        center: Vec3,
+        /// Radius.
+        radius: NonNeg,
+        /// Normal (default +y).
+        normal: Option<Direction>,
+    },
+}
+
+/// `[[field]] kind = …`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum FieldTable {
+    /// Uniform wind.
+    Wind {
+        /// Velocity (m/s).
+        velocity: Vec3,
+    },
+    /// A vortex.
+    Vortex {
+        /// A point on the axis.
+        center: Vec3,
+        /// Axis direction (default +z, the viewing axis).
+        axis: Option<Direction>,
+        /// Γ (m²/s).
+        strength: Finite,
+        /// Core radius (m).
+        core: Positive,
+    },
+    /// Curl-noise turbulence.
+    CurlNoise {
+        /// Largest wavelength (m).
+        scale: Positive,
+        /// RMS speed (m/s).
+        speed: NonNeg,
+        /// Octaves (default 2).
+        octaves: Option<u32>,
+        /// Waves per octave and component (default 4).
+        modes: Option<u32>,
+        /// Rate of change of the pattern (1/s, default 1).
+        evolution: Option<Finite>,
+    },
+    /// A rising plume.
+    Plume {
+        /// A point on the vertical axis.
+        center: Vec3,
+        /// Radius (m).
+        radius: Positive,
+        /// Upward speed on the axis (m/s).
+        rise: Finite,
+    },
+}
+
+/// `[[force]] kind = …`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ForceTable {
+    /// Gravity (default g = [0, −9.81, 0]).
+    Gravity {
+        /// Acceleration (m/s²).
+        g: Option<Vec3>,
+    },
+    /// Linear drag toward the fields' velocity.
+    Drag {
+        /// k (kg/s).
+        k: NonNeg,
+    },
+    /// Damped spring to an anchor.
+    Spring {
+        /// Anchor point.
+        anchor: Vec3,
+        /// Stiffness (N/m).
+        stiffness: NonNeg,
+        /// Damping (kg/s, default 0).
+        damping: Option<NonNeg>,
+    },
+}
+
+/// `[cooling]`.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoolingTable {
+    /// c (1/s).
+    pub rate: NonNeg,
+    /// Ambient temperature (K, default 300).
+    pub ambient: Option<NonNeg>,
+}
+
+/// `[[death]] kind = …`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum DeathTable {
+    /// Age over lifetime.
+    Age {},
+    /// Temperature below the glow threshold.
+    Cold {
+        /// Threshold (K).
+        threshold: NonNeg,
+    },
+    /// Leaving the box.
+    Region {
+        /// Lower corner.
+        min: Vec3,
+        /// Upper corner.
+        max: Vec3,
+    },
+}
+
+/// `[[collider]] kind = …`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+pub enum ColliderTable {
+    /// The ground plane y = height.
+    Ground {
+        /// Height (m, default 0).
+        height: Option<Finite>,
+        /// Restitution in [0, 1] (default 0.5).
+        restitution: Option<Unit>,
+        /// Friction in [0, 1] (default 0.1).
+        friction: Option<Unit>,
+    },
+    /// A solid sphere.
+    Sphere {
+        /// Centre.
+        center: Vec3,
+        /// Radius.
+        radius: Positive,
+        /// Restitution in [0, 1] (default 0.5).
+        restitution: Option<Unit>,
+        /// Friction in [0, 1] (default 0.1).
+        friction: Option<Unit>,
+    },
+}
+
+/// Every effect and its parameters, as printed by `particles --list-effects`.
+pub const EFFECTS: &[(&str, &str, &str)] = &[
+    (
+        "[scene]",
+        "fps, frames, seed, scheme, dt, substeps, fudge, max_substeps, fallback",
+        "timing: fps (24), frames (48), seed (0); scheme: catalogue id (\"rk4\"); dt: \"frame\" | \"stable\" | \"auto\" | seconds; substeps (1) with dt=\"frame\"; fudge (0.9); max_substeps (16) before \"auto\" switches to fallback (\"backward-euler\")",
+    ),
+    (
+        "[render]",
+        "width, height, view, color, radius, exposure, white_temperature",
+        "orthographic x–y view [x_min, x_max, y_min, y_max] (m); colour of particles without temperature; dot radius (m); blackbody exposure and the temperature mapped to mid brightness (K)",
+    ),
+    (
+        "[[emitter]]",
+        "rate, variance, period, start, stop, shape, velocity, temperature, lifetime, radius, mass",
+        "rate ± variance particles per period (1/24 s), born at uniform random times in the period; distributions are { mean, spread } (uniform ± spread); writes position and the attributes it sets",
+    ),
+    ("shape point", "center", "every particle at one point"),
+    ("shape box", "center, half_size", "uniform in a box"),
+    ("shape sphere", "center, radius", "uniform in a ball"),
+    (
+        "shape disk",
+        "center, radius, normal",
+        "uniform on a disk (normal default +y)",
+    ),
+    (
+        "field wind",
+        "velocity",
+        "uniform u = velocity (m/s); reads position",
+    ),
+    (
+        "field vortex",
+        "center, axis, strength, core",
+        "u = Γ (a × d⊥)/(|d⊥|² + core²); reads position",
+    ),
+    (
+        "field curl-noise",
+        "scale, speed, octaves, modes, evolution",
+        "u = ∇×ψ, ψ smooth noise (Bridson 2007), divergence-free; reads position",
+    ),
+    (
+        "field plume",
+        "center, radius, rise",
+        "rising column u_y = rise·exp(−r²/R²); reads position",
+    ),
+    (
+        "force gravity",
+        "g",
+        "a = g (default [0, -9.81, 0]); reads/writes velocity",
+    ),
+    (
+        "force drag",
+        "k",
+        "a = (k/m)(u − v), stiff for large k/m (λ = −k/m); reads velocity, mass, the fields",
+    ),
+    (
+        "force spring",
+        "anchor, stiffness, damping",
+        "a = −(k/m)(x − anchor) − (c/m) v; reads position, velocity, mass",
+    ),
+    (
+        "[cooling]",
+        "rate, ambient",
+        "dT/dt = −rate (T − ambient), same scheme as the motion; reads/writes temperature",
+    ),
+    (
+        "death age",
+        "",
+        "dies when age > lifetime; reads age, lifetime",
+    ),
+    (
+        "death cold",
+        "threshold",
+        "dies when temperature < threshold (K); reads temperature",
+    ),
+    (
+        "death region",
+        "min, max",
+        "dies when outside the box; reads position",
+    ),
+    (
+        "collider ground",
+        "height, restitution, friction",
+        "plane y = height; segment test per substep (no tunnelling)",
+    ),
+    (
+        "collider sphere",
+        "center, radius, restitution, friction",
+        "solid ball; segment test per substep (no tunnelling)",
+    ),
+];
+
+/// Byte offset → 1-based (line, column).
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let offset = offset.min(src.len());
+    let before = &src[..offset];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(offset, |p| offset - p - 1) + 1;
+    (line, col)
+}
+
+fn is_key_char(c: char) -> bool {
+    c.is_ascii_alphanumeric() || c == '_' || c == '-'
+}
+
+/// The key an error span points at: the span itself when it is a key, else the nearest
+/// `key =` before it on its line, else the enclosing table header.
+fn key_at(src: &str, start: usize, end: usize) -> String {
+    let start = start.min(src.len());
+    let end = end.clamp(start, src.len());
+    let text = src[start..end].trim();
+    if !text.is_empty() && text.chars().all(is_key_char) && src[end..].trim_start().starts_with('=')
+    {
+        return text.to_string();
+    }
+    let line_start = src[..start].rfind('\n').map_or(0, |p| p + 1);
+    let before = &src[line_start..start];
+    if let Some(eq) = before.rfind('=') {
+        let k: String = before[..eq]
+            .trim_end()
+            .chars()
+            .rev()
+            .take_while(|&c| is_key_char(c))
+            .collect();
+        if !k.is_empty() {
+            return k.chars().rev().collect();
+        }
+    }
+    let trimmed = src[line_start..].lines().next().unwrap_or("").trim();
+    if trimmed.starts_with('[') {
+        return trimmed.trim_matches(|c| c == '[' || c == ']').to_string();
+    }
+    // A missing field is reported at the table: find its header above.
+    for l in src[..line_start].lines().rev() {
+        let l = l.trim();
+        if l.starts_with('[') {
+            return l.trim_matches(|c| c == '[' || c == ']').to_string();
+        }
+    }
+    String::from("(top level)")
+}
+
+impl Scene {
+    /// Parse a scene from `src`; `path` names the file in errors.
+    pub fn parse(src: &str, path: &str) -> Result<Scene, SceneError> {
+        toml::from_str::<Scene>(src).map_err(|e| {
+            let span = e.span().unwrap_or(0..0);
+            let (line, column) = line_col(src, span.start);
+            let mut key = key_at(src, span.start, span.end);
+            let message = e.message().trim().to_string();
+            // serde names missing and unknown fields in the message itself.
+            for marker in ["missing field `", "unknown field `"] {
+                if let Some(rest) = message.strip_prefix(marker)
+                    && let Some(name) = rest.split('`').next()
+                {
+                    key = name.to_string();
+                }
+            }
+            SceneError::Invalid {
+                path: path.to_string(),
+                line,
+                column,
+                key,
+                message,
+            }
+        })
+    }
+
+    /// Read and parse a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let shown = path.display().to_string();
+        let src = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            path: shown.clone(),
+            message: e.to_string(),
+        })?;
+        Scene::parse(&src, &shown)
+    }
+
+    /// The Δt policy of the scene.
+    pub fn dt_policy(&self) -> DtPolicy {
+        let s = &self.scene;
+        match s.dt {
+            DtSpec::Frame => DtPolicy::Substeps(s.substeps.max(1)),
+            DtSpec::Max(dt) => DtPolicy::Max(dt),
+            DtSpec::Stable => DtPolicy::Stable {
+                fudge: s.fudge.0.max(1e-6),
+            },
+            DtSpec::Auto => DtPolicy::Auto {
+                fudge: s.fudge.0.max(1e-6),
+            },
+        }
+    }
+
+    /// Build the world: `seed` and `scheme` override the file's when given. Returns the world and
+    /// notes for the user (Δt policy decisions).
+    pub fn build(
+        &self,
+        seed: Option<u64>,
+        scheme: Option<Scheme>,
+    ) -> Result<(ParticleWorld, Vec<String>), ParticleError> {
+        let seed = seed.unwrap_or(self.scene.seed);
+        let ambient = self.cooling.and_then(|c| c.ambient).map_or(300.0, |a| a.0);
+        let emitters = self
+            .emitter
+            .iter()
+            .enumerate()
+            .map(|(i, e)| build_emitter(e, seed, i as u64))
+            .collect();
+        let fields: Vec<Box<dyn Field>> = self
+            .field
+            .iter()
+            .enumerate()
+            .map(|(i, f)| -> Box<dyn Field> {
+                match *f {
+                    FieldTable::Wind { velocity } => Box::new(Wind {
+                        velocity: velocity.0,
+                    }),
+                    FieldTable::Vortex {
+                        center,
+                        axis,
+                        strength,
+                        core,
+                    } => Box::new(Vortex {
+                        center: center.0,
+                        axis: axis.map_or([0.0, 0.0, 1.0], |a| a.0),
+                        strength: strength.0,
+                        core: core.0,
+                    }),
+                    FieldTable::CurlNoise {
+                        scale,
+                        speed,
+                        octaves,
+                        modes,
+                        evolution,
+                    } => Box::new(CurlNoise::new(
+                        scale.0,
+                        speed.0,
+                        octaves.unwrap_or(2).clamp(1, 8),
+                        modes.unwrap_or(4).clamp(1, 64),
+                        evolution.map_or(1.0, |e| e.0),
+                        seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(i as u64 + 1)),
+                    )),
+                    FieldTable::Plume {
+                        center,
+                        radius,
+                        rise,
+                    } => Box::new(Plume {
+                        center: center.0,
+                        radius: radius.0,
+                        rise: rise.0,
+                    }),
+                }
+            })
+            .collect();
+        let forces: Vec<Box<dyn Force>> = self
+            .force
+            .iter()
+            .map(|f| -> Box<dyn Force> {
+                match *f {
+                    ForceTable::Gravity { g } => Box::new(Gravity {
+                        g: g.map_or([0.0, -9.81, 0.0], |g| g.0),
+                    }),
+                    ForceTable::Drag { k } => Box::new(force::Drag { k: k.0 }),
+                    ForceTable::Spring {
+                        anchor,
+                        stiffness,
+                        damping,
+                    } => Box::new(force::Spring {
+                        anchor: anchor.0,
+                        stiffness: stiffness.0,
+                        damping: damping.map_or(0.0, |d| d.0),
+                    }),
+                }
+            })
+            .collect();
+        let cooling = self.cooling.map(|c| Cooling {
+            rate: c.rate.0,
+            ambient,
+        });
+        let deaths = self
+            .death
+            .iter()
+            .map(|d| match *d {
+                DeathTable::Age {} => Death::Age,
+                DeathTable::Cold { threshold } => Death::Cold {
+                    threshold: threshold.0,
+                },
+                DeathTable::Region { min, max } => Death::Region {
+                    min: min.0,
+                    max: max.0,
+                },
+            })
+            .collect();
+        let colliders = self
+            .collider
+            .iter()
+            .map(|c| match *c {
+                ColliderTable::Ground {
+                    height,
+                    restitution,
+                    friction,
+                } => Collider::Ground {
+                    height: height.map_or(0.0, |h| h.0),
+                    restitution: restitution.map_or(0.5, |r| r.0),
+                    friction: friction.map_or(0.1, |f| f.0),
+                },
+                ColliderTable::Sphere {
+                    center,
+                    radius,
+                    restitution,
+                    friction,
+                } => Collider::Sphere {
+                    center: center.0,
+                    radius: radius.0,
+                    restitution: restitution.map_or(0.5, |r| r.0),
+                    friction: friction.map_or(0.1, |f| f.0),
+                },
+            })
+            .collect();
+        let scheme = scheme.unwrap_or_else(|| self.scene.scheme.0.clone());
+        let mut world = ParticleWorld::new(
+            emitters,
+            fields,
+            forces,
+            cooling,
+            deaths,
+            colliders,
+            scheme,
+            self.scene.fps.0,
+            Defaults {
+                temperature: ambient,
+                radius: self.render.radius.0,
+            },
+        );
+        let notes = world.resolve_substeps(
+            self.dt_policy(),
+            self.scene.max_substeps.max(1),
+            &self.scene.fallback.0,
+        )?;
+        Ok((world, notes))
+    }
+}
+
+fn build_emitter(e: &EmitterTable, seed: u64, stream: u64) -> Emitter {
+    let shape = match e.shape {
+        ShapeTable::Point { center } => Shape::Point { center: center.0 },
+        ShapeTable::Box { center, half_size } => Shape::Box {
+            center: center.0,
+            half_size: half_size.0.map(f64::abs),
+        },
+        ShapeTable::Sphere { center, radius } => Shape::Sphere {
+            center: center.0,
+            radius: radius.0,
+        },
+        ShapeTable::Disk {
+            center,
+            radius,
+            normal,
+        } => Shape::Disk {
+            center: center.0,
+            radius: radius.0,
+            normal: normal.map_or([0.0, 1.0, 0.0], |n| n.0),
+        },
+    };
+    let scalar = |d: &Option<ScalarDist>| {
+        d.map(|d| emit::Scalar {
+            mean: d.mean.0,
+            spread: d.spread.0,
+        })
+    };
+    let mut em = Emitter::new(e.period.0, e.rate.0, e.variance.0, shape, seed, stream);
+    em.start = e.start.0;
+    em.stop = e.stop.map_or(f64::INFINITY, |s| s.0);
+    em.velocity = e.velocity.map(|v| emit::Vector {
+        mean: v.mean.0,
+        spread: v.spread.map_or([0.0; 3], |s| s.0.map(f64::abs)),
+    });
+    em.temperature = scalar(&e.temperature);
+    em.lifetime = scalar(&e.lifetime);
+    em.radius = scalar(&e.radius);
+    em.mass = scalar(&e.mass).map(|mut m| {
+        // Keep every mass positive.
+        m.spread = m.spread.min(0.999 * m.mean.abs());
+        m.mean = m.mean.abs().max(1e-9);
+        m
+    });
+    em
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn err(src: &str) -> SceneError {
+        Scene::parse(src, "s.toml").unwrap_err()
+    }
+
+    #[test]
+    fn unknown_key_names_line_and_key() {
+        let e = err("[scene]\nfps = 24\nfsp = 3\n");
+        let SceneError::Invalid { line, key, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!((*line, key.as_str()), (3, "fsp"), "{e}");
+    }
+
+    #[test]
+    fn negative_rate_names_line_and_key() {
+        let e = err(
+            "[scene]\n\n[[emitter]]\nrate = -2\nshape = { kind = \"point\", center = [0, 0, 0] }\n",
+        );
+        let SceneError::Invalid { line, key, .. } = &e else {
+            panic!("{e}")
+        };
+        assert_eq!((*line, key.as_str()), (4, "rate"), "{e}");
+    }
+
+    #[test]
+    fn unknown_effect_kind_is_an_error() {
+        let e = err("[scene]\n[[force]]\nkind = \"antigravity\"\n");
+        assert!(e.to_string().contains("antigravity"), "{e}");
+        let SceneError::Invalid { line, .. } = &e else {
+            panic!("{e}")
+        };
+        assert!(*line >= 2, "{e}");
+    }
+}

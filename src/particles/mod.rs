@@ -666,3 +666,34 @@ impl System for ParticleOde<'_> {
         }
     }
 }
+
+/// The result of [`simulate`]: one snapshot per frame and, if asked, the CSV dump.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    /// The particles after each frame (frame k at time k/fps, k = 1..=frames).
+    pub frames: Vec<Particles>,
+    /// The CSV dump (header + one row per live particle per frame), when requested.
+    pub dump: Option<String>,
+}
+
+/// Run `frames` frames of `world`, keeping snapshots (and the dump when `dump`); nothing is
+/// written anywhere, so a failure leaves no partial output.
+pub fn simulate(
+    world: &mut ParticleWorld,
+    frames: u32,
+    dump: bool,
+) -> Result<Simulation, ParticleError> {
+    let mut out = Vec::with_capacity(frames as usize);
+    let mut csv = dump.then(|| world.dump_header());
+    for _ in 0..frames {
+        world.step_frame()?;
+        if let Some(csv) = csv.as_mut() {
+            world.dump_rows(csv);
+        }
+        out.push(world.snapshot());
+    }
+    Ok(Simulation {
+        frames: out,
+        dump: csv,
+    })
+}

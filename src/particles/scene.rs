@@ -721,13 +721,104 @@ fn key_at(src: &str, start: usize, end: usize) -> String {
     String::from("(top level)")
 }
 
+/// The values an error message names (`got -1`, `string "lots"`, `floating point `1.5``).
+fn named_values(message: &str) -> Vec<String> {
+    let mut v = Vec::new();
+    if let Some(i) = message.rfind("got ") {
+        v.push(message[i + 4..].trim().to_string());
+    }
+    for (open, close) in [("string \"", '"'), ("`", '`')] {
+        if let Some(i) = message.find(open) {
+            let rest = &message[i + open.len()..];
+            if let Some(j) = rest.find(close) {
+                v.push(rest[..j].to_string());
+            }
+        }
+    }
+    v
+}
+
+fn same_value(text: &str, named: &str) -> bool {
+    let t = text.trim().trim_matches('"');
+    if t == named {
+        return true;
+    }
+    let num = |s: &str| -> Option<f64> {
+        let s = s.trim().replace('_', "");
+        match s.as_str() {
+            "nan" | "+nan" | "-nan" | "NaN" => Some(f64::NAN),
+            "inf" | "+inf" => Some(f64::INFINITY),
+            "-inf" => Some(f64::NEG_INFINITY),
+            _ => s.parse().ok(),
+        }
+    };
+    match (num(t), num(named)) {
+        (Some(a), Some(b)) => (a.is_nan() && b.is_nan()) || a.to_bits() == b.to_bits(),
+        _ => false,
+    }
+}
+
+/// In a table's text, the key whose value is the one `message` names.
+fn key_with_value(text: &str, message: &str) -> Option<(String, usize)> {
+    let named = named_values(message);
+    if named.is_empty() {
+        return None;
+    }
+    let mut found = None;
+    let bytes: Vec<char> = text.chars().collect();
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == '=' {
+            let mut j = i;
+            while j > 0 && bytes[j - 1].is_whitespace() {
+                j -= 1;
+            }
+            let mut k = j;
+            while k > 0 && is_key_char(bytes[k - 1]) {
+                k -= 1;
+            }
+            let key: String = bytes[k..j].iter().collect();
+            let mut e = i + 1;
+            let mut depth = 0i32;
+            while e < bytes.len() {
+                match bytes[e] {
+                    '[' | '{' => depth += 1,
+                    ']' | '}' if depth == 0 => break,
+                    ']' | '}' => depth -= 1,
+                    ',' | '\n' if depth == 0 => break,
+                    _ => {}
+                }
+                e += 1;
+            }
+            let value: String = bytes[i + 1..e].iter().collect();
+            let value = value.split('#').next().unwrap_or("").trim().to_string();
+            if !key.is_empty() && named.iter().any(|n| same_value(&value, n)) {
+                let byte = text.char_indices().nth(k).map_or(0, |(b, _)| b);
+                found = Some((key, byte));
+            }
+        }
+        i += 1;
+    }
+    found
+}
+
 impl Scene {
     /// Parse a scene from `src`; `path` names the file in errors.
     pub fn parse(src: &str, path: &str) -> Result<Scene, SceneError> {
         toml::from_str::<Scene>(src).map_err(|e| {
             let span = e.span().unwrap_or(0..0);
-            let (line, column) = line_col(src, span.start);
+            let (mut line, mut column) = line_col(src, span.start);
             let mut key = key_at(src, span.start, span.end);
+            // Values inside effect tables are read through serde's buffered (internally tagged)
+            // path, which reports the table rather than the value: find the key whose value is
+            // the one the message names.
+            let text = &src[span.start.min(src.len())..span.end.min(src.len())];
+            if (text.trim_start().starts_with('[') || text.contains('{'))
+                && let Some((k, at)) = key_with_value(text, e.message())
+            {
+                key = k;
+                (line, column) = line_col(src, span.start + at);
+            }
             let message = e.message().trim().to_string();
             // serde names missing and unknown fields in the message itself.
             for marker in ["missing field `", "unknown field `"] {

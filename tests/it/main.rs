@@ -5,3 +5,4 @@ mod common;
 mod analysis;
 mod catalogue;
 mod cli;
+mod particles;

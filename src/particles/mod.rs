@@ -26,7 +26,6 @@ pub mod emit;
 pub mod field;
 pub mod force;
 pub mod render;
-mod rk;
 pub mod scene;
 
 pub use attributes::{Attribute, AttributeSet, Particles};
@@ -37,11 +36,16 @@ pub use force::{Cooling, Drag, Force, ForceInput, Gravity, Spring};
 pub use scene::{Scene, SceneError};
 
 use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
-use crate::integrate::System;
+use crate::error::StepError;
+use crate::integrate::{StepParams, Stepper, System};
 use crate::scheme::Scheme;
 use num_complex::Complex64;
 use std::cell::RefCell;
 use std::fmt::Write as _;
+
+/// Newton tolerance for implicit stages (relative residual): tight, so that implicit schemes
+/// also reproduce exactly-integrable motion (a projectile) to near round-off.
+const NEWTON_TOL: f64 = 1e-12;
 
 /// How positions move: decided explicitly by the scene (bevy_hanabi's `MotionIntegration`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -90,21 +94,18 @@ pub enum ParticleError {
         /// The substep.
         dt: f64,
     },
-    /// Newton's method failed on an implicit stage.
-    #[error("Newton's method did not converge in frame {frame} (stage {stage} of {scheme})")]
-    Newton {
-        /// The frame.
+    /// The shared stepper failed (Newton divergence after Δt halvings, a bad scheme).
+    #[error("frame {frame} (t = {t} s), scheme {scheme}: {source}")]
+    Step {
+        /// The frame being computed.
         frame: u64,
-        /// The stage.
-        stage: usize,
+        /// Its start time.
+        t: f64,
         /// The scheme id.
         scheme: String,
+        /// The stepper's error.
+        source: StepError,
     },
-    /// The scheme is fully implicit (not diagonally implicit), which the stepper cannot run.
-    #[error(
-        "scheme `{0}` is fully implicit; particles need an explicit or diagonally implicit scheme"
-    )]
-    Unsupported(String),
     /// No Δt > 0 is stable for the scheme and the effects' eigenvalues.
     #[error(
         "no Δt is stable for scheme `{scheme}` with eigenvalue {eigenvalue}; choose another scheme"
@@ -167,7 +168,7 @@ pub struct ParticleWorld {
     pub frame: u64,
     /// Counters.
     pub stats: Stats,
-    stepper: Option<rk::Rk>,
+    stepper: Option<Stepper>,
 }
 
 impl ParticleWorld {
@@ -410,10 +411,16 @@ impl ParticleWorld {
 
         // 3. Integrate in s ∈ [0, 1] with collisions after each substep.
         if self.stepper.is_none() {
-            self.stepper = Some(
-                rk::Rk::new(&self.scheme)
-                    .ok_or_else(|| ParticleError::Unsupported(self.scheme.id().to_string()))?,
-            );
+            let params = StepParams::default().with_newton_tol(NEWTON_TOL);
+            self.stepper =
+                Some(
+                    Stepper::new(&self.scheme, params).map_err(|source| ParticleError::Step {
+                        frame: self.frame,
+                        t: t0,
+                        scheme: self.scheme.id().to_string(),
+                        source,
+                    })?,
+                );
         }
         let m = self.substeps.max(1);
         let ds = 1.0 / f64::from(m);
@@ -429,7 +436,7 @@ impl ParticleWorld {
             scratch: RefCell::new(Scratch::default()),
         };
         let stepper = self.stepper.as_mut().expect("set above");
-        let before = stepper.evaluations;
+        let before = stepper.stats().v_evaluations;
         let mut prev = vec![0.0; 3 * n];
         let mut collisions = 0;
         for k in 0..m {
@@ -438,13 +445,26 @@ impl ParticleWorld {
                     prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
                 }
             }
-            let s = f64::from(k) * ds;
+            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
+            let mut s = f64::from(k) * ds;
+            let h = f64::from(k + 1) * ds - s;
+            let frame = self.frame;
+            let scheme = self.scheme.id();
             stepper
-                .step(&ode, s, &mut x, ds)
-                .map_err(|rk::StepFail::Newton { stage }| ParticleError::Newton {
-                    frame: self.frame,
-                    stage,
-                    scheme: self.scheme.id().to_string(),
+                .step(&ode, &mut s, &mut x, h)
+                .map_err(|source| match source {
+                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
+                        frame,
+                        t: t0,
+                        scheme: scheme.to_string(),
+                        dt: h / self.fps,
+                    },
+                    source => ParticleError::Step {
+                        frame,
+                        t: t0,
+                        scheme: scheme.to_string(),
+                        source,
+                    },
                 })?;
             if !x.iter().all(|v| v.is_finite()) {
                 return Err(ParticleError::NonFinite {
@@ -469,7 +489,7 @@ impl ParticleWorld {
                 }
             }
         }
-        self.stats.evaluations += stepper.evaluations - before;
+        self.stats.evaluations += stepper.stats().v_evaluations - before;
         self.stats.substeps += u64::from(m);
         self.stats.particle_steps += u64::from(m) * n as u64;
         self.stats.collisions += collisions;
@@ -587,16 +607,15 @@ pub(crate) struct ParticleOde<'a> {
     scratch: RefCell<Scratch>,
 }
 
-impl ParticleOde<'_> {
-    /// Floats per particle.
-    pub(crate) fn block(&self) -> usize {
-        self.layout.block
-    }
-}
-
 impl System for ParticleOde<'_> {
     fn dim(&self) -> usize {
         self.start.len() * self.layout.block
+    }
+
+    /// Particles do not interact: ∂v/∂x has one block per particle, so implicit schemes solve
+    /// only those blocks and finite differences need `block` evaluations, not `n`.
+    fn jacobian_block_size(&self) -> Option<usize> {
+        Some(self.layout.block)
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {

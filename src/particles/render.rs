@@ -283,8 +283,8 @@ mod tests {
 
     #[test]
     fn cooling_spark_goes_from_yellow_white_to_red_and_dims() {
-        let hot = blackbody_srgb(2500.0, 2000.0, 1.0);
-        let cool = blackbody_srgb(1000.0, 2000.0, 1.0);
+        let hot = blackbody_srgb(2500.0, 1000.0, 1.0);
+        let cool = blackbody_srgb(1000.0, 1000.0, 1.0);
         assert!(hot[0] >= hot[1] && hot[1] > hot[2], "{hot:?}");
         assert!(cool[0] > cool[1] && cool[1] >= cool[2], "{cool:?}");
         let sum = |c: [u8; 3]| u32::from(c[0]) + u32::from(c[1]) + u32::from(c[2]);

@@ -62,7 +62,7 @@ pub enum SceneError {
         /// The path as given.
         path: String,
         /// The cause.
-        source: ParticleError,
+        source: Box<ParticleError>,
     },
 }
 

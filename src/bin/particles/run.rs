@@ -24,7 +24,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
         .build(cli.seed, cli.scheme.clone())
         .map_err(|source| SceneError::World {
             path: shown.clone(),
-            source,
+            source: Box::new(source),
         })?;
     for n in &notes {
         eprintln!("note: {n}");
@@ -33,7 +33,7 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     let sim =
         simulate(&mut world, frames, cli.dump.is_some()).map_err(|source| SceneError::World {
             path: shown.clone(),
-            source,
+            source: Box::new(source),
         })?;
     let name = scene.scene.name.clone().unwrap_or_else(|| {
         path.file_stem()

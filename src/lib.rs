@@ -10,6 +10,8 @@
 //!   limits, order, stable Δt.
 //! * [`integrate`] — how to advance a real system `dx/dt = v(x, t)`: [`integrate::Stepper`].
 //! * [`study`] — built-in problems with exact solutions.
+//! * [`particles`] — particle systems (SoA attributes, emitters, fields, forces, collisions,
+//!   TOML scenes, blackbody rendering) stepped by [`integrate`].
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -52,6 +54,8 @@ mod book {
     struct Why;
     #[doc = include_str!("../book/src/particles.md")]
     struct Particles;
+    #[doc = include_str!("../book/src/particle-scenes.md")]
+    struct ParticleScenes;
     #[doc = include_str!("../book/src/forward-euler.md")]
     struct ForwardEuler;
     #[doc = include_str!("../book/src/error.md")]

@@ -40,7 +40,7 @@ use crate::error::StepError;
 use crate::integrate::{StepParams, Stepper, System};
 use crate::scheme::Scheme;
 use num_complex::Complex64;
-use std::cell::RefCell;
+use rayon::prelude::*;
 use std::fmt::Write as _;
 
 /// Newton tolerance for implicit stages (relative residual): tight, so that implicit schemes
@@ -433,7 +433,6 @@ impl ParticleWorld {
             start: &start,
             tau: &tau,
             mass,
-            scratch: RefCell::new(Scratch::default()),
         };
         let stepper = self.stepper.as_mut().expect("set above");
         let before = stepper.stats().v_evaluations;
@@ -604,7 +603,6 @@ pub(crate) struct ParticleOde<'a> {
     start: &'a [f64],
     tau: &'a [f64],
     mass: Option<&'a [f64]>,
-    scratch: RefCell<Scratch>,
 }
 
 impl System for ParticleOde<'_> {
@@ -619,17 +617,35 @@ impl System for ParticleOde<'_> {
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
-        let n = self.start.len();
         let d = self.layout.block;
-        let mut guard = self.scratch.borrow_mut();
-        let sc = &mut *guard;
+        let n = self.start.len();
+        if n <= CHUNK {
+            self.velocity_chunk(s, 0, x, out, &mut Scratch::default());
+            return;
+        }
+        // Particles are independent: chunks run on rayon's pool, each writing only its own
+        // part of `out`, so the result is the same bits whatever the number of threads.
+        out.par_chunks_mut(CHUNK * d)
+            .zip(x.par_chunks(CHUNK * d))
+            .enumerate()
+            .for_each_init(Scratch::default, |sc, (k, (o, xc))| {
+                self.velocity_chunk(s, k * CHUNK, xc, o, sc);
+            });
+    }
+}
+
+/// Particles per parallel work item.
+const CHUNK: usize = 2048;
+
+impl ParticleOde<'_> {
+    /// `v` for the particles `first..first + x.len() / block`.
+    fn velocity_chunk(&self, s: f64, first: usize, x: &[f64], out: &mut [f64], sc: &mut Scratch) {
+        let d = self.layout.block;
+        let n = x.len() / d;
+        let start = &self.start[first..first + n];
+        let tau = &self.tau[first..first + n];
         sc.t.clear();
-        sc.t.extend(
-            self.start
-                .iter()
-                .zip(self.tau)
-                .map(|(t0, tau)| t0 + s * tau),
-        );
+        sc.t.extend(start.iter().zip(tau).map(|(t0, tau)| t0 + s * tau));
         sc.pos.resize(3 * n, 0.0);
         for i in 0..n {
             sc.pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
@@ -646,9 +662,8 @@ impl System for ParticleOde<'_> {
         match self.layout.vel {
             None => {
                 for i in 0..n {
-                    let tau = self.tau[i];
                     for c in 0..3 {
-                        out[i * d + c] = tau * sc.flow[3 * i + c];
+                        out[i * d + c] = tau[i] * sc.flow[3 * i + c];
                     }
                 }
             }
@@ -664,23 +679,22 @@ impl System for ParticleOde<'_> {
                     position: &sc.pos,
                     velocity: &sc.vel,
                     flow: &sc.flow,
-                    mass: self.mass,
+                    mass: self.mass.map(|m| &m[first..first + n]),
                 };
                 for f in self.forces {
                     f.add_acceleration(&input, &mut sc.acc);
                 }
                 for i in 0..n {
-                    let tau = self.tau[i];
                     for c in 0..3 {
-                        out[i * d + c] = tau * sc.vel[3 * i + c];
-                        out[i * d + o + c] = tau * sc.acc[3 * i + c];
+                        out[i * d + c] = tau[i] * sc.vel[3 * i + c];
+                        out[i * d + o + c] = tau[i] * sc.acc[3 * i + c];
                     }
                 }
             }
         }
         if let (Some(o), Some(cool)) = (self.layout.temp, self.cooling) {
             for i in 0..n {
-                out[i * d + o] = self.tau[i] * cool.rate_of_change(x[i * d + o]);
+                out[i * d + o] = tau[i] * cool.rate_of_change(x[i * d + o]);
             }
         }
     }

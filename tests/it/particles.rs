@@ -463,3 +463,28 @@ fn bad_values_inside_effect_tables_name_their_own_line() {
         "{e}"
     );
 }
+
+#[test]
+fn threads_do_not_change_a_single_bit() {
+    // More particles than one parallel chunk, so rayon splits the batch.
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (mut w, _) = load("campfire.toml").build(None, None).unwrap();
+        for i in 0..5000 {
+            let f = f64::from(i);
+            w.particles.push(|a| match a {
+                Attribute::Position => vec![(f * 0.37).sin() * 0.3, (f * 0.11).cos() + 1.0, 0.0],
+                Attribute::Temperature => vec![1500.0 + f * 0.01],
+                _ => vec![0.0; a.width()],
+            });
+        }
+        pool.install(|| simulate(&mut w, 5, true))
+            .unwrap()
+            .dump
+            .unwrap()
+    };
+    assert_eq!(run(1), run(2));
+}

@@ -1,0 +1,162 @@
+//! Particle-steps per second: first-order motion in the curl-noise field with RK4 through the
+//! effect machinery (`ParticleWorld::step_frame`, the shared `Stepper`) against a plain
+//! hand-written loop over the same field, on one and two rayon threads; a gravity-only world for
+//! the cost ratio (it must not pay for noise); and one campfire frame at 10⁶ live sparks.
+//!
+//! Run: `cargo bench --bench particles`. Throughput is reported in elements = particle-steps.
+
+use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
+use rayon::prelude::*;
+use std::hint::black_box;
+use stepwise::particles::{
+    Attribute, CurlNoise, Defaults, DtPolicy, Field, Gravity, ParticleWorld, Scene, SceneRng,
+};
+use stepwise::scheme::{backward_euler, rk4};
+
+const DT: f64 = 1.0 / 24.0;
+
+fn noise() -> CurlNoise {
+    CurlNoise::new(0.7, 0.35, 2, 4, 1.0, 1)
+}
+
+fn positions(n: usize) -> Vec<f64> {
+    let mut rng = SceneRng::new(0, 0);
+    (0..3 * n).map(|_| rng.range(-1.0, 1.0)).collect()
+}
+
+fn world(n: usize, gravity_only: bool) -> ParticleWorld {
+    let mut fields: Vec<Box<dyn Field>> = vec![];
+    let mut forces: Vec<Box<dyn stepwise::particles::Force>> = vec![];
+    if gravity_only {
+        forces.push(Box::new(Gravity {
+            g: [0.0, -9.81, 0.0],
+        }));
+    } else {
+        fields.push(Box::new(noise()));
+    }
+    let mut w = ParticleWorld::new(
+        vec![],
+        fields,
+        forces,
+        None,
+        vec![],
+        vec![],
+        rk4(),
+        24.0,
+        Defaults {
+            temperature: 300.0,
+            radius: 0.01,
+        },
+    );
+    w.resolve_substeps(DtPolicy::Substeps(1), 1, &backward_euler())
+        .unwrap();
+    let p = positions(n);
+    for i in 0..n {
+        w.particles.push(|a| match a {
+            Attribute::Position => p[3 * i..3 * i + 3].to_vec(),
+            _ => vec![0.0; a.width()],
+        });
+    }
+    w
+}
+
+/// Plain RK4 over an interleaved xyz array, the field called directly (static dispatch).
+fn hand_rk4(f: &CurlNoise, t: f64, x: &mut [f64]) {
+    x.par_chunks_mut(3 * 2048).for_each(|chunk| {
+        for p in chunk.chunks_exact_mut(3) {
+            let x0 = [p[0], p[1], p[2]];
+            let k1 = f.velocity_at(x0, t);
+            let x1 = std::array::from_fn(|c| x0[c] + 0.5 * DT * k1[c]);
+            let k2 = f.velocity_at(x1, t + 0.5 * DT);
+            let x2 = std::array::from_fn(|c| x0[c] + 0.5 * DT * k2[c]);
+            let k3 = f.velocity_at(x2, t + 0.5 * DT);
+            let x3 = std::array::from_fn(|c| x0[c] + DT * k3[c]);
+            let k4 = f.velocity_at(x3, t + DT);
+            for c in 0..3 {
+                p[c] = x0[c] + DT / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+            }
+        }
+    });
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+}
+
+fn curl_noise_rk4(c: &mut Criterion) {
+    let mut g = c.benchmark_group("curl-noise-rk4");
+    g.sample_size(10);
+    for n in [100_000usize, 1_000_000] {
+        g.throughput(Throughput::Elements(n as u64));
+        for threads in [1usize, 2] {
+            let pool = pool(threads);
+            let mut w = world(n, false);
+            g.bench_function(
+                BenchmarkId::new(format!("machinery/{threads}-thread"), n),
+                |b| b.iter(|| pool.install(|| w.step_frame().unwrap())),
+            );
+            let f = noise();
+            let mut x = positions(n);
+            let mut t = 0.0;
+            g.bench_function(
+                BenchmarkId::new(format!("hand-written/{threads}-thread"), n),
+                |b| {
+                    b.iter(|| {
+                        pool.install(|| hand_rk4(&f, t, &mut x));
+                        t += DT;
+                        black_box(&x);
+                    })
+                },
+            );
+        }
+        let pool = pool(1);
+        let mut w = world(n, true);
+        g.bench_function(BenchmarkId::new("gravity-only/1-thread", n), |b| {
+            b.iter(|| pool.install(|| w.step_frame().unwrap()))
+        });
+    }
+    g.finish();
+}
+
+fn campfire_million(c: &mut Criterion) {
+    let scene = Scene::load(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/campfire.toml"
+    )))
+    .unwrap();
+    let n = 1_000_000usize;
+    let mut g = c.benchmark_group("campfire-frame");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(n as u64));
+    for threads in [1usize, 2] {
+        let pool = pool(threads);
+        g.bench_function(BenchmarkId::new(format!("{threads}-thread"), n), |b| {
+            b.iter_batched(
+                || {
+                    let (mut w, _) = scene.build(None, None).unwrap();
+                    let p = positions(n);
+                    for i in 0..n {
+                        w.particles.push(|a| match a {
+                            Attribute::Position => p[3 * i..3 * i + 3].to_vec(),
+                            Attribute::Temperature => vec![1900.0],
+                            _ => vec![0.0; a.width()],
+                        });
+                    }
+                    w
+                },
+                |mut w| {
+                    pool.install(|| w.step_frame().unwrap());
+                    w
+                },
+                BatchSize::PerIteration,
+            )
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, curl_noise_rk4, campfire_million);
+criterion_main!(benches);

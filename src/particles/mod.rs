@@ -716,14 +716,25 @@ pub fn simulate(
     frames: u32,
     dump: bool,
 ) -> Result<Simulation, ParticleError> {
+    simulate_with_progress(world, frames, dump, |_| {})
+}
+
+/// [`simulate`], calling `progress(k)` after frame k (1-based), e.g. to drive a progress bar.
+pub fn simulate_with_progress(
+    world: &mut ParticleWorld,
+    frames: u32,
+    dump: bool,
+    mut progress: impl FnMut(u32),
+) -> Result<Simulation, ParticleError> {
     let mut out = Vec::with_capacity(frames as usize);
     let mut csv = dump.then(|| world.dump_header());
-    for _ in 0..frames {
+    for k in 0..frames {
         world.step_frame()?;
         if let Some(csv) = csv.as_mut() {
             world.dump_rows(csv);
         }
         out.push(world.snapshot());
+        progress(k + 1);
     }
     Ok(Simulation {
         frames: out,

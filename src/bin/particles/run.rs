@@ -2,9 +2,10 @@
 
 use crate::cli::{Cli, Format};
 use std::error::Error;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use stepwise::particles::render::{self, RenderParams};
-use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate};
+use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
 pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     if cli.list_effects {
@@ -30,11 +31,21 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
         eprintln!("note: {n}");
     }
     let frames = cli.frames.unwrap_or(scene.scene.frames);
-    let sim =
-        simulate(&mut world, frames, cli.dump.is_some()).map_err(|source| SceneError::World {
-            path: shown.clone(),
-            source: Box::new(source),
-        })?;
+    // A progress bar on stderr, only when a person watches a terminal (never in pipes or tests).
+    let bar = (std::io::stdout().is_terminal() && std::io::stderr().is_terminal() && frames >= 24)
+        .then(|| indicatif::ProgressBar::new(u64::from(frames)));
+    let sim = simulate_with_progress(&mut world, frames, cli.dump.is_some(), |k| {
+        if let Some(b) = &bar {
+            b.set_position(u64::from(k));
+        }
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let sim = sim.map_err(|source| SceneError::World {
+        path: shown.clone(),
+        source: Box::new(source),
+    })?;
     let name = scene.scene.name.clone().unwrap_or_else(|| {
         path.file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())

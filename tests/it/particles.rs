@@ -488,3 +488,41 @@ fn threads_do_not_change_a_single_bit() {
     };
     assert_eq!(run(1), run(2));
 }
+
+#[test]
+fn fountain_drops_never_pass_through_the_ground_or_the_sphere() {
+    let (mut w, _) = load("fountain.toml").build(None, None).unwrap();
+    let mut collisions = 0;
+    for _ in 0..120 {
+        w.step_frame().unwrap();
+        let p = w.particles.column(Attribute::Position).unwrap();
+        for q in p.chunks_exact(3) {
+            assert!(q[1] >= 0.0, "below the ground: {q:?}");
+            let d = ((q[0] - 0.6).powi(2) + (q[1] - 0.4).powi(2) + q[2].powi(2)).sqrt();
+            assert!(d >= 0.4 - 1e-12, "inside the sphere: {q:?}");
+        }
+        collisions = w.stats.collisions;
+    }
+    assert!(collisions > 100, "the jet does hit things: {collisions}");
+}
+
+#[test]
+fn undamped_spring_follows_the_trapezoid_amplification() {
+    // a = −ω² (x − anchor): eigenvalues ±iω. The trapezoid rule's |R(iωΔt)| = 1, and its phase
+    // per step is 2 atan(ωΔt/2): after n steps x = cos(2n atan(ωΔt/2)) exactly.
+    let src = "[scene]\nfps = 24\nscheme = \"trapezoid\"\n[[force]]\nkind = \"spring\"\nanchor = [0, 0, 0]\nstiffness = 16\n";
+    let (mut w, _) = Scene::parse(src, "spring.toml")
+        .unwrap()
+        .build(None, None)
+        .unwrap();
+    w.particles.push(|a| match a {
+        Attribute::Position => vec![1.0, 0.0, 0.0],
+        _ => vec![0.0; a.width()],
+    });
+    for _ in 0..48 {
+        w.step_frame().unwrap();
+    }
+    let x = w.particles.column(Attribute::Position).unwrap()[0];
+    let theta = 2.0 * (4.0 / 24.0 / 2.0f64).atan();
+    assert!((x - (48.0 * theta).cos()).abs() < NEWTON_TOL, "{x}");
+}

@@ -7,7 +7,8 @@
 //! * Diagonally implicit tableaux (Backward Euler, trapezoid, implicit midpoint, SDIRK2, any DIRK)
 //!   solve each stage `Y = base + h v(Y)` by Newton's method with the lecture's line search, and
 //!   halve Δt when Newton fails. [`ImplicitSolve::Linearised`] is the lecture's semi-implicit
-//!   variant (one linearised step per stage).
+//!   variant (one linearised step per stage). Fully implicit tableaux (Gauss–Legendre) solve
+//!   all stages at once by Newton on the `s·n` coupled unknowns (dense systems only).
 //! * Linear solves are dense LU (nalgebra) or per-block LU for systems whose Jacobian is
 //!   block-diagonal ([`System::jacobian_block_size`]), which never forms an N × N matrix.
 //!
@@ -89,15 +90,17 @@ pub enum ImplicitSolve {
 /// Parameters of a step (rapier's `IntegrationParameters`): a plain `Copy` struct with defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepParams {
-    /// Newton stops when `‖Y + … ‖∞`, the stage residual `‖base + h v(Y) − Y‖∞`, is at most
-    /// `newton_tol · max(1, ‖Y‖∞)`. Unitless, default `1e-10`.
+    /// Newton stops when the stage residual `‖base + h v(Y) − Y‖∞` is at most
+    /// `newton_tol · (‖base‖∞ + |h| ‖v(Y)‖∞ + ‖Y‖∞)`, relative to the size of its own terms.
+    /// Unitless, default `1e-10`.
     pub newton_tol: f64,
     /// Newton iterations allowed per stage before the step counts as failed. Default 50.
     pub max_newton_iters: u32,
     /// Choose `0 < α ≤ 1` (halving from 1) that reduces the residual norm, as the lecture's
     /// "include line-search for more robustness". Default `true`.
     pub line_search: bool,
-    /// Backtracks (halvings of α) allowed per Newton iteration. Default 30.
+    /// Backtracks (halvings of α) allowed per Newton iteration before the step counts as
+    /// failed (and Δt is halved). Default 30 (α ≥ 2⁻³⁰ ≈ 10⁻⁹).
     pub max_backtracks: u32,
     /// How often a failed step may be retried with Δt halved (the lecture's remedy), nested:
     /// `k` allows substeps down to `Δt / 2^k`. Default 10.

@@ -1,8 +1,8 @@
 //! [`Stepper`]: built from a [`Scheme`], holds only scratch space and counters; the state is
 //! borrowed per call (diffsol's and rapier's shape).
 
-use super::explicit::{all_finite, butcher_step, shu_osher_step};
-use super::implicit::{Failure, NewtonWork, dirk_step};
+use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
+use super::implicit::{CoupledWork, Failure, NewtonWork, coupled_stages, dirk_stages};
 use super::linear::JacobianWork;
 use super::{Stats, StepParams, System};
 use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
@@ -16,6 +16,7 @@ enum Engine {
     Explicit,
     ShuOsher,
     Dirk,
+    Coupled,
 }
 
 /// Advances a [`System`] with one scheme. Stage buffers are allocated when the dimension
@@ -44,8 +45,8 @@ pub struct Stepper {
     k: Vec<Vec<f64>>,
     ys: Vec<Vec<f64>>,
     y: Vec<f64>,
-    out: Vec<f64>,
     newton: NewtonWork,
+    coupled: CoupledWork,
     pub(super) jac: JacobianWork,
     pub(super) v0: Vec<f64>,
     step_index: u64,
@@ -54,10 +55,11 @@ pub struct Stepper {
 
 impl Stepper {
     /// A stepper for `scheme`. Explicit tableaux run stage by stage (Shu–Osher forms in that
-    /// form); lower-triangular (DIRK) tableaux by Newton per stage. A fully implicit tableau (A
-    /// with entries above the diagonal, e.g. 2-stage Gauss) is refused with
-    /// [`StepError::Unsupported`]: its stages are coupled into one `s·n` system, which this
-    /// stepper does not assemble.
+    /// form); lower-triangular (DIRK) tableaux by Newton per stage; fully implicit tableaux (A
+    /// with entries above the diagonal, e.g. 2-stage Gauss) by Newton on all `s·n` stage
+    /// unknowns at once with a dense `(s·n)²` matrix. That last path refuses systems that declare
+    /// a block-diagonal Jacobian ([`StepError::Unsupported`] at the first step): for many
+    /// particles use a diagonally implicit scheme.
     pub fn new(scheme: &Scheme, params: StepParams) -> Result<Self, StepError> {
         params.validate()?;
         let tab = scheme.tableau();
@@ -68,13 +70,7 @@ impl Stepper {
         } else if tab.is_diagonally_implicit() {
             Engine::Dirk
         } else {
-            return Err(StepError::Unsupported {
-                scheme: scheme.id().to_string(),
-                reason: "fully implicit tableau (A has entries above the diagonal): its stages \
-                         form one coupled system of s·n unknowns, and only explicit and \
-                         diagonally implicit (DIRK) tableaux are stepped"
-                    .to_string(),
-            });
+            Engine::Coupled
         };
         Ok(Self {
             r: StabilityFunction::from_tableau(tab),
@@ -86,8 +82,8 @@ impl Stepper {
             k: Vec::new(),
             ys: Vec::new(),
             y: Vec::new(),
-            out: Vec::new(),
             newton: NewtonWork::default(),
+            coupled: CoupledWork::default(),
             jac: JacobianWork::default(),
             v0: Vec::new(),
             step_index: 0,
@@ -129,7 +125,7 @@ impl Stepper {
 
     /// True when the scheme has implicit stages (needs Jacobians and linear solves).
     pub fn is_implicit(&self) -> bool {
-        self.engine == Engine::Dirk
+        matches!(self.engine, Engine::Dirk | Engine::Coupled)
     }
 
     pub(super) fn ensure<S: System + ?Sized>(
@@ -144,7 +140,16 @@ impl Stepper {
                 got: len,
             });
         }
-        if self.engine == Engine::Dirk || self.jac_needed {
+        if self.engine == Engine::Coupled && sys.jacobian_block_size().is_some() {
+            return Err(StepError::Unsupported {
+                scheme: self.scheme.id().to_string(),
+                reason: "a fully implicit tableau couples its stages into one dense (s·n)² Newton \
+                         matrix, and this system declares a block-diagonal Jacobian; use a \
+                         diagonally implicit scheme (backward-euler, sdirk2, …)"
+                    .to_string(),
+            });
+        }
+        if self.is_implicit() || self.jac_needed {
             self.jac.prepare(sys)?;
         }
         if n == self.n {
@@ -158,10 +163,12 @@ impl Stepper {
             Vec::new()
         };
         self.y = vec![0.0; n];
-        self.out = vec![0.0; n];
         self.v0 = vec![0.0; n];
         if self.engine == Engine::Dirk {
             self.newton.resize(n);
+        }
+        if self.engine == Engine::Coupled {
+            self.coupled.resize(s * n);
         }
         self.n = n;
         Ok(())
@@ -184,7 +191,8 @@ impl Stepper {
             return Err(StepError::BadDt { dt });
         }
         self.ensure(sys, x.len())?;
-        if !all_finite(x) || !t.is_finite() {
+        // (a non-finite x is caught by the result check, without a pass over x here)
+        if !t.is_finite() {
             return Err(StepError::NonFiniteState {
                 step: self.step_index,
                 t: *t,
@@ -206,8 +214,10 @@ impl Stepper {
     ) -> Result<(), StepError> {
         match self.attempt(sys, t, x, dt) {
             Ok(()) => {
-                if !all_finite(&self.out) {
-                    if self.engine == Engine::Dirk && depth < self.params.max_halvings {
+                if !self.finish(x, dt) {
+                    x.copy_from_slice(&self.y); // undo exactly: the last good state
+                    if self.is_implicit() && depth < self.params.max_halvings {
+                        self.stats.rejected_steps += 1;
                         return self.halve(sys, t, x, dt, depth);
                     }
                     return Err(StepError::NonFiniteState {
@@ -215,11 +225,11 @@ impl Stepper {
                         t,
                     });
                 }
-                x.copy_from_slice(&self.out);
                 self.stats.steps += 1;
                 self.step_index += 1;
                 Ok(())
             }
+            Err(Failure::Error(e)) => Err(e),
             Err(Failure::NonFinite) => Err(StepError::NonFiniteState {
                 step: self.step_index,
                 t,
@@ -262,7 +272,7 @@ impl Stepper {
         let tab = self.scheme.tableau();
         match self.engine {
             Engine::Explicit => {
-                butcher_step(
+                butcher_stages(
                     sys,
                     tab,
                     t,
@@ -270,7 +280,6 @@ impl Stepper {
                     dt,
                     &mut self.k,
                     &mut self.y,
-                    &mut self.out,
                     &mut self.stats,
                 );
                 Ok(())
@@ -280,7 +289,7 @@ impl Stepper {
                     .scheme
                     .shu_osher()
                     .expect("engine chosen from the form");
-                shu_osher_step(
+                shu_osher_stages(
                     sys,
                     form,
                     tab.c(),
@@ -289,12 +298,11 @@ impl Stepper {
                     dt,
                     &mut self.k,
                     &mut self.ys,
-                    &mut self.out,
                     &mut self.stats,
                 );
                 Ok(())
             }
-            Engine::Dirk => dirk_step(
+            Engine::Dirk => dirk_stages(
                 sys,
                 tab,
                 &self.params,
@@ -303,11 +311,54 @@ impl Stepper {
                 dt,
                 &mut self.k,
                 &mut self.y,
-                &mut self.out,
                 &mut self.newton,
                 &mut self.jac,
                 &mut self.stats,
             ),
+            Engine::Coupled => coupled_stages(
+                sys,
+                tab,
+                &self.params,
+                t,
+                x,
+                dt,
+                &mut self.k,
+                &mut self.coupled,
+                &mut self.jac,
+                &mut self.stats,
+            ),
+        }
+    }
+
+    /// The final update of a step, in place, with the old state saved in `self.y`: Butcher
+    /// `x ← x + Δt Σ b_i K_i`, Shu–Osher `x ← α_s0 x + Σ_{j≥1} α_sj y_j + Δt Σ β_sj v(y_j)`.
+    /// Returns whether the new state is finite.
+    fn finish(&mut self, x: &mut [f64], dt: f64) -> bool {
+        let tab = self.scheme.tableau();
+        match self.scheme.shu_osher() {
+            Some(form) => {
+                let s = form.stages();
+                let (alpha, beta) = (&form.alpha()[s - 1], &form.beta()[s - 1]);
+                let ys = &self.ys;
+                let terms = (1..s)
+                    .filter(|&j| alpha[j] != 0.0)
+                    .map(|j| (alpha[j], ys[j - 1].as_slice()))
+                    .chain(
+                        (0..s)
+                            .filter(|&j| beta[j] != 0.0)
+                            .map(|j| (dt * beta[j], self.k[j].as_slice())),
+                    );
+                update_in_place(x, alpha[0], &mut self.y, terms)
+            }
+            None => {
+                let terms = tab
+                    .b()
+                    .iter()
+                    .zip(&self.k)
+                    .filter(|(bi, _)| **bi != 0.0)
+                    .map(|(&bi, ki)| (dt * bi, ki.as_slice()));
+                update_in_place(x, 1.0, &mut self.y, terms)
+            }
         }
     }
 

@@ -5,4 +5,5 @@ mod common;
 mod analysis;
 mod catalogue;
 mod cli;
+mod integrate;
 mod particles;

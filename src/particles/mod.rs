@@ -47,6 +47,9 @@ use std::fmt::Write as _;
 /// also reproduce exactly-integrable motion (a projectile) to near round-off.
 const NEWTON_TOL: f64 = 1e-12;
 
+/// The most substeps per frame any Δt policy may ask for.
+pub const MAX_SUBSTEPS: u32 = 100_000;
+
 /// How positions move: decided explicitly by the scene (bevy_hanabi's `MotionIntegration`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Motion {
@@ -105,6 +108,16 @@ pub enum ParticleError {
         scheme: String,
         /// The stepper's error.
         source: StepError,
+    },
+    /// The Δt policy asks for more substeps per frame than [`MAX_SUBSTEPS`].
+    #[error(
+        "the Δt policy needs {substeps} substeps per frame, more than the limit {limit}; use a larger dt or an implicit scheme"
+    )]
+    TooManySubsteps {
+        /// Substeps asked for.
+        substeps: f64,
+        /// The limit.
+        limit: u32,
     },
     /// No Δt > 0 is stable for the scheme and the effects' eigenvalues.
     #[error(
@@ -286,8 +299,17 @@ impl ParticleWorld {
     ) -> Result<Vec<String>, ParticleError> {
         let frame = self.frame_dt();
         let mut notes = Vec::new();
+        let policy = match policy {
+            DtPolicy::Max(dt) if frame / dt > f64::from(MAX_SUBSTEPS) => {
+                return Err(ParticleError::TooManySubsteps {
+                    substeps: frame / dt,
+                    limit: MAX_SUBSTEPS,
+                });
+            }
+            p => p,
+        };
         self.substeps = match policy {
-            DtPolicy::Substeps(n) => n.max(1),
+            DtPolicy::Substeps(n) => n.clamp(1, MAX_SUBSTEPS),
             DtPolicy::Max(dt) => (frame / dt).ceil().max(1.0) as u32,
             DtPolicy::Stable { fudge } | DtPolicy::Auto { fudge } => {
                 let n = self.stable_substeps(&self.scheme, fudge)?;
@@ -315,6 +337,12 @@ impl ParticleWorld {
                 }
             }
         };
+        if self.substeps > MAX_SUBSTEPS {
+            return Err(ParticleError::TooManySubsteps {
+                substeps: f64::from(self.substeps),
+                limit: MAX_SUBSTEPS,
+            });
+        }
         Ok(notes)
     }
 
@@ -326,7 +354,7 @@ impl ParticleWorld {
             Ok(StableDt::Finite { recommended, .. }) => {
                 let n = (self.frame_dt() / recommended).ceil();
                 Ok(if n.is_finite() {
-                    n.clamp(1.0, 1e9) as u32
+                    n.clamp(1.0, f64::from(u32::MAX)) as u32
                 } else {
                     1
                 })

@@ -100,6 +100,20 @@ impl<'de> Deserialize<'de> for NonNeg {
     }
 }
 
+/// A particle count per period: finite, in [0, 10⁷] (more per period would exhaust memory).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Rate(pub f64);
+impl<'de> Deserialize<'de> for Rate {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if (0.0..=1e7).contains(&v) {
+            Ok(Rate(v))
+        } else {
+            Err(D::Error::custom(format!("must lie in [0, 1e7], got {v}")))
+        }
+    }
+}
+
 /// A finite number > 0.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Positive(pub f64);
@@ -282,6 +296,8 @@ pub struct SceneTable {
     /// Scheme id (default `"rk4"`), any catalogue spec.
     #[serde(default = "default_scheme")]
     pub scheme: SchemeSpec,
+    /// A TOML tableau file (path relative to the scene file) used instead of `scheme`.
+    pub tableau: Option<String>,
     /// Δt policy (default `"frame"`).
     #[serde(default = "default_dt")]
     pub dt: DtSpec,
@@ -367,11 +383,11 @@ fn default_period() -> Positive {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EmitterTable {
-    /// Mean particles per period (≥ 0).
-    pub rate: NonNeg,
-    /// Uniform variation of the count per period (≥ 0, default 0).
-    #[serde(default = "zero")]
-    pub variance: NonNeg,
+    /// Mean particles per period (0 ≤ rate ≤ 10⁷).
+    pub rate: Rate,
+    /// Uniform variation of the count per period (0 ≤ variance ≤ 10⁷, default 0).
+    #[serde(default)]
+    pub variance: Rate,
     /// Emission period in seconds (default 1/24: Reeves' frame).
     #[serde(default = "default_period")]
     pub period: Positive,
@@ -838,14 +854,30 @@ impl Scene {
         })
     }
 
-    /// Read and parse a scene file.
+    /// Read and parse a scene file; a `tableau` file is read relative to the scene's folder.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let shown = path.display().to_string();
         let src = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
             path: shown.clone(),
             message: e.to_string(),
         })?;
-        Scene::parse(&src, &shown)
+        let mut scene = Scene::parse(&src, &shown)?;
+        if let Some(t) = &scene.scene.tableau {
+            let file = path.parent().unwrap_or(Path::new(".")).join(t);
+            let scheme = crate::scheme::from_toml_file(&file).map_err(|e| {
+                let at = src.find("tableau").unwrap_or(0);
+                let (line, column) = line_col(&src, at);
+                SceneError::Invalid {
+                    path: shown.clone(),
+                    line,
+                    column,
+                    key: "tableau".into(),
+                    message: e.to_string(),
+                }
+            })?;
+            scene.scene.scheme = SchemeSpec(scheme);
+        }
+        Ok(scene)
     }
 
     /// The Δt policy of the scene.

@@ -377,6 +377,18 @@ fn bad_scene_files_exit_2_naming_file_line_and_key_and_write_nothing() {
         ),
         ("NaN", base.replace("rate = 2.5", "rate = nan"), 5, "rate"),
         (
+            "absurd rate",
+            base.replace("rate = 2.5", "rate = 1e12"),
+            5,
+            "rate",
+        ),
+        (
+            "missing tableau file",
+            base.replace("fps = 24", "fps = 24\ntableau = \"nope.toml\""),
+            3,
+            "tableau",
+        ),
+        (
             "wrong type",
             base.replace("rate = 2.5", "rate = \"lots\""),
             5,
@@ -525,4 +537,41 @@ fn undamped_spring_follows_the_trapezoid_amplification() {
     let x = w.particles.column(Attribute::Position).unwrap()[0];
     let theta = 2.0 * (4.0 / 24.0 / 2.0f64).atan();
     assert!((x - (48.0 * theta).cos()).abs() < NEWTON_TOL, "{x}");
+}
+
+#[test]
+fn a_scene_may_use_a_tableau_file_and_too_small_a_dt_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("ralston.toml"),
+        "a = [[0, 0], [\"2/3\", 0]]\nb = [\"1/4\", \"3/4\"]\n",
+    )
+    .unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "[scene]\ntableau = \"ralston.toml\"\n[[force]]\nkind = \"gravity\"\n",
+    )
+    .unwrap();
+    let s = Scene::load(&scene).unwrap();
+    assert!((s.scene.scheme.0.tableau().a()[1][0] - 2.0 / 3.0).abs() < 1e-15);
+    // Order 2: the projectile is exact through the file's scheme too.
+    let (mut w, _) = s.build(None, None).unwrap();
+    w.particles.push(|a| match a {
+        Attribute::Position => vec![0.5, 1.0, -0.25],
+        Attribute::Velocity => vec![3.0, 8.0, 1.0],
+        _ => vec![0.0; a.width()],
+    });
+    for _ in 0..24 {
+        w.step_frame().unwrap();
+    }
+    let y = w.particles.column(Attribute::Position).unwrap()[1];
+    assert!(
+        (y - exact_projectile(1.0)[1]).abs() < ROUND_OFF * 10.0,
+        "{y}"
+    );
+    std::fs::write(&scene, "[scene]\ndt = 1e-9\n").unwrap();
+    let o = run_particles(&[scene.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("substeps per frame"));
 }

@@ -212,9 +212,50 @@ impl Particles {
         before - self.len()
     }
 
-    /// Bytes held per live particle by the active columns and the id (not counting spare capacity).
+    /// Bytes per live particle of the active columns and the id (the attributes' own size).
     pub fn bytes_per_particle(&self) -> usize {
         8 + 8 * self.attributes.floats_per_particle()
+    }
+
+    /// Bytes actually allocated by the id and every column (capacity, not length).
+    pub fn allocated_bytes(&self) -> usize {
+        let cols: usize = self
+            .columns
+            .iter()
+            .flatten()
+            .map(|c| c.capacity() * 8)
+            .sum();
+        self.ids.capacity() * 8 + cols
+    }
+
+    /// Make room for `additional` more particles, growing by at most an eighth beyond need, so
+    /// spare capacity stays below 12.5% of the live count (plus the newborns).
+    pub fn reserve(&mut self, additional: usize) {
+        let want = self.len() + additional;
+        if self.ids.capacity() >= want {
+            return;
+        }
+        let extra = additional + self.len() / 8;
+        self.ids.reserve_exact(extra);
+        for a in Attribute::ALL {
+            if let Some(col) = self.columns[a.index()].as_mut() {
+                col.reserve_exact(extra * a.width());
+            }
+        }
+    }
+
+    /// Release spare capacity when more than a third of it is unused (after many deaths).
+    pub fn shrink(&mut self) {
+        let n = self.len();
+        if self.ids.capacity() > n + n / 3 + 64 {
+            let keep = n + n / 8;
+            self.ids.shrink_to(keep);
+            for a in Attribute::ALL {
+                if let Some(col) = self.columns[a.index()].as_mut() {
+                    col.shrink_to(keep * a.width());
+                }
+            }
+        }
     }
 }
 

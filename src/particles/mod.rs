@@ -399,6 +399,7 @@ impl ParticleWorld {
         births.sort_by(|a, b| a.time.total_cmp(&b.time));
         let n_old = self.particles.len();
         let mut start = vec![t0; n_old];
+        self.particles.reserve(births.len());
         for b in &births {
             let defaults = self.defaults;
             self.particles.push(|a| b.value(a, &defaults));
@@ -559,6 +560,7 @@ impl ParticleWorld {
             rule.apply(&self.particles, &mut alive);
         }
         self.stats.died += self.particles.retain(&alive) as u64;
+        self.particles.shrink();
         self.frame += 1;
         self.stats.frames += 1;
         Ok(())

@@ -575,3 +575,29 @@ fn a_scene_may_use_a_tableau_file_and_too_small_a_dt_is_refused() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("substeps per frame"));
 }
+
+#[test]
+fn memory_per_particle_stays_within_20_percent_of_the_active_attributes() {
+    // The campfire with a high emission rate: thousands of sparks born and dying every frame.
+    let src = std::fs::read_to_string(scene_path("campfire.toml"))
+        .unwrap()
+        .replace("rate = 2.5 ", "rate = 400 ");
+    let (mut w, _) = Scene::parse(&src, "big.toml")
+        .unwrap()
+        .build(None, None)
+        .unwrap();
+    for _ in 0..60 {
+        w.step_frame().unwrap();
+        let p = &w.particles;
+        if p.len() > 1000 {
+            let ratio = p.allocated_bytes() as f64 / (p.bytes_per_particle() * p.len()) as f64;
+            assert!(
+                ratio <= 1.2,
+                "allocated {} for {} sparks: ratio {ratio}",
+                p.allocated_bytes(),
+                p.len()
+            );
+        }
+    }
+    assert!(w.particles.len() > 10_000, "{}", w.particles.len());
+}

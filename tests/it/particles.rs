@@ -601,3 +601,30 @@ fn memory_per_particle_stays_within_20_percent_of_the_active_attributes() {
     }
     assert!(w.particles.len() > 10_000, "{}", w.particles.len());
 }
+
+#[test]
+fn every_shipped_scene_runs_and_its_death_rules_hold() {
+    for name in [
+        "campfire.toml",
+        "rain.toml",
+        "snow.toml",
+        "fountain.toml",
+        "stiff-drag.toml",
+    ] {
+        let scene = load(name);
+        let (mut w, _) = scene.build(None, None).unwrap();
+        let frames = scene.scene.frames;
+        simulate(&mut w, frames, false).unwrap();
+        assert!(w.stats.born > 0, "{name}");
+        if let Some(t) = w.particles.column(Attribute::Temperature) {
+            // campfire: every live spark still glows, and the cold ones were removed.
+            assert!(t.iter().all(|&t| t >= 850.0), "{name}");
+            assert!(w.stats.died > 0, "{name}");
+        }
+    }
+    let (mut rain, _) = load("rain.toml").build(None, None).unwrap();
+    simulate(&mut rain, 72, false).unwrap();
+    assert!(rain.stats.died > 0, "drops leave through the ground");
+    let p = rain.particles.column(Attribute::Position).unwrap();
+    assert!(p.chunks_exact(3).all(|q| q[1] >= 0.0));
+}

@@ -163,7 +163,7 @@ pub fn draw<DB: DrawingBackend>(
                     .map_err(|e| e.to_string())?;
             }
             Collider::Sphere { center, radius, .. } => {
-                let r = (radius * sx).round().max(1.0) as i32;
+                let r = (radius * sx).round().clamp(1.0, 1e6) as i32;
                 root.draw(&Circle::new(
                     px(center[0], center[1]),
                     r,
@@ -188,7 +188,7 @@ pub fn draw<DB: DrawingBackend>(
             continue;
         }
         let r_m = rad.map_or(p.radius, |r| r[i]);
-        let r = (r_m * sx).max(1.0);
+        let r = (r_m * sx).clamp(1.0, f64::from(p.width.max(p.height)));
         let col = RGBColor(c[0], c[1], c[2]);
         let at = px(x, y);
         if temp.is_some() {

@@ -821,6 +821,25 @@ fn key_with_value(text: &str, message: &str) -> Option<(String, usize)> {
 impl Scene {
     /// Parse a scene from `src`; `path` names the file in errors.
     pub fn parse(src: &str, path: &str) -> Result<Scene, SceneError> {
+        let scene = Scene::parse_tables(src, path)?;
+        let v = scene.render.view.map(|v| v.0);
+        if !(v[1] > v[0] && v[3] > v[2]) {
+            let at = src.find("view").unwrap_or(0);
+            let (line, column) = line_col(src, at);
+            return Err(SceneError::Invalid {
+                path: path.to_string(),
+                line,
+                column,
+                key: "view".into(),
+                message: format!(
+                    "must be [x_min, x_max, y_min, y_max] with x_min < x_max and y_min < y_max, got {v:?}"
+                ),
+            });
+        }
+        Ok(scene)
+    }
+
+    fn parse_tables(src: &str, path: &str) -> Result<Scene, SceneError> {
         toml::from_str::<Scene>(src).map_err(|e| {
             let span = e.span().unwrap_or(0..0);
             let (mut line, mut column) = line_col(src, span.start);

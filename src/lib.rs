@@ -40,6 +40,7 @@ pub mod error;
 pub mod integrate;
 pub mod numbers;
 pub mod particles;
+pub mod plot;
 pub mod scheme;
 pub mod study;
 

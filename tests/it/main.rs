@@ -3,7 +3,9 @@
 mod common;
 
 mod analysis;
+mod book;
 mod catalogue;
 mod cli;
+mod figures;
 mod integrate;
 mod particles;

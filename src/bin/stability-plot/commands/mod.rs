@@ -1,10 +1,12 @@
 //! One module per subcommand: arguments → library call → print.
 
 mod blowup;
+mod figures;
 mod info;
+mod region;
 mod simulate;
 
-use crate::cli::{Cli, Command, SchemeArgs};
+use crate::cli::{Cli, Command, FiguresArgs};
 use stepwise::scheme::{Scheme, catalogue};
 
 /// A command's failure: bad input (exit 2) or a run that failed (exit 1).
@@ -43,21 +45,20 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Info(args)) => info::run(args),
         Some(Command::Blowup(args)) => blowup::run(args),
+        Some(Command::Figures(args)) => figures::run(args),
+        Some(Command::Region(args)) => region::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
-        None => info::run(crate::cli::InfoArgs {
-            schemes: SchemeArgs {
-                schemes: vec![],
-                tableaux: vec![],
-            },
-            eigenvalues: vec![],
-            fudge: stepwise::analysis::DEFAULT_FUDGE,
-            json: false,
+        None => figures::run(FiguresArgs {
+            out: "figures".into(),
         }),
     }
 }
 
 /// The schemes named by `--scheme` and `--tableau`, in order; `default_all` when none is given.
-pub fn resolve_schemes(args: &SchemeArgs, default_all: bool) -> Result<Vec<Scheme>, Failure> {
+pub fn resolve_schemes(
+    args: &crate::cli::SchemeArgs,
+    default_all: bool,
+) -> Result<Vec<Scheme>, Failure> {
     let mut out = Vec::new();
     for spec in &args.schemes {
         if spec == "all" {
@@ -98,9 +99,20 @@ pub fn fmt_num(v: f64) -> String {
     }
 }
 
-/// Print `value` as pretty JSON on stdout.
+/// Print `value` as pretty JSON on stdout. A closed pipe (`| head`) ends the output quietly.
 pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
     let s = serde_json::to_string_pretty(value).map_err(|e| Failure::Run(e.to_string()))?;
-    println!("{s}");
-    Ok(())
+    print_text(&format!("{s}\n"))
+}
+
+/// Write text to stdout; a closed pipe is not an error (nothing more can be shown anyway).
+pub fn print_text(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(Failure::Run(format!("writing to stdout: {e}")))
+        }
+        _ => Ok(()),
+    }
 }

@@ -125,7 +125,8 @@ impl Bounds {
         }
     }
 
-    fn contains(&self, z: Complex64) -> bool {
+    /// True when `z` lies in the box (edges included).
+    pub fn contains(&self, z: Complex64) -> bool {
         (self.re.0..=self.re.1).contains(&z.re) && (self.im.0..=self.im.1).contains(&z.im)
     }
 }

@@ -342,6 +342,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("monotonicity-real-axis.svg".into());
     v.push("blowup.svg".into());
     v.push("oscillation.svg".into());
+    v.push("stiff-drag.svg".into());
     v
 }
 
@@ -362,6 +363,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "monotonicity-real-axis.svg" => region::monotonicity_real_axis_figure(),
         "blowup.svg" => lines::blowup_figure(),
         "oscillation.svg" => lines::oscillation_figure(),
+        "stiff-drag.svg" => region::stiff_drag_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

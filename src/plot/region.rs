@@ -19,12 +19,19 @@ use plotters::prelude::*;
 type Chart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// A point marked on a region figure.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Mark {
     /// The real stability limit `−r` (a dot on the real axis).
     Real(f64),
     /// The imaginary stability limit `±y` (triangles on the imaginary axis).
     Imag(f64),
+    /// A point `z = λΔt` of interest (a black ring with its label next to it).
+    Point {
+        /// Where.
+        z: Complex64,
+        /// What it is.
+        label: String,
+    },
 }
 
 /// One region drawn on a figure: its data, its name and legend details, and its style.
@@ -386,6 +393,22 @@ fn draw_layers(
                         ])
                         .map_err(draw_err)?;
                 }
+                Mark::Point { z, ref label } if b.contains(z) => {
+                    chart
+                        .draw_series([
+                            Circle::new((z.re, z.im), px(6), BLACK.filled()),
+                            Circle::new((z.re, z.im), px(4), WHITE.filled()),
+                        ])
+                        .map_err(draw_err)?;
+                    let dy = if z.im >= 0.0 { 0.06 } else { -0.06 } * b.height();
+                    chart
+                        .draw_series(std::iter::once(Text::new(
+                            label.clone(),
+                            (z.re, z.im + dy),
+                            ("sans-serif", px(12)).into_font().color(&BLACK),
+                        )))
+                        .map_err(draw_err)?;
+                }
                 Mark::Imag(y) if y <= b.im.1 => {
                     chart
                         .draw_series([
@@ -440,7 +463,11 @@ pub fn region_figure(
         })
         .collect();
     let mut note_lines = vec!["shaded: |R(λΔt)| ≤ 1 (stable)".to_string()];
-    if layers.iter().any(|l| !l.marks.is_empty()) {
+    if layers.iter().any(|l| {
+        l.marks
+            .iter()
+            .any(|m| matches!(m, Mark::Real(_) | Mark::Imag(_)))
+    }) {
         note_lines.push("● real limit, ▲ imaginary limit".into());
     }
     note_lines.extend(notes.iter().cloned());
@@ -553,6 +580,65 @@ pub fn overlay_layers(
             layer
         })
         .collect()
+}
+
+/// `stiff-drag.svg`: the shipped stiff-drag scene (`scenes/stiff-drag.toml`, drag `λ = −k/m`) on
+/// the stability plot: `z = λΔt` at the frame Δt, outside Forward Euler's disk and inside
+/// Backward Euler's region, and at the substeps the stability-based Δt would take.
+pub fn stiff_drag_figure() -> Result<String, PlotError> {
+    let src = include_str!("../../scenes/stiff-drag.toml");
+    let scene = crate::particles::Scene::parse(src, "scenes/stiff-drag.toml")
+        .map_err(|e| PlotError::Input(e.to_string()))?;
+    let (world, _) = scene
+        .build(None, None)
+        .map_err(|e| PlotError::Input(e.to_string()))?;
+    let lambda = world
+        .eigenvalues()
+        .into_iter()
+        .fold(Complex64::new(0.0, 0.0), |a, b| {
+            if b.norm() > a.norm() { b } else { a }
+        });
+    let dt = world.frame_dt();
+    let fe = crate::scheme::forward_euler();
+    let r_fe = StabilityFunction::from_tableau(fe.tableau());
+    let stable =
+        match crate::analysis::max_stable_dt(&r_fe, &[lambda], crate::analysis::DEFAULT_FUDGE) {
+            Ok(crate::analysis::StableDt::Finite { recommended, .. }) => recommended,
+            _ => dt,
+        };
+    let substeps = (dt / stable).ceil().max(1.0);
+    let b = Bounds::new((-5.0, 3.0), (-2.25, 2.25)).map_err(|e| PlotError::Input(e.to_string()))?;
+    let schemes = [fe, crate::scheme::backward_euler()];
+    let mut layers = overlay_layers(&schemes, Some(b), DEFAULT_RESOLUTION, false);
+    let z_frame = lambda * dt;
+    let z_sub = lambda * (dt / substeps);
+    let amp = |z: Complex64| r_fe.amplification(z).norm();
+    layers[0].marks = vec![
+        Mark::Point {
+            z: z_frame,
+            label: format!(
+                "frame Δt: z = {:.2}, |R_FE| = {:.2}",
+                z_frame.re,
+                amp(z_frame)
+            ),
+        },
+        Mark::Point {
+            z: z_sub,
+            label: format!("{substeps} substeps: z = {:.2}", z_sub.re),
+        },
+    ];
+    layers[1].marks.clear();
+    let notes = vec![format!(
+        "λ = {} /s (drag k/m), Δt = 1/{} s",
+        lambda.re,
+        (1.0 / dt).round()
+    )];
+    region_figure(
+        "Stiff drag on the stability plot: z = λΔt",
+        &b,
+        &layers,
+        &notes,
+    )
 }
 
 /// `stability-explicit-rk.svg`: Forward Euler, midpoint, RK3 and RK4.

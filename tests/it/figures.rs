@@ -76,10 +76,21 @@ fn figure_names_follow_the_book() {
         "monotonicity-real-axis.svg",
         "blowup.svg",
         "oscillation.svg",
+        "stiff-drag.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 6);
+    assert_eq!(names.len(), 2 * 11 + 7);
+}
+
+/// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in
+/// scenes/stiff-drag.toml) and Forward Euler's amplification there, |1 + z| = 76/24.
+#[test]
+fn stiff_drag_figure_marks_the_scene_point() {
+    let svg = stepwise::plot::render_figure("stiff-drag.svg").unwrap();
+    let z = -100.0 / 24.0;
+    assert!(svg.contains(&format!("z = {z:.2}")), "marks z = {z:.2}");
+    assert!(svg.contains(&format!("|R_FE| = {:.2}", (1.0f64 + z).abs())));
 }
 
 #[test]

@@ -212,6 +212,62 @@ pub enum ProblemError {
     },
 }
 
+/// A convergence or work-precision study that cannot give a trustworthy answer.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum StudyError {
+    /// Too few levels of the Δt ladder lie in the asymptotic regime for the order fit: the rest
+    /// are pre-asymptotic (too coarse, unstable or failed) or limited by round-off (too fine).
+    #[error(
+        "observed order not trustworthy: only {asymptotic} of {levels} Δt levels are asymptotic          ({pre_asymptotic} pre-asymptotic or unstable, {round_off} at round-off or reference          accuracy); at least {needed} are needed: change the ladder (--levels) or the problem"
+    )]
+    TooFewAsymptoticLevels {
+        /// Levels in the asymptotic regime (the longest run of agreeing local orders).
+        asymptotic: usize,
+        /// Levels required.
+        needed: usize,
+        /// Levels in the ladder.
+        levels: usize,
+        /// Coarse levels outside the asymptotic regime (including unstable or failed runs).
+        pre_asymptotic: usize,
+        /// Fine levels whose error is at round-off (or the reference's accuracy).
+        round_off: usize,
+    },
+    /// The problem has neither an exact solution nor a reference at the frame times.
+    #[error(
+        "problem `{problem}` has no exact or reference solution to measure errors against; use one of: {known}"
+    )]
+    NoSolution {
+        /// The problem's name.
+        problem: String,
+        /// Problems that have one, comma separated.
+        known: String,
+    },
+    /// A study parameter is out of range.
+    #[error("{name} = {value} is out of range: {expected}")]
+    BadParameter {
+        /// The parameter (`levels`, `frames`, `target error`, …).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be.
+        expected: &'static str,
+    },
+    /// No scheme reaches the target error on the ladder.
+    #[error(
+        "no scheme reaches the target error {target:e} on this Δt ladder (smallest error {best:e});          raise --target-error or add levels"
+    )]
+    TargetNotReached {
+        /// The target error.
+        target: f64,
+        /// The smallest error any row reached.
+        best: f64,
+    },
+    /// A step of the study failed in a way that is not a property of the Δt (a malformed system).
+    #[error(transparent)]
+    Step(#[from] StepError),
+}
+
 /// Any error stepwise reports.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -231,6 +287,9 @@ pub enum Error {
     /// From the built-in problems.
     #[error(transparent)]
     Problem(#[from] ProblemError),
+    /// From the accuracy and cost studies.
+    #[error(transparent)]
+    Study(#[from] StudyError),
     /// Any other invalid input, with its message.
     #[error("{0}")]
     Input(String),

@@ -9,7 +9,8 @@
 //! * [`analysis`] — what a method *does* on `dx/dt = λx`: `R(z)`, stability and monotonicity
 //!   limits, order, stable Δt.
 //! * [`integrate`] — how to advance a real system `dx/dt = v(x, t)`: [`integrate::Stepper`].
-//! * [`study`] — built-in problems with exact solutions.
+//! * [`study`] — built-in problems with exact solutions; convergence-order and work-precision
+//!   studies.
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -72,6 +73,8 @@ mod book {
     struct Monotonicity;
     #[doc = include_str!("../book/src/tableaux.md")]
     struct Tableaux;
+    #[doc = include_str!("../book/src/accuracy-cost.md")]
+    struct AccuracyCost;
     #[doc = include_str!("../book/src/which-scheme.md")]
     struct WhichScheme;
 }

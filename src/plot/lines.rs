@@ -54,7 +54,7 @@ impl DemoSeries {
 }
 
 /// `10^k` with a superscript exponent.
-fn pow10_label(k: f64) -> String {
+pub(crate) fn pow10_label(k: f64) -> String {
     let k = k.round() as i64;
     let sup = |c: char| match c {
         '-' => '⁻',

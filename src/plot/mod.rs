@@ -4,6 +4,7 @@
 //!
 //! * [`region`] — stability and monotonicity region figures.
 //! * [`lines`] — the blow-up and oscillation demos.
+//! * [`study`] — convergence and work-precision figures.
 //! * [`output`] — SVG to a `String`, atomic writes.
 //!
 //! Text uses plotters' naive font (a `<text>` element with a generic family), so no font file or
@@ -20,6 +21,7 @@
 pub mod lines;
 pub mod output;
 pub mod region;
+pub mod study;
 
 pub use output::{render_svg, write_atomic};
 
@@ -342,6 +344,8 @@ pub fn figure_names() -> Vec<String> {
     v.push("monotonicity-real-axis.svg".into());
     v.push("blowup.svg".into());
     v.push("oscillation.svg".into());
+    v.push("convergence.svg".into());
+    v.push("work-precision.svg".into());
     v
 }
 
@@ -362,6 +366,8 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "monotonicity-real-axis.svg" => region::monotonicity_real_axis_figure(),
         "blowup.svg" => lines::blowup_figure(),
         "oscillation.svg" => lines::oscillation_figure(),
+        "convergence.svg" => study::convergence_default_figure(),
+        "work-precision.svg" => study::work_precision_default_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

@@ -1,4 +1,7 @@
 //! Accuracy and cost as data (no drawing): the built-in [`problems`] shared by tests, studies,
-//! the book and the CLI.
+//! the book and the CLI; [`convergence`] studies (Δt ladder, errors, observed order) and
+//! work-precision [`cost`] (error against v-evaluations and wall time).
 
+pub mod convergence;
+pub mod cost;
 pub mod problems;

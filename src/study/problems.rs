@@ -10,6 +10,13 @@
 //! | `spring` | `(x, u)' = (u, −k x)`, k = 10⁴ (`spring:k=K`): stiff linear spring | (1, 0) | `(cos ωt, −ω sin ωt)`, `ω = √k` |
 //! | `van-der-pol` | `(x, y)' = (y, μ((1 − x²) y − x))`, μ = 1000 (`van-der-pol:mu=M`); period ≈ 1.61 | (2, 0) | none |
 //! | `robertson` | Robertson's chemical kinetics (3 species) | (1, 0, 0) | reference at t = 40 |
+//! | `time-dependent` | `x' = cos(t) x` | 1 | `e^{sin t}` |
+//! | `logistic` | `x' = x (1 − x)` | 0.1 | `1 / (1 + 9 e^{−t})` |
+//! | `vortex` | a particle in the vortex `v = (−y, x) / (1 + x² + y²)` | (1, 0) | rotation at `ω = 1/(1 + r₀²) = 1/2` |
+//!
+//! Van der Pol with `μ ≤ 10` (not stiff) has a tight reference instead of a closed form:
+//! [`Problem::solution_at`] computes it once by RK4 at `Δt ≈ 2⁻¹⁰` and `2⁻¹¹` combined by
+//! Richardson extrapolation, accurate to about 10⁻¹² ([`REFERENCE_TOLERANCE`]).
 //!
 //! # References
 //! H. H. Robertson, "The solution of a set of reaction rate equations", in Numerical Analysis,
@@ -51,10 +58,17 @@ pub enum ProblemKind {
     /// Robertson's chemical kinetics: `y₁' = −0.04y₁ + 10⁴y₂y₃`,
     /// `y₂' = 0.04y₁ − 10⁴y₂y₃ − 3·10⁷y₂²`, `y₃' = 3·10⁷y₂²`.
     Robertson,
+    /// `x' = cos(t) x`: linear with a time-dependent coefficient; `x = x₀ e^{sin t}`.
+    TimeDependent,
+    /// `x' = x (1 − x)`: logistic growth; `x = 1 / (1 + (1/x₀ − 1) e^{−t})`.
+    Logistic,
+    /// A particle advected by the smooth vortex `v(x, y) = (−y, x) / (1 + x² + y²)`: it keeps its
+    /// radius r₀ and turns at the constant angular speed `ω = 1/(1 + r₀²)`.
+    Vortex,
 }
 
 /// The built-in problem names.
-pub const NAMES: [&str; 7] = [
+pub const NAMES: [&str; 10] = [
     "decay",
     "stiff-decay",
     "rotation",
@@ -62,7 +76,28 @@ pub const NAMES: [&str; 7] = [
     "spring",
     "van-der-pol",
     "robertson",
+    "time-dependent",
+    "logistic",
+    "vortex",
 ];
+
+/// The smooth problems of the convergence and work-precision studies, as specs: each has an
+/// exact solution, or (Van der Pol at μ = 1) a tight reference.
+pub const SMOOTH: [&str; 6] = [
+    "decay",
+    "rotation",
+    "time-dependent",
+    "logistic",
+    "van-der-pol:mu=1",
+    "vortex",
+];
+
+/// Accuracy of the computed Van der Pol reference (max norm), see [`Problem::solution_at`].
+pub const REFERENCE_TOLERANCE: f64 = 1e-12;
+
+/// The largest μ for which [`Problem::solution_at`] computes a Van der Pol reference (beyond it
+/// the problem is stiff and RK4 at a tiny step would be slow).
+pub const REFERENCE_MAX_MU: f64 = 10.0;
 
 /// A named problem: a [`System`] with an initial state, a default end time and, where one
 /// exists, the exact solution.
@@ -85,6 +120,9 @@ impl Problem {
             ProblemKind::Spring { .. } => ("spring", vec![1.0, 0.0], 1.0),
             ProblemKind::VanDerPol { .. } => ("van-der-pol", vec![2.0, 0.0], 5.0),
             ProblemKind::Robertson => ("robertson", vec![1.0, 0.0, 0.0], 40.0),
+            ProblemKind::TimeDependent => ("time-dependent", vec![1.0], 5.0),
+            ProblemKind::Logistic => ("logistic", vec![0.1], 10.0),
+            ProblemKind::Vortex => ("vortex", vec![1.0, 0.0], std::f64::consts::TAU),
         };
         Self {
             name: name.to_string(),
@@ -117,6 +155,9 @@ impl Problem {
             "spring" => (ProblemKind::Spring { k: 1e4 }, &["k"]),
             "van-der-pol" => (ProblemKind::VanDerPol { mu: 1000.0 }, &["mu"]),
             "robertson" => (ProblemKind::Robertson, &[]),
+            "time-dependent" => (ProblemKind::TimeDependent, &[]),
+            "logistic" => (ProblemKind::Logistic, &[]),
+            "vortex" => (ProblemKind::Vortex, &[]),
             _ => {
                 return Err(ProblemError::UnknownProblem {
                     name: name.to_string(),
@@ -193,8 +234,91 @@ impl Problem {
                 let w = k.sqrt();
                 Some(vec![(w * t).cos(), -w * (w * t).sin()])
             }
+            ProblemKind::TimeDependent => Some(vec![self.x0[0] * t.sin().exp()]),
+            ProblemKind::Logistic => {
+                let x0 = self.x0[0];
+                Some(vec![1.0 / (1.0 + (1.0 / x0 - 1.0) * (-t).exp())])
+            }
+            ProblemKind::Vortex => {
+                let (x0, y0) = (self.x0[0], self.x0[1]);
+                let w = t / (1.0 + x0 * x0 + y0 * y0);
+                let (s, c) = w.sin_cos();
+                Some(vec![c * x0 - s * y0, s * x0 + c * y0])
+            }
             ProblemKind::VanDerPol { .. } | ProblemKind::Robertson => None,
         }
+    }
+
+    /// The solution at each of `times` (sorted, `≥ 0`): the exact one where it exists, else for
+    /// Van der Pol with `μ ≤` [`REFERENCE_MAX_MU`] a reference computed once here by RK4 at
+    /// steps of about 2⁻¹⁰ and half that, Richardson-extrapolated (`(16 x_{h/2} − x_h)/15`),
+    /// accurate to [`REFERENCE_TOLERANCE`]; `None` otherwise (Robertson's published value is
+    /// at t = 40 only, see [`reference`](Self::reference)).
+    ///
+    /// ```
+    /// # use stepwise::study::problems::Problem;
+    /// let p = Problem::by_name("logistic").unwrap();
+    /// let x = p.solution_at(&[0.0, 10.0]).unwrap();
+    /// assert!((x[1][0] - 1.0 / (1.0 + 9.0 * (-10.0f64).exp())).abs() < 1e-15);
+    /// assert!(Problem::by_name("van-der-pol").unwrap().solution_at(&[1.0]).is_none()); // μ = 1000
+    /// ```
+    pub fn solution_at(&self, times: &[f64]) -> Option<Vec<Vec<f64>>> {
+        if times.windows(2).any(|w| w[1] < w[0]) || times.iter().any(|t| t.is_nan() || *t < 0.0) {
+            return None;
+        }
+        if self.exact(0.0).is_some() {
+            return times.iter().map(|&t| self.exact(t)).collect();
+        }
+        match self.kind {
+            ProblemKind::VanDerPol { mu } if mu <= REFERENCE_MAX_MU => {
+                let coarse = self.rk4_reference(times, 1024.0)?;
+                let fine = self.rk4_reference(times, 2048.0)?;
+                Some(
+                    coarse
+                        .iter()
+                        .zip(&fine)
+                        .map(|(c, f)| {
+                            c.iter()
+                                .zip(f)
+                                .map(|(c, f)| (16.0 * f - c) / 15.0)
+                                .collect()
+                        })
+                        .collect(),
+                )
+            }
+            _ => None,
+        }
+    }
+
+    /// The accuracy of [`solution_at`](Self::solution_at): 0 for an exact solution,
+    /// [`REFERENCE_TOLERANCE`] for a computed reference.
+    pub fn solution_tolerance(&self) -> f64 {
+        if self.exact(0.0).is_some() {
+            0.0
+        } else {
+            REFERENCE_TOLERANCE
+        }
+    }
+
+    /// RK4 through `times` with about `per_unit` equal steps per unit time between them.
+    fn rk4_reference(&self, times: &[f64], per_unit: f64) -> Option<Vec<Vec<f64>>> {
+        use crate::integrate::{StepParams, Stepper};
+        let mut stepper = Stepper::new(&crate::scheme::rk4(), StepParams::default()).ok()?;
+        let (mut t, mut x) = (0.0, self.initial_state());
+        let mut out = Vec::with_capacity(times.len());
+        for &target in times {
+            let n = ((target - t) * per_unit).ceil().max(0.0) as u64;
+            if n > 0 {
+                let (start, dt) = (t, (target - t) / n as f64);
+                for i in 0..n {
+                    let mut ti = start + i as f64 * dt;
+                    stepper.step(self, &mut ti, &mut x, dt).ok()?;
+                }
+            }
+            t = target;
+            out.push(x.clone());
+        }
+        Some(out)
     }
 
     /// A published reference value `(t, x(t))` for problems without a closed form: Robertson at
@@ -221,7 +345,7 @@ impl System for Problem {
         self.x0.len()
     }
 
-    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+    fn velocity(&self, t: f64, x: &[f64], out: &mut [f64]) {
         match self.kind {
             ProblemKind::Decay { lambda } => out[0] = lambda * x[0],
             ProblemKind::Rotation { omega } => {
@@ -243,10 +367,17 @@ impl System for Problem {
                 out[2] = 3e7 * b * b;
                 out[1] = 0.04 * a - 1e4 * b * c - 3e7 * b * b;
             }
+            ProblemKind::TimeDependent => out[0] = t.cos() * x[0],
+            ProblemKind::Logistic => out[0] = x[0] * (1.0 - x[0]),
+            ProblemKind::Vortex => {
+                let g = 1.0 / (1.0 + x[0] * x[0] + x[1] * x[1]);
+                out[0] = -x[1] * g;
+                out[1] = x[0] * g;
+            }
         }
     }
 
-    fn jacobian(&self, _t: f64, x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+    fn jacobian(&self, t: f64, x: &[f64], jac: &mut DMatrix<f64>) -> bool {
         match self.kind {
             ProblemKind::Decay { lambda } => jac[(0, 0)] = lambda,
             ProblemKind::Rotation { omega } => {
@@ -272,6 +403,16 @@ impl System for Problem {
                 jac[(1, 1)] = -1e4 * c - 6e7 * b;
                 jac[(1, 2)] = -1e4 * b;
                 jac[(2, 1)] = 6e7 * b;
+            }
+            ProblemKind::TimeDependent => jac[(0, 0)] = t.cos(),
+            ProblemKind::Logistic => jac[(0, 0)] = 1.0 - 2.0 * x[0],
+            ProblemKind::Vortex => {
+                let g = 1.0 / (1.0 + x[0] * x[0] + x[1] * x[1]);
+                let g2 = 2.0 * g * g;
+                jac[(0, 0)] = x[0] * x[1] * g2;
+                jac[(0, 1)] = -g + x[1] * x[1] * g2;
+                jac[(1, 0)] = g - x[0] * x[0] * g2;
+                jac[(1, 1)] = -x[0] * x[1] * g2;
             }
         }
         true

@@ -76,10 +76,12 @@ fn figure_names_follow_the_book() {
         "monotonicity-real-axis.svg",
         "blowup.svg",
         "oscillation.svg",
+        "convergence.svg",
+        "work-precision.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 6);
+    assert_eq!(names.len(), 2 * 11 + 8);
 }
 
 #[test]

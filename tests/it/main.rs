@@ -8,3 +8,4 @@ mod catalogue;
 mod cli;
 mod figures;
 mod integrate;
+mod study;

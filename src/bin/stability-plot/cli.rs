@@ -17,6 +17,8 @@ use std::path::PathBuf;
 ///   stability-plot figures --out /tmp/figs          # the figure set elsewhere
 ///   stability-plot region --scheme rk4 --scheme rk3 -o rk.svg
 ///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 0.1
+///   stability-plot convergence --scheme rk4 --problem vortex   # observed order of accuracy
+///   stability-plot cost --target-error 1e-6                   # cheapest scheme for an error
 #[derive(Debug, Parser)]
 #[command(
     name = "stability-plot",
@@ -45,6 +47,13 @@ pub enum Command {
     /// Run a built-in problem with a scheme: the state at each frame, the error, the counters.
     #[command(after_help = SIMULATE_EXAMPLES)]
     Simulate(SimulateArgs),
+    /// Convergence study: errors over a Δt ladder (halving) and the observed order of accuracy.
+    #[command(after_help = CONVERGENCE_EXAMPLES)]
+    Convergence(ConvergenceArgs),
+    /// Work-precision: error against v-evaluations and wall time; the cheapest scheme for a
+    /// target error.
+    #[command(after_help = COST_EXAMPLES)]
+    Cost(CostArgs),
 }
 
 /// Arguments of `figures`.
@@ -224,7 +233,7 @@ Examples:
   stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
 
 Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
-van-der-pol[:mu=M], robertson.
+van-der-pol[:mu=M], robertson, time-dependent, logistic, vortex.
 A run that fails (NaN, Newton giving up after the allowed halvings, no stable Δt) exits 1 and
 says at which time and why; bad arguments exit 2.";
 
@@ -290,6 +299,121 @@ pub struct SimulateArgs {
     /// Print one JSON object {"frames": [{"t", "x", "error"}], "stats": {...}} instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+const CONVERGENCE_EXAMPLES: &str = "\
+Examples:
+  stability-plot convergence                          # every scheme on every smooth problem
+  stability-plot convergence --scheme rk4 --problem van-der-pol:mu=1 --levels 10
+  stability-plot convergence --tableau ralston.toml --problem logistic --json
+  stability-plot convergence --problem vortex -o vortex-convergence.svg
+
+Smooth problems (the default set): decay, rotation, time-dependent (x' = cos(t) x),
+logistic, van-der-pol:mu=1 (against a computed reference), vortex.
+The error of a level is the max norm over 10 frame times, the final time included. The
+order is fitted on the asymptotic levels only; when fewer than 4 levels are asymptotic the
+command says so and exits 1 instead of printing an order. Bad arguments exit 2.";
+
+/// Arguments of `convergence` (examples in [`CONVERGENCE_EXAMPLES`]).
+#[derive(Debug, Args)]
+pub struct ConvergenceArgs {
+    /// Schemes to study (default: the whole catalogue).
+    #[command(flatten)]
+    pub schemes: SchemeArgs,
+    /// A problem with an exact solution or reference; repeat for several (default: all smooth
+    /// problems).
+    /// Example: --problem logistic --problem van-der-pol:mu=1
+    #[arg(long = "problem", value_name = "NAME", verbatim_doc_comment)]
+    pub problems: Vec<String>,
+    /// Levels of the Δt ladder, 6..=20 (each halves Δt; the coarsest is one step per frame).
+    /// Example: --levels 10
+    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", verbatim_doc_comment)]
+    pub levels: usize,
+    /// Print a JSON array [{"id", "problem", "nominal_order", "observed_order",
+    /// "levels": [{"dt", "error"}, ...]}, ...] instead of tables.
+    #[arg(long, verbatim_doc_comment)]
+    pub json: bool,
+    /// Also draw the log-log error against Δt into this SVG file (one panel per problem).
+    /// Example: -o convergence.svg
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.svg",
+        verbatim_doc_comment
+    )]
+    pub output: Option<PathBuf>,
+}
+
+/// How `cost` ranks the schemes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CostBy {
+    /// Median wall time.
+    Seconds,
+    /// v-evaluations (deterministic).
+    Evaluations,
+}
+
+const COST_EXAMPLES: &str = "\
+Examples:
+  stability-plot cost                                 # every scheme on vortex, target 1e-6
+  stability-plot cost --scheme rk4 --scheme tvd-rk3 --scheme sdirk2 --target-error 1e-8
+  stability-plot cost --problem logistic --by evaluations --json
+  stability-plot cost -o work-precision-timed.svg     # error vs v-evaluations and seconds
+
+Each level of the Δt ladder is timed --repeats times (each sample at least 2 ms, repeating
+short runs); the median is reported with the spread (max − min)/median. Implicit schemes'
+costs include their Newton iterations, Jacobians and linear solves. A target no scheme
+reaches exits 1; bad arguments exit 2.";
+
+/// Arguments of `cost` (examples in [`COST_EXAMPLES`]).
+#[derive(Debug, Args)]
+pub struct CostArgs {
+    /// Schemes to compare (default: the whole catalogue).
+    #[command(flatten)]
+    pub schemes: SchemeArgs,
+    /// The problem (one with an exact solution or reference).
+    /// Example: --problem van-der-pol:mu=1
+    #[arg(
+        long,
+        default_value = "vortex",
+        value_name = "NAME",
+        verbatim_doc_comment
+    )]
+    pub problem: String,
+    /// The error to reach (max norm over the frame times).
+    /// Example: --target-error 1e-8
+    #[arg(
+        long,
+        default_value_t = 1e-6,
+        value_name = "E",
+        allow_hyphen_values = true,
+        verbatim_doc_comment
+    )]
+    pub target_error: f64,
+    /// Rank by median wall time or by v-evaluations.
+    #[arg(long, value_enum, default_value_t = CostBy::Seconds)]
+    pub by: CostBy,
+    /// Levels of the Δt ladder, 6..=20.
+    /// Example: --levels 10
+    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", verbatim_doc_comment)]
+    pub levels: usize,
+    /// Timed samples per level (the median is reported), 1..=1000.
+    /// Example: --repeats 9
+    #[arg(long, default_value_t = 5, value_name = "N", verbatim_doc_comment)]
+    pub repeats: usize,
+    /// Print {"rows": [{"id", "dt", "error", "v_evaluations", "seconds"}, ...],
+    /// "cheapest": {"id", "dt", "error", "v_evaluations", "seconds"}} instead of tables.
+    #[arg(long, verbatim_doc_comment)]
+    pub json: bool,
+    /// Also draw error against v-evaluations and against wall time into this SVG file.
+    /// Example: -o cost.svg
+    #[arg(
+        short = 'o',
+        long = "output",
+        value_name = "FILE.svg",
+        verbatim_doc_comment
+    )]
+    pub output: Option<PathBuf>,
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {

@@ -1,6 +1,8 @@
 //! One module per subcommand: arguments → library call → print.
 
 mod blowup;
+mod convergence;
+mod cost;
 mod figures;
 mod info;
 mod region;
@@ -48,6 +50,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Figures(args)) => figures::run(args),
         Some(Command::Region(args)) => region::run(args),
         Some(Command::Simulate(args)) => simulate::run(args),
+        Some(Command::Convergence(args)) => convergence::run(args),
+        Some(Command::Cost(args)) => cost::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),
@@ -114,5 +118,66 @@ pub fn print_text(text: &str) -> Result<(), Failure> {
             Err(Failure::Run(format!("writing to stdout: {e}")))
         }
         _ => Ok(()),
+    }
+}
+
+/// A study error: bad input exits 2, a study without a trustworthy answer exits 1.
+pub fn study_failure(e: stepwise::error::StudyError) -> Failure {
+    use stepwise::error::StudyError;
+    match e {
+        StudyError::BadParameter { .. } | StudyError::NoSolution { .. } => {
+            Failure::Usage(e.to_string())
+        }
+        StudyError::Step(stepwise::error::StepError::BadParameter { .. }) => {
+            Failure::Usage(e.to_string())
+        }
+        _ => Failure::Run(e.to_string()),
+    }
+}
+
+/// A progress bar (indicatif) that appears only once a run has lasted more than a second, only
+/// when stdout is a terminal and the output is not JSON, and is drawn on stderr.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    enabled: bool,
+    shown: bool,
+    start: std::time::Instant,
+}
+
+impl Progress {
+    /// `len` units of work; `json` suppresses it.
+    pub fn new(len: u64, json: bool) -> Self {
+        use std::io::IsTerminal;
+        let bar = indicatif::ProgressBar::with_draw_target(
+            Some(len),
+            indicatif::ProgressDrawTarget::hidden(),
+        );
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg}")
+        {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        Self {
+            bar,
+            enabled: !json && std::io::stdout().is_terminal(),
+            shown: false,
+            start: std::time::Instant::now(),
+        }
+    }
+
+    /// One unit done; `msg` names the next.
+    pub fn inc(&mut self, msg: &str) {
+        if self.enabled && !self.shown && self.start.elapsed().as_secs_f64() > 1.0 {
+            self.bar
+                .set_draw_target(indicatif::ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        self.bar.set_message(msg.to_string());
+        self.bar.inc(1);
+    }
+
+    /// Remove the bar.
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
     }
 }

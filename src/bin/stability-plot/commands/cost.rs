@@ -1,0 +1,175 @@
+//! `stability-plot cost`: the work-precision table and the cheapest scheme for a target error.
+
+use super::convergence::resolve_cases;
+use super::{Failure, Progress, print_json, print_text, resolve_schemes, study_failure};
+use crate::cli::{CostArgs, CostBy};
+use serde::Serialize;
+use stepwise::study::convergence::ConvergenceStudy;
+use stepwise::study::cost::{CostMeasure, CostRow, CostStudy, WorkPrecision, rank};
+
+#[derive(Serialize)]
+struct RowJson {
+    id: String,
+    dt: f64,
+    error: f64,
+    v_evaluations: u64,
+    seconds: f64,
+}
+
+impl From<&CostRow> for RowJson {
+    fn from(r: &CostRow) -> Self {
+        Self {
+            id: r.id.clone(),
+            dt: r.dt,
+            error: r.error,
+            v_evaluations: r.v_evaluations,
+            seconds: r.timing.map_or(f64::NAN, |t| t.median),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct Output {
+    rows: Vec<RowJson>,
+    cheapest: Option<RowJson>,
+}
+
+/// Seconds in a readable unit.
+fn fmt_secs(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.1} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.3} s")
+    }
+}
+
+pub fn run(args: CostArgs) -> Result<(), Failure> {
+    let schemes = resolve_schemes(&args.schemes, true)?;
+    if !(args.target_error > 0.0 && args.target_error.is_finite()) {
+        return Err(Failure::Usage(format!(
+            "--target-error must be positive and finite, got {}",
+            args.target_error
+        )));
+    }
+    if !(1..=1000).contains(&args.repeats) {
+        return Err(Failure::Usage(format!(
+            "--repeats must be 1 to 1000, got {}",
+            args.repeats
+        )));
+    }
+    let conv = ConvergenceStudy::default().with_levels(args.levels);
+    conv.validate().map_err(study_failure)?;
+    let study = CostStudy::default()
+        .with_convergence(conv)
+        .with_repeats(args.repeats);
+    let case = resolve_cases(std::slice::from_ref(&args.problem))?.remove(0);
+    let mut progress = Progress::new(schemes.len() as u64, args.json);
+    let mut wp = WorkPrecision {
+        problem: case.name().to_string(),
+        rows: Vec::new(),
+    };
+    for scheme in &schemes {
+        progress.inc(scheme.id());
+        wp.rows.extend(
+            study
+                .run_scheme(scheme, &case, true)
+                .map_err(study_failure)?,
+        );
+    }
+    progress.finish();
+    if let Some(path) = &args.output {
+        let svg = stepwise::plot::study::work_precision_figure(&wp, true)
+            .map_err(|e| Failure::Run(e.to_string()))?;
+        stepwise::plot::write_atomic(path, &svg).map_err(|e| Failure::Run(e.to_string()))?;
+    }
+    let by = match args.by {
+        CostBy::Seconds => CostMeasure::Seconds,
+        CostBy::Evaluations => CostMeasure::Evaluations,
+    };
+    let ranking = rank(&wp, args.target_error, by).map_err(study_failure);
+    if args.json {
+        print_json(&Output {
+            rows: wp.rows.iter().map(RowJson::from).collect(),
+            cheapest: ranking.as_ref().ok().map(|r| RowJson::from(&r[0].row)),
+        })?;
+        return ranking.map(|_| ());
+    }
+    let mut text = format!(
+        "work-precision on {} (error: max norm over {} frame times; seconds: median of {} samples, spread = (max − min)/median)\n",
+        wp.problem,
+        case.frames(),
+        args.repeats
+    );
+    text.push_str(&format!(
+        "{:<30} {:>12} {:>11} {:>9} {:>9} {:>8} {:>12} {:>7}\n",
+        "scheme", "Δt", "error", "v-evals", "Newton", "solves", "seconds", "spread"
+    ));
+    for r in &wp.rows {
+        let t = r.timing.expect("timed");
+        text.push_str(&format!(
+            "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>9} {:>8} {:>12} {:>6.0}%\n",
+            r.id,
+            r.dt,
+            r.error,
+            r.v_evaluations,
+            r.stats.newton_iterations,
+            r.stats.linear_solves,
+            fmt_secs(t.median),
+            100.0 * t.spread()
+        ));
+    }
+    if let Ok(ranking) = &ranking {
+        {
+            let c = &ranking[0];
+            let measure = match by {
+                CostMeasure::Seconds => "median wall time",
+                CostMeasure::Evaluations => "v-evaluations",
+            };
+            text.push_str(&format!(
+                "\ntarget error {:e}: cheapest by {measure} is {} (Δt = {:.6e}, error {:.3e}, {} v-evaluations, {})\n",
+                args.target_error,
+                c.row.id,
+                c.row.dt,
+                c.row.error,
+                c.row.v_evaluations,
+                fmt_secs(c.row.timing.map_or(f64::NAN, |t| t.median)),
+            ));
+            if let Some(next) = ranking.get(1) {
+                text.push_str(&format!(
+                    "  {:.2}× cheaper than the runner-up, {}\n",
+                    next.ratio, next.row.id
+                ));
+            }
+            text.push_str(&format!(
+                "{:<30} {:>12} {:>11} {:>9} {:>12} {:>7}\n",
+                "scheme", "Δt", "error", "v-evals", "seconds", "× cost"
+            ));
+            for ch in ranking {
+                text.push_str(&format!(
+                    "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>12} {:>7.2}\n",
+                    ch.row.id,
+                    ch.row.dt,
+                    ch.row.error,
+                    ch.row.v_evaluations,
+                    fmt_secs(ch.row.timing.map_or(f64::NAN, |t| t.median)),
+                    ch.ratio
+                ));
+            }
+            let missing: Vec<&str> = schemes
+                .iter()
+                .map(|s| s.id())
+                .filter(|id| !ranking.iter().any(|c| c.row.id == *id))
+                .collect();
+            if !missing.is_empty() {
+                text.push_str(&format!(
+                    "not reaching the target on this ladder: {}\n",
+                    missing.join(", ")
+                ));
+            }
+        }
+    }
+    print_text(&text)?;
+    ranking.map(|_| ())
+}

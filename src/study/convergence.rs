@@ -1,0 +1,652 @@
+//! Convergence-order studies: run a scheme on a problem with a known solution over a ladder of
+//! time steps `Δt_k = Δt₀ / 2ᵏ`, measure the error, and fit the observed order `p` in
+//! `error ≈ C Δtᵖ` by least squares on the asymptotic part of the ladder.
+//!
+//! * The error of a level is the max norm `max_f ‖x_f − x(t_f)‖∞` over the frame times
+//!   `t_f = f T / F` (`f = 1 … F`, the final time included); the final-time error is kept too.
+//!   Every level lands exactly on every frame (`Δt` divides the frame interval).
+//! * The local orders `q_k = log₂(e_k / e_{k+1})` tend to `p` as `Δt → 0`. The asymptotic part
+//!   is the longest run of consecutive levels whose local orders agree to [`AGREEMENT`] (and
+//!   are at least [`MIN_LOCAL_ORDER`]). Coarser levels are *pre-asymptotic* (or *failed*: the
+//!   run blew up or Newton gave up); finer ones, and any level whose error is at round-off
+//!   (`ROUNDOFF_FACTOR · ε · √steps · max‖x‖`) or at the accuracy of a computed reference, are
+//!   *round-off* levels. Neither kind enters the fit.
+//! * Fewer than [`MIN_ASYMPTOTIC`] asymptotic levels is an error
+//!   ([`StudyError::TooFewAsymptoticLevels`]), never a number.
+//!
+//! Any [`System`] can be studied: build a [`Case`] from it, its initial state, its end time and
+//! its exact solution.
+//!
+//! ```
+//! use stepwise::study::convergence::{Case, ConvergenceStudy};
+//! use stepwise::integrate::System;
+//! struct Growth; // x' = x, x = eᵗ
+//! impl System for Growth {
+//!     fn dim(&self) -> usize { 1 }
+//!     fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) { out[0] = x[0]; }
+//! }
+//! let case = Case::new("growth", Growth, vec![1.0], 1.0, 10, |t| vec![t.exp()]).unwrap();
+//! let c = ConvergenceStudy::default().run(&stepwise::scheme::heun(), &case).unwrap();
+//! assert!((c.observed_order().unwrap() - 2.0).abs() < 0.1);
+//! ```
+//!
+//! # References
+//! E. Hairer, S. P. Nørsett and G. Wanner, Solving Ordinary Differential Equations I, 2nd ed.,
+//! Springer 1993, §II.1 (global error `O(Δtᵖ)`) and §II.4 (numerical experiments, work-precision).
+
+use crate::error::{StepError, StudyError};
+use crate::integrate::{Stats, StepParams, Stepper, System};
+use crate::scheme::Scheme;
+use crate::study::problems::{Problem, SMOOTH};
+use serde::Serialize;
+
+/// Default number of levels of the Δt ladder.
+pub const DEFAULT_LEVELS: usize = 8;
+/// The fewest levels a study may have (the issue: at least 6 halvings' worth of data).
+pub const MIN_LEVELS: usize = 6;
+/// The most levels a study may have (2¹⁹ times the coarsest step count).
+pub const MAX_LEVELS: usize = 20;
+/// Default number of frames (error measurement times) over `[0, T]`.
+pub const DEFAULT_FRAMES: usize = 10;
+/// The fewest asymptotic levels (three local orders) a trustworthy fit needs.
+pub const MIN_ASYMPTOTIC: usize = 4;
+/// Local orders within an asymptotic run differ by at most this.
+pub const AGREEMENT: f64 = 0.15;
+/// Local orders below this mean the error is not decreasing: not asymptotic.
+pub const MIN_LOCAL_ORDER: f64 = 0.5;
+/// A level whose error is below `ROUNDOFF_FACTOR · ε · √steps · max‖x‖∞` is at round-off.
+pub const ROUNDOFF_FACTOR: f64 = 100.0;
+/// A level whose error is below `REFERENCE_MARGIN ·` the reference's accuracy measures the
+/// reference rather than the scheme.
+pub const REFERENCE_MARGIN: f64 = 30.0;
+
+/// What a study runs: a system, its initial state, the time span `[0, T]`, the number of
+/// frames, and the exact (or reference) solution at the frame times, computed once.
+#[derive(Debug, Clone)]
+pub struct Case<S> {
+    name: String,
+    system: S,
+    x0: Vec<f64>,
+    t_end: f64,
+    frames: usize,
+    solution: Vec<Vec<f64>>,
+    tolerance: f64,
+}
+
+impl<S: System> Case<S> {
+    /// A case from any system with its exact solution `exact(t)` (evaluated once per frame).
+    pub fn new(
+        name: impl Into<String>,
+        system: S,
+        x0: Vec<f64>,
+        t_end: f64,
+        frames: usize,
+        exact: impl Fn(f64) -> Vec<f64>,
+    ) -> Result<Self, StudyError> {
+        check_span(t_end, frames)?;
+        let solution = frame_times(t_end, frames).into_iter().map(exact).collect();
+        Self::checked(name.into(), system, x0, t_end, frames, solution, 0.0)
+    }
+
+    fn checked(
+        name: String,
+        system: S,
+        x0: Vec<f64>,
+        t_end: f64,
+        frames: usize,
+        solution: Vec<Vec<f64>>,
+        tolerance: f64,
+    ) -> Result<Self, StudyError> {
+        let n = system.dim();
+        if x0.len() != n {
+            return Err(StepError::DimensionMismatch {
+                expected: n,
+                got: x0.len(),
+            }
+            .into());
+        }
+        if let Some(bad) = solution.iter().find(|s| s.len() != n) {
+            return Err(StepError::DimensionMismatch {
+                expected: n,
+                got: bad.len(),
+            }
+            .into());
+        }
+        Ok(Self {
+            name,
+            system,
+            x0,
+            t_end,
+            frames,
+            solution,
+            tolerance,
+        })
+    }
+
+    /// Declare the solution a reference accurate to `tolerance` (max norm): levels whose error
+    /// is within [`REFERENCE_MARGIN`] of it are not fitted.
+    pub fn with_tolerance(mut self, tolerance: f64) -> Self {
+        self.tolerance = tolerance.max(0.0);
+        self
+    }
+
+    /// The case's name (a problem spec such as `van-der-pol:mu=1`).
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The system.
+    pub fn system(&self) -> &S {
+        &self.system
+    }
+
+    /// The initial state.
+    pub fn initial_state(&self) -> &[f64] {
+        &self.x0
+    }
+
+    /// The end time T.
+    pub fn t_end(&self) -> f64 {
+        self.t_end
+    }
+
+    /// The number of frames F.
+    pub fn frames(&self) -> usize {
+        self.frames
+    }
+
+    /// The frame times `f T / F`, `f = 1 … F`.
+    pub fn frame_times(&self) -> Vec<f64> {
+        frame_times(self.t_end, self.frames)
+    }
+
+    /// The solution at the frame times.
+    pub fn solution(&self) -> &[Vec<f64>] {
+        &self.solution
+    }
+
+    /// The solution's accuracy (0 when exact).
+    pub fn tolerance(&self) -> f64 {
+        self.tolerance
+    }
+}
+
+impl Case<Problem> {
+    /// A built-in problem over its default end time, named `name` (its spec), with the exact
+    /// solution or the computed reference ([`Problem::solution_at`]).
+    pub fn from_problem(
+        name: impl Into<String>,
+        problem: Problem,
+        frames: usize,
+    ) -> Result<Self, StudyError> {
+        let t_end = problem.default_t_end();
+        check_span(t_end, frames)?;
+        let name = name.into();
+        let solution = problem
+            .solution_at(&frame_times(t_end, frames))
+            .ok_or_else(|| StudyError::NoSolution {
+                problem: name.clone(),
+                known: SMOOTH.join(", "),
+            })?;
+        let tolerance = problem.solution_tolerance();
+        let x0 = problem.initial_state();
+        Self::checked(name, problem, x0, t_end, frames, solution, tolerance)
+    }
+
+    /// A built-in problem by spec (`decay`, `van-der-pol:mu=1`) with [`DEFAULT_FRAMES`].
+    pub fn by_spec(spec: &str) -> Result<Self, crate::Error> {
+        let problem = Problem::by_name(spec)?;
+        Ok(Self::from_problem(spec.trim(), problem, DEFAULT_FRAMES)?)
+    }
+}
+
+/// The cases of the built-in smooth problems ([`SMOOTH`]), in that order.
+pub fn smooth_cases() -> Vec<Case<Problem>> {
+    SMOOTH
+        .iter()
+        .map(|s| Case::by_spec(s).expect("the smooth problems have solutions"))
+        .collect()
+}
+
+fn check_span(t_end: f64, frames: usize) -> Result<(), StudyError> {
+    if !(t_end > 0.0 && t_end.is_finite()) {
+        return Err(StudyError::BadParameter {
+            name: "end time",
+            value: t_end,
+            expected: "positive and finite",
+        });
+    }
+    if frames == 0 || frames > 10_000 {
+        return Err(StudyError::BadParameter {
+            name: "frames",
+            value: frames as f64,
+            expected: "1 to 10000",
+        });
+    }
+    Ok(())
+}
+
+fn frame_times(t_end: f64, frames: usize) -> Vec<f64> {
+    (1..=frames)
+        .map(|f| t_end * f as f64 / frames as f64)
+        .collect()
+}
+
+/// How a level of the ladder enters the fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LevelClass {
+    /// Too coarse: outside the asymptotic regime.
+    PreAsymptotic,
+    /// The step failed (non-finite state, Newton gave up): unstable at this Δt.
+    Failed,
+    /// In the asymptotic regime: used by the fit.
+    Asymptotic,
+    /// Too fine: the error is at round-off or at the reference's accuracy.
+    RoundOff,
+}
+
+impl LevelClass {
+    /// The words the tables print.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            LevelClass::PreAsymptotic => "pre-asymptotic",
+            LevelClass::Failed => "failed",
+            LevelClass::Asymptotic => "asymptotic",
+            LevelClass::RoundOff => "round-off",
+        }
+    }
+}
+
+/// One level of the ladder.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Level {
+    /// The time step.
+    pub dt: f64,
+    /// Steps taken (`frames × steps per frame`).
+    pub steps: u64,
+    /// `max_f ‖x_f − x(t_f)‖∞` over the frame times; `∞` when the run failed.
+    pub error: f64,
+    /// `‖x_F − x(T)‖∞` at the final time; `∞` when the run failed.
+    pub final_error: f64,
+    /// The round-off (or reference) floor below which this level is not fitted.
+    pub floor: f64,
+    /// How the level enters the fit.
+    pub class: LevelClass,
+    /// The stepper's counters for this level.
+    pub stats: Stats,
+    /// Why the run failed, when it did.
+    pub failure: Option<String>,
+}
+
+/// The least-squares fit `log₂ e = p log₂ Δt + log₂ C` on the asymptotic levels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct OrderFit {
+    /// The observed order p.
+    pub order: f64,
+    /// The constant C in `e ≈ C Δtᵖ`.
+    pub constant: f64,
+    /// First (coarsest) asymptotic level.
+    pub first: usize,
+    /// Last (finest) asymptotic level.
+    pub last: usize,
+}
+
+/// A scheme's convergence on one case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Convergence {
+    /// The scheme's id.
+    pub id: String,
+    /// The scheme's display name.
+    pub name: String,
+    /// The case's name.
+    pub problem: String,
+    /// The order the scheme claims.
+    pub nominal_order: Option<u32>,
+    /// The ladder, coarsest first.
+    pub levels: Vec<Level>,
+    /// The fit, or why there is no trustworthy one.
+    pub fit: Result<OrderFit, StudyError>,
+}
+
+impl Convergence {
+    /// The observed order, or the reason it cannot be trusted.
+    pub fn observed_order(&self) -> Result<f64, StudyError> {
+        self.fit.as_ref().map(|f| f.order).map_err(Clone::clone)
+    }
+
+    /// The local orders `log₂(e_k / e_{k+1})` between consecutive levels (NaN where a level
+    /// failed).
+    pub fn local_orders(&self) -> Vec<f64> {
+        self.levels
+            .windows(2)
+            .map(|w| (w[0].error / w[1].error).log2())
+            .collect()
+    }
+}
+
+/// The settings of a convergence study (a plain struct with `with_*` setters).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ConvergenceStudy {
+    /// Levels of the ladder, [`MIN_LEVELS`]`..=`[`MAX_LEVELS`]. Default [`DEFAULT_LEVELS`].
+    pub levels: usize,
+    /// Steps per frame at the coarsest level (doubling per level). Default 1.
+    pub steps_per_frame: u64,
+    /// Asymptotic levels a trustworthy fit needs. Default [`MIN_ASYMPTOTIC`].
+    pub min_asymptotic: usize,
+    /// Stepping parameters. Default: Newton to `1e-13` relative and no Δt halving, so every
+    /// level takes exactly the steps of its ladder (a failed Newton marks the level failed).
+    pub params: StepParams,
+}
+
+impl Default for ConvergenceStudy {
+    fn default() -> Self {
+        Self {
+            levels: DEFAULT_LEVELS,
+            steps_per_frame: 1,
+            min_asymptotic: MIN_ASYMPTOTIC,
+            params: StepParams::default()
+                .with_newton_tol(1e-13)
+                .with_max_halvings(0),
+        }
+    }
+}
+
+impl ConvergenceStudy {
+    /// Set the number of levels.
+    pub fn with_levels(mut self, levels: usize) -> Self {
+        self.levels = levels;
+        self
+    }
+
+    /// Set the steps per frame at the coarsest level.
+    pub fn with_steps_per_frame(mut self, steps: u64) -> Self {
+        self.steps_per_frame = steps;
+        self
+    }
+
+    /// Set the asymptotic levels a fit needs (at least 2).
+    pub fn with_min_asymptotic(mut self, levels: usize) -> Self {
+        self.min_asymptotic = levels;
+        self
+    }
+
+    /// Set the stepping parameters.
+    pub fn with_params(mut self, params: StepParams) -> Self {
+        self.params = params;
+        self
+    }
+
+    /// Check every field's range.
+    pub fn validate(&self) -> Result<(), StudyError> {
+        if !(MIN_LEVELS..=MAX_LEVELS).contains(&self.levels) {
+            return Err(StudyError::BadParameter {
+                name: "levels",
+                value: self.levels as f64,
+                expected: "6 to 20 (halvings of Δt)",
+            });
+        }
+        if !(1..=1 << 20).contains(&self.steps_per_frame) {
+            return Err(StudyError::BadParameter {
+                name: "steps per frame",
+                value: self.steps_per_frame as f64,
+                expected: "1 to 2²⁰",
+            });
+        }
+        if self.min_asymptotic < 2 || self.min_asymptotic > self.levels {
+            return Err(StudyError::BadParameter {
+                name: "min asymptotic levels",
+                value: self.min_asymptotic as f64,
+                expected: "at least 2 and at most the number of levels",
+            });
+        }
+        self.params.validate()?;
+        Ok(())
+    }
+
+    /// Steps per frame at level `k`.
+    pub fn steps_per_frame_at(&self, k: usize) -> u64 {
+        self.steps_per_frame << k
+    }
+
+    /// Δt at level `k` for `case`.
+    pub fn dt_at<S: System>(&self, case: &Case<S>, k: usize) -> f64 {
+        case.t_end / case.frames as f64 / self.steps_per_frame_at(k) as f64
+    }
+
+    /// Run `scheme` on `case` over the whole ladder and fit the order. An untrustworthy fit is
+    /// reported in [`Convergence::fit`]; `Err` is for bad settings or a malformed system.
+    pub fn run<S: System>(
+        &self,
+        scheme: &Scheme,
+        case: &Case<S>,
+    ) -> Result<Convergence, StudyError> {
+        self.validate()?;
+        let scale = case
+            .solution
+            .iter()
+            .flatten()
+            .chain(&case.x0)
+            .fold(1.0f64, |m, v| m.max(v.abs()));
+        let mut levels = Vec::with_capacity(self.levels);
+        let mut out = Vec::new();
+        for k in 0..self.levels {
+            let mut stepper = Stepper::new(scheme, self.params)?;
+            let m = self.steps_per_frame_at(k);
+            let steps = m * case.frames as u64;
+            let floor = (ROUNDOFF_FACTOR * f64::EPSILON * (steps as f64).sqrt() * scale)
+                .max(REFERENCE_MARGIN * case.tolerance);
+            let run = run_level(&mut stepper, case, m, &mut out);
+            let (error, final_error, failure) = match run {
+                Ok(()) => {
+                    let errs = frame_errors(&out, &case.solution);
+                    let last = *errs.last().expect("at least one frame");
+                    let max = errs.iter().copied().fold(0.0, f64::max);
+                    if max.is_finite() {
+                        (max, last, None)
+                    } else {
+                        (
+                            f64::INFINITY,
+                            f64::INFINITY,
+                            Some("non-finite state".into()),
+                        )
+                    }
+                }
+                Err(e) if is_level_failure(&e) => {
+                    (f64::INFINITY, f64::INFINITY, Some(e.to_string()))
+                }
+                Err(e) => return Err(e.into()),
+            };
+            levels.push(Level {
+                dt: self.dt_at(case, k),
+                steps,
+                error,
+                final_error,
+                floor,
+                class: LevelClass::PreAsymptotic,
+                stats: *stepper.stats(),
+                failure,
+            });
+        }
+        let errors: Vec<f64> = levels.iter().map(|l| l.error).collect();
+        let dts: Vec<f64> = levels.iter().map(|l| l.dt).collect();
+        let floors: Vec<f64> = levels.iter().map(|l| l.floor).collect();
+        let (classes, fit) = fit_order(&dts, &errors, &floors, self.min_asymptotic);
+        for (l, c) in levels.iter_mut().zip(classes) {
+            l.class = c;
+        }
+        Ok(Convergence {
+            id: scheme.id().to_string(),
+            name: scheme.name().to_string(),
+            problem: case.name.clone(),
+            nominal_order: scheme.nominal_order(),
+            levels,
+            fit,
+        })
+    }
+}
+
+/// Step failures that say "this Δt is too large for this scheme", not "the system is broken".
+pub(crate) fn is_level_failure(e: &StepError) -> bool {
+    matches!(
+        e,
+        StepError::NonFiniteState { .. }
+            | StepError::NewtonDiverged { .. }
+            | StepError::NoStableDt { .. }
+    )
+}
+
+/// Step `case` from its initial state with `m` equal steps per frame, landing exactly on every
+/// frame time; the states at the frames go into `out`. (The frame-landing controller of
+/// [`crate::integrate::frames`] would do the same with a constant Δt, except that its
+/// "half the remainder" rule may split the last step of a frame when the accumulated time
+/// falls an ulp short; here each step's start time is computed from its index instead.)
+pub(crate) fn run_level<S: System>(
+    stepper: &mut Stepper,
+    case: &Case<S>,
+    m: u64,
+    out: &mut Vec<Vec<f64>>,
+) -> Result<(), StepError> {
+    out.clear();
+    let frame_dt = case.t_end / case.frames as f64;
+    let dt = frame_dt / m as f64;
+    let mut x = case.x0.clone();
+    for f in 0..case.frames {
+        let t0 = case.t_end * f as f64 / case.frames as f64;
+        for i in 0..m {
+            let mut t = t0 + i as f64 * dt;
+            stepper.step(&case.system, &mut t, &mut x, dt)?;
+        }
+        out.push(x.clone());
+    }
+    Ok(())
+}
+
+/// `‖x_f − x(t_f)‖∞` per frame (∞ when non-finite).
+pub(crate) fn frame_errors(states: &[Vec<f64>], solution: &[Vec<f64>]) -> Vec<f64> {
+    states
+        .iter()
+        .zip(solution)
+        .map(|(x, e)| {
+            x.iter().zip(e).fold(0.0f64, |m, (a, b)| {
+                let d = (a - b).abs();
+                if d.is_nan() { f64::INFINITY } else { m.max(d) }
+            })
+        })
+        .collect()
+}
+
+/// Classify the levels of a ladder and fit the order on its asymptotic part.
+///
+/// `dts` halve from level to level; `errors` are the measured errors (`∞` for a failed run);
+/// `floors` the round-off floor of each level. Levels at or below their floor, and every finer
+/// level after the first such one, are round-off. Among the rest, the asymptotic part is the
+/// longest run of consecutive levels (ties: the finer run) whose local orders are at least
+/// [`MIN_LOCAL_ORDER`] and differ by at most [`AGREEMENT`]; coarser levels are pre-asymptotic,
+/// finer ones round-off. Fewer than `min_asymptotic` asymptotic levels is an error.
+///
+/// ```
+/// # use stepwise::study::convergence::{fit_order, LevelClass};
+/// let dts: Vec<f64> = (0..8).map(|k| 0.1 / 2f64.powi(k)).collect();
+/// let mut errors: Vec<f64> = dts.iter().map(|h| 3.0 * h.powi(2)).collect();
+/// errors[0] = 1.0; // pre-asymptotic
+/// errors[7] = 1e-16; // at round-off
+/// let (classes, fit) = fit_order(&dts, &errors, &[1e-14; 8], 4);
+/// let fit = fit.unwrap();
+/// assert!((fit.order - 2.0).abs() < 1e-12 && (fit.constant - 3.0).abs() < 1e-9);
+/// assert_eq!((classes[0], classes[7]), (LevelClass::PreAsymptotic, LevelClass::RoundOff));
+/// assert_eq!((fit.first, fit.last), (1, 6));
+/// ```
+pub fn fit_order(
+    dts: &[f64],
+    errors: &[f64],
+    floors: &[f64],
+    min_asymptotic: usize,
+) -> (Vec<LevelClass>, Result<OrderFit, StudyError>) {
+    let n = dts.len().min(errors.len()).min(floors.len());
+    let mut classes = vec![LevelClass::PreAsymptotic; n];
+    let mut usable = n; // levels [0, usable) are above round-off
+    for k in 0..n {
+        if errors[k] <= floors[k] {
+            usable = k;
+            break;
+        }
+    }
+    for c in classes.iter_mut().skip(usable) {
+        *c = LevelClass::RoundOff;
+    }
+    for k in 0..usable {
+        if !(errors[k].is_finite() && errors[k] > 0.0) {
+            classes[k] = LevelClass::Failed;
+        }
+    }
+    let q = |k: usize| (errors[k] / errors[k + 1]).log2();
+    // The longest run [i, j] of usable, finite levels with agreeing local orders.
+    let mut best: Option<(usize, usize)> = None;
+    for i in 0..usable {
+        if classes[i] == LevelClass::Failed {
+            continue;
+        }
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut j = i;
+        while j + 1 < usable && classes[j + 1] != LevelClass::Failed {
+            let qk = q(j);
+            let (nlo, nhi) = (lo.min(qk), hi.max(qk));
+            if qk.is_nan() || qk < MIN_LOCAL_ORDER || nhi - nlo > AGREEMENT {
+                break;
+            }
+            (lo, hi) = (nlo, nhi);
+            j += 1;
+        }
+        if j > i && best.is_none_or(|(bi, bj)| j - i >= bj - bi) {
+            best = Some((i, j));
+        }
+    }
+    let asymptotic = best.map_or(0, |(i, j)| j - i + 1);
+    if let Some((i, j)) = best {
+        for c in &mut classes[i..=j] {
+            *c = LevelClass::Asymptotic;
+        }
+        for c in &mut classes[j + 1..usable] {
+            if *c != LevelClass::Failed {
+                *c = LevelClass::RoundOff;
+            }
+        }
+    }
+    if asymptotic < min_asymptotic.max(2) {
+        let count = |c: LevelClass| classes.iter().filter(|&&x| x == c).count();
+        let err = StudyError::TooFewAsymptoticLevels {
+            asymptotic,
+            needed: min_asymptotic.max(2),
+            levels: n,
+            pre_asymptotic: count(LevelClass::PreAsymptotic) + count(LevelClass::Failed),
+            round_off: count(LevelClass::RoundOff),
+        };
+        // Without a trustworthy run nothing is asymptotic.
+        for c in classes.iter_mut() {
+            if *c == LevelClass::Asymptotic {
+                *c = LevelClass::PreAsymptotic;
+            }
+        }
+        return (classes, Err(err));
+    }
+    let (i, j) = best.expect("a run exists");
+    let pts: Vec<(f64, f64)> = (i..=j).map(|k| (dts[k].log2(), errors[k].log2())).collect();
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x, b + y));
+    let (mx, my) = (sx / m, sy / m);
+    let (sxx, sxy) = pts.iter().fold((0.0, 0.0), |(a, b), (x, y)| {
+        (a + (x - mx) * (x - mx), b + (x - mx) * (y - my))
+    });
+    let order = sxy / sxx;
+    let constant = (my - order * mx).exp2();
+    (
+        classes,
+        Ok(OrderFit {
+            order,
+            constant,
+            first: i,
+            last: j,
+        }),
+    )
+}

@@ -1,0 +1,285 @@
+//! Work-precision: what accuracy costs. For each scheme, the error of every level of a
+//! [`ConvergenceStudy`] ladder against its cost, counted as v-evaluations (deterministic; for
+//! implicit schemes they include Newton's evaluations and finite-difference Jacobians) and as
+//! measured wall time (the median of repeated runs, with the spread; it also includes Jacobians,
+//! LU factorisations and solves). [`rank`] answers the user's question: for a target error,
+//! which scheme is cheapest, and by how much.
+//!
+//! ```
+//! use stepwise::study::convergence::Case;
+//! use stepwise::study::cost::{CostMeasure, CostStudy, rank};
+//! let case = Case::by_spec("decay").unwrap();
+//! let schemes = [stepwise::scheme::forward_euler(), stepwise::scheme::rk4()];
+//! let wp = CostStudy::default().run(&schemes, &case, false).unwrap();
+//! let ranking = rank(&wp, 1e-6, CostMeasure::Evaluations).unwrap();
+//! assert_eq!(ranking[0].row.id, "rk4"); // Forward Euler never gets there on this ladder
+//! assert_eq!(ranking.len(), 1);
+//! ```
+
+use super::convergence::{Case, ConvergenceStudy, run_level};
+use crate::error::StudyError;
+use crate::integrate::{Stats, Stepper, System};
+use crate::scheme::Scheme;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Wall time of one level: the median over repeats, and the spread.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Timing {
+    /// Median seconds per run.
+    pub median: f64,
+    /// Fastest sample, seconds per run.
+    pub min: f64,
+    /// Slowest sample, seconds per run.
+    pub max: f64,
+    /// Samples taken.
+    pub repeats: usize,
+    /// Runs per sample (short runs are repeated so a sample lasts long enough to time).
+    pub runs_per_sample: u64,
+}
+
+impl Timing {
+    /// The spread `(max − min) / median`.
+    pub fn spread(&self) -> f64 {
+        (self.max - self.min) / self.median
+    }
+}
+
+/// One level of one scheme: accuracy and cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CostRow {
+    /// The scheme's id.
+    pub id: String,
+    /// The scheme's display name.
+    pub name: String,
+    /// The time step.
+    pub dt: f64,
+    /// The error (max norm over the frame times).
+    pub error: f64,
+    /// v-evaluations of the whole run.
+    pub v_evaluations: u64,
+    /// All counters of the run.
+    pub stats: Stats,
+    /// Wall time, when measured.
+    pub timing: Option<Timing>,
+}
+
+/// Every scheme's rows on one case, schemes in the order given, levels coarsest first. Levels
+/// whose run failed (unstable, Newton gave up) are left out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorkPrecision {
+    /// The case's name.
+    pub problem: String,
+    /// The rows.
+    pub rows: Vec<CostRow>,
+}
+
+/// How cost is counted when ranking.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CostMeasure {
+    /// v-evaluations (deterministic).
+    Evaluations,
+    /// Median wall time (needs a timed study).
+    Seconds,
+}
+
+/// The settings of a work-precision study.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CostStudy {
+    /// The Δt ladder and stepping parameters.
+    pub convergence: ConvergenceStudy,
+    /// Timed samples per level (the median is reported). Default 5.
+    pub repeats: usize,
+    /// A sample repeats the run until it lasts at least this long, seconds. Default 0.002.
+    pub min_sample_seconds: f64,
+}
+
+impl Default for CostStudy {
+    fn default() -> Self {
+        Self {
+            convergence: ConvergenceStudy::default(),
+            repeats: 5,
+            min_sample_seconds: 0.002,
+        }
+    }
+}
+
+impl CostStudy {
+    /// Set the ladder.
+    pub fn with_convergence(mut self, c: ConvergenceStudy) -> Self {
+        self.convergence = c;
+        self
+    }
+
+    /// Set the timed samples per level.
+    pub fn with_repeats(mut self, repeats: usize) -> Self {
+        self.repeats = repeats;
+        self
+    }
+
+    /// Run every scheme over the ladder on `case`; with `timed`, also measure wall time.
+    pub fn run<S: System>(
+        &self,
+        schemes: &[Scheme],
+        case: &Case<S>,
+        timed: bool,
+    ) -> Result<WorkPrecision, StudyError> {
+        let mut rows = Vec::new();
+        for scheme in schemes {
+            rows.extend(self.run_scheme(scheme, case, timed)?);
+        }
+        Ok(WorkPrecision {
+            problem: case.name().to_string(),
+            rows,
+        })
+    }
+
+    /// One scheme's rows.
+    pub fn run_scheme<S: System>(
+        &self,
+        scheme: &Scheme,
+        case: &Case<S>,
+        timed: bool,
+    ) -> Result<Vec<CostRow>, StudyError> {
+        if timed && !(1..=1000).contains(&self.repeats) {
+            return Err(StudyError::BadParameter {
+                name: "repeats",
+                value: self.repeats as f64,
+                expected: "1 to 1000",
+            });
+        }
+        let conv = self.convergence.run(scheme, case)?;
+        let mut rows = Vec::new();
+        for (k, level) in conv.levels.iter().enumerate() {
+            if level.failure.is_some() || !level.error.is_finite() {
+                continue;
+            }
+            let timing = if timed {
+                Some(self.time_level(scheme, case, k)?)
+            } else {
+                None
+            };
+            rows.push(CostRow {
+                id: conv.id.clone(),
+                name: conv.name.clone(),
+                dt: level.dt,
+                error: level.error,
+                v_evaluations: level.stats.v_evaluations,
+                stats: level.stats,
+                timing,
+            });
+        }
+        Ok(rows)
+    }
+
+    fn time_level<S: System>(
+        &self,
+        scheme: &Scheme,
+        case: &Case<S>,
+        k: usize,
+    ) -> Result<Timing, StudyError> {
+        let m = self.convergence.steps_per_frame_at(k);
+        let mut out = Vec::new();
+        let mut once = || -> Result<f64, StudyError> {
+            let start = Instant::now();
+            let mut stepper = Stepper::new(scheme, self.convergence.params)?;
+            run_level(&mut stepper, case, m, &mut out)?;
+            std::hint::black_box(&out);
+            Ok(start.elapsed().as_secs_f64())
+        };
+        let first = once()?; // warm-up, and the calibration of runs per sample
+        let runs = ((self.min_sample_seconds / first.max(1e-9)).ceil() as u64).clamp(1, 1 << 20);
+        let mut samples = Vec::with_capacity(self.repeats);
+        for _ in 0..self.repeats {
+            let mut total = 0.0;
+            for _ in 0..runs {
+                total += once()?;
+            }
+            samples.push(total / runs as f64);
+        }
+        samples.sort_by(f64::total_cmp);
+        let n = samples.len();
+        let median = if n % 2 == 1 {
+            samples[n / 2]
+        } else {
+            0.5 * (samples[n / 2 - 1] + samples[n / 2])
+        };
+        Ok(Timing {
+            median,
+            min: samples[0],
+            max: samples[n - 1],
+            repeats: n,
+            runs_per_sample: runs,
+        })
+    }
+}
+
+/// A scheme's cheapest way to reach the target: its cheapest row with `error ≤ target`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Choice {
+    /// The row.
+    pub row: CostRow,
+    /// Its cost in the chosen measure.
+    pub cost: f64,
+    /// `cost` over the cheapest scheme's cost (1 for the cheapest).
+    pub ratio: f64,
+}
+
+/// For `target` error, each scheme's cheapest row reaching it, cheapest scheme first (ties keep
+/// the given order). Schemes that never reach it are left out; none reaching it is
+/// [`StudyError::TargetNotReached`]. The resolution is the ladder's factor 2 in Δt.
+pub fn rank(wp: &WorkPrecision, target: f64, by: CostMeasure) -> Result<Vec<Choice>, StudyError> {
+    if !(target > 0.0 && target.is_finite()) {
+        return Err(StudyError::BadParameter {
+            name: "target error",
+            value: target,
+            expected: "positive and finite",
+        });
+    }
+    let cost = |r: &CostRow| -> Option<f64> {
+        match by {
+            CostMeasure::Evaluations => Some(r.v_evaluations as f64),
+            CostMeasure::Seconds => r.timing.map(|t| t.median),
+        }
+    };
+    if by == CostMeasure::Seconds && wp.rows.iter().any(|r| r.timing.is_none()) {
+        return Err(StudyError::BadParameter {
+            name: "timed study",
+            value: 0.0,
+            expected: "ranking by seconds needs a timed study",
+        });
+    }
+    let mut best: Vec<Choice> = Vec::new();
+    for r in wp.rows.iter().filter(|r| r.error <= target) {
+        let c = cost(r).unwrap_or(f64::INFINITY);
+        match best.iter_mut().find(|b| b.row.id == r.id) {
+            Some(b) if c < b.cost => {
+                b.row = r.clone();
+                b.cost = c;
+            }
+            Some(_) => {}
+            None => best.push(Choice {
+                row: r.clone(),
+                cost: c,
+                ratio: 1.0,
+            }),
+        }
+    }
+    if best.is_empty() {
+        let best_error = wp
+            .rows
+            .iter()
+            .map(|r| r.error)
+            .fold(f64::INFINITY, f64::min);
+        return Err(StudyError::TargetNotReached {
+            target,
+            best: best_error,
+        });
+    }
+    best.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let cheapest = best[0].cost;
+    for b in &mut best {
+        b.ratio = b.cost / cheapest;
+    }
+    Ok(best)
+}

@@ -211,14 +211,13 @@ fn convergence_panel(
             grey.stroke_width(px(1)),
             true,
         )?;
-        let (tx, ty) = chart.backend_coord(&(xe, ye));
+        // the label below the middle of the line
+        let (tx, ty) = chart.backend_coord(&(0.5 * (xa + xe), 0.5 * (ya + ye)));
         let (bx, by) = left.get_base_pixel();
         left.draw(&Text::new(
             format!("slope {p}"),
-            (tx - bx - px(6) as i32, ty - by),
-            text(12)
-                .pos(Pos::new(HPos::Right, VPos::Center))
-                .color(&grey),
+            (tx - bx + px(6) as i32, ty - by + px(2) as i32),
+            text(12).pos(Pos::new(HPos::Left, VPos::Top)).color(&grey),
         ))
         .map_err(draw_err)?;
     }

@@ -41,7 +41,7 @@ use crate::study::problems::{Problem, SMOOTH};
 use serde::Serialize;
 
 /// Default number of levels of the Δt ladder.
-pub const DEFAULT_LEVELS: usize = 8;
+pub const DEFAULT_LEVELS: usize = 10;
 /// The fewest levels a study may have (the issue: at least 6 halvings' worth of data).
 pub const MIN_LEVELS: usize = 6;
 /// The most levels a study may have (2¹⁹ times the coarsest step count).
@@ -51,7 +51,7 @@ pub const DEFAULT_FRAMES: usize = 10;
 /// The fewest asymptotic levels (three local orders) a trustworthy fit needs.
 pub const MIN_ASYMPTOTIC: usize = 4;
 /// Local orders within an asymptotic run differ by at most this.
-pub const AGREEMENT: f64 = 0.15;
+pub const AGREEMENT: f64 = 0.1;
 /// Local orders below this mean the error is not decreasing: not asymptotic.
 pub const MIN_LOCAL_ORDER: f64 = 0.5;
 /// A level whose error is below `ROUNDOFF_FACTOR · ε · √steps · max‖x‖∞` is at round-off.

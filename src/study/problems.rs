@@ -12,7 +12,7 @@
 //! | `robertson` | Robertson's chemical kinetics (3 species) | (1, 0, 0) | reference at t = 40 |
 //! | `time-dependent` | `x' = cos(t) x` | 1 | `e^{sin t}` |
 //! | `logistic` | `x' = x (1 − x)` | 0.1 | `1 / (1 + 9 e^{−t})` |
-//! | `vortex` | a particle in the vortex `v = (−y, x) / (1 + x² + y²)` | (1, 0) | rotation at `ω = 1/(1 + r₀²) = 1/2` |
+//! | `vortex` | a particle in the vortex `v = (−y, x) / (1 + x² + y²)` | (1/2, 0) | rotation at `ω = 1/(1 + r₀²) = 4/5` |
 //!
 //! Van der Pol with `μ ≤ 10` (not stiff) has a tight reference instead of a closed form:
 //! [`Problem::solution_at`] computes it once by RK4 at `Δt ≈ 2⁻¹⁰` and `2⁻¹¹` combined by
@@ -122,7 +122,7 @@ impl Problem {
             ProblemKind::Robertson => ("robertson", vec![1.0, 0.0, 0.0], 40.0),
             ProblemKind::TimeDependent => ("time-dependent", vec![1.0], 5.0),
             ProblemKind::Logistic => ("logistic", vec![0.1], 10.0),
-            ProblemKind::Vortex => ("vortex", vec![1.0, 0.0], std::f64::consts::TAU),
+            ProblemKind::Vortex => ("vortex", vec![0.5, 0.0], std::f64::consts::TAU),
         };
         Self {
             name: name.to_string(),

@@ -1,32 +1,616 @@
 //! Accuracy and cost studies: observed orders against the nominal ones on every smooth problem,
-//! user tableaux, the fit's detection of pre-asymptotic and round-off levels, work-precision
-//! counters, and the `convergence` / `cost` commands (JSON shapes, bad input).
+//! user tableaux, the fit's detection of pre-asymptotic and round-off levels, the problems'
+//! exact solutions and reference, work-precision counters and ranking, and the `convergence` /
+//! `cost` commands (JSON shapes, bad input, untrustworthy fits).
 
-use stepwise::study::convergence::{ConvergenceStudy, smooth_cases};
+use crate::common::{run_cli, stderr, stdout};
+use serde_json::Value;
+use stepwise::error::StudyError;
+use stepwise::integrate::{StepParams, Stepper, System};
+use stepwise::scheme::{Scheme, by_spec, catalogue, from_toml_str};
+use stepwise::study::convergence::{
+    Case, ConvergenceStudy, LevelClass, MIN_ASYMPTOTIC, fit_order, smooth_cases,
+};
+use stepwise::study::cost::{CostMeasure, CostRow, CostStudy, WorkPrecision, rank};
+use stepwise::study::problems::{Problem, REFERENCE_TOLERANCE, SMOOTH};
 
 /// The issue: observed orders within ±0.1 of nominal.
 const ORDER_TOL: f64 = 0.1;
 
-#[test]
-fn observed_orders_match_nominal_on_every_smooth_problem() {
+/// Ralston's RK2 (order 2), as a user would type it.
+const RALSTON: &str = r#"
+name = "Ralston's RK2"
+order = 2
+a = [[0, 0], ["2/3", 0]]
+b = ["1/4", "3/4"]
+"#;
+
+/// Kutta's 3/8 rule (order 4).
+const THREE_EIGHTHS: &str = r#"
+name = "3/8 rule"
+order = 4
+a = [[0, 0, 0, 0], ["1/3", 0, 0, 0], ["-1/3", 1, 0, 0], [1, -1, 1, 0]]
+b = ["1/8", "3/8", "3/8", "1/8"]
+"#;
+
+/// Check `scheme` shows `order` within ORDER_TOL on every smooth problem; returns the misses.
+fn misses(scheme: &Scheme, order: f64, cases: &[Case<Problem>]) -> Vec<String> {
     let study = ConvergenceStudy::default();
     let mut bad = Vec::new();
-    for case in smooth_cases() {
-        for scheme in stepwise::scheme::catalogue() {
-            let c = study.run(&scheme, &case).unwrap();
-            let nominal = scheme.nominal_order().unwrap() as f64;
-            let q: Vec<String> = c.local_orders().iter().map(|q| format!("{q:.2}")).collect();
-            let cls: Vec<&str> = c.levels.iter().map(|l| &l.class.as_str()[..2]).collect();
-            match c.observed_order() {
-                Ok(p) if (p - nominal).abs() <= ORDER_TOL => {
-                    eprintln!("ok  {:>18} {:>16} {p:.3} {q:?} {cls:?}", c.id, c.problem)
-                }
-                other => {
-                    eprintln!("BAD {:>18} {:>16} {other:?} {q:?} {cls:?}", c.id, c.problem);
-                    bad.push(format!("{} on {}: {other:?}", c.id, c.problem));
+    for case in cases {
+        let c = study.run(scheme, case).unwrap();
+        match c.observed_order() {
+            Ok(p) if (p - order).abs() <= ORDER_TOL => {}
+            other => bad.push(format!(
+                "{} on {}: {other:?}, local orders {:?}",
+                c.id,
+                c.problem,
+                c.local_orders()
+            )),
+        }
+        // the ladder: Δt halves, steps double, no level failed or was halved
+        for w in c.levels.windows(2) {
+            assert_eq!(w[1].steps, 2 * w[0].steps);
+            assert!((w[0].dt / w[1].dt - 2.0).abs() < 1e-12);
+        }
+        for l in &c.levels {
+            assert!(l.failure.is_none(), "{}: {:?}", c.id, l.failure);
+            assert_eq!(l.stats.halvings, 0);
+            assert_eq!(l.stats.steps, l.steps);
+            assert!(l.final_error <= l.error);
+        }
+    }
+    bad
+}
+
+#[test]
+fn observed_orders_match_nominal_for_every_catalogue_scheme_on_every_smooth_problem() {
+    let cases = smooth_cases();
+    assert_eq!(cases.len(), SMOOTH.len());
+    let mut bad = Vec::new();
+    for scheme in catalogue() {
+        let nominal = scheme.nominal_order().unwrap() as f64;
+        bad.extend(misses(&scheme, nominal, &cases));
+    }
+    // the modified Euler family: first order unless α = 1/2
+    for (spec, order) in [
+        ("modified-euler:alpha=1/2", 2.0),
+        ("modified-euler:alpha=0.6", 1.0),
+        ("modified-euler:alpha=1", 1.0),
+    ] {
+        bad.extend(misses(&by_spec(spec).unwrap(), order, &cases));
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn user_tableaux_are_measured_at_their_order() {
+    let cases = smooth_cases();
+    let ralston = from_toml_str(RALSTON, "ralston").unwrap();
+    let r38 = from_toml_str(THREE_EIGHTHS, "three-eighths").unwrap();
+    let mut bad = misses(&ralston, 2.0, &cases);
+    bad.extend(misses(&r38, 4.0, &cases));
+    assert!(bad.is_empty(), "{bad:#?}");
+}
+
+#[test]
+fn fit_detects_pre_asymptotic_and_round_off_levels() {
+    let dts: Vec<f64> = (0..10).map(|k| 0.5 / 2f64.powi(k)).collect();
+    // e = 2 Δt³ (1 + 5Δt): pre-asymptotic at the coarse end; round-off below 1e-12
+    let errors: Vec<f64> = dts
+        .iter()
+        .map(|&h| (2.0 * h.powi(3) * (1.0 + 5.0 * h)).max(3e-13))
+        .collect();
+    let (classes, fit) = fit_order(&dts, &errors, &[1e-12; 10], MIN_ASYMPTOTIC);
+    let fit = fit.unwrap();
+    assert!((fit.order - 3.0).abs() < 0.1, "{fit:?}");
+    assert_eq!(classes[0], LevelClass::PreAsymptotic);
+    // 2 (0.5/2⁹)³ ≈ 2e-9 > 1e-12: nothing at round-off here, so the finest level is fitted
+    assert_eq!(fit.last, 9);
+    // now the same with an accurate floor: levels below 1e-8 are round-off
+    let (classes, fit) = fit_order(&dts, &errors, &[1e-8; 10], MIN_ASYMPTOTIC);
+    let fit = fit.unwrap();
+    assert!(
+        classes[fit.last + 1..]
+            .iter()
+            .all(|c| *c == LevelClass::RoundOff)
+    );
+    assert!(errors[fit.last] > 1e-8 && errors[fit.last + 1] <= 1e-8);
+    // a level that blew up counts as failed, not as data
+    let mut blown = errors.clone();
+    blown[0] = f64::INFINITY;
+    let (classes, fit) = fit_order(&dts, &blown, &[1e-12; 10], MIN_ASYMPTOTIC);
+    assert_eq!(classes[0], LevelClass::Failed);
+    assert!((fit.unwrap().order - 3.0).abs() < 0.1);
+}
+
+#[test]
+fn too_few_asymptotic_levels_is_an_error_not_a_number() {
+    let dts: Vec<f64> = (0..6).map(|k| 0.1 / 2f64.powi(k)).collect();
+    // order 2 on three levels, then a round-off plateau
+    let errors = [1e-9, 2.5e-10, 6.25e-11, 5e-14, 6e-14, 4e-14];
+    let (classes, fit) = fit_order(&dts, &errors, &[1e-13; 6], 4);
+    match fit {
+        Err(StudyError::TooFewAsymptoticLevels {
+            asymptotic,
+            needed,
+            levels,
+            round_off,
+            ..
+        }) => {
+            assert_eq!((asymptotic, needed, levels, round_off), (3, 4, 6, 3));
+        }
+        other => panic!("{other:?}"),
+    }
+    assert!(classes.iter().all(|c| *c != LevelClass::Asymptotic));
+    // errors that never converge (the scheme is exact: x' = 1) give no order either
+    struct Drift;
+    impl System for Drift {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn velocity(&self, _t: f64, _x: &[f64], v: &mut [f64]) {
+            v[0] = 1.0;
+        }
+    }
+    let case = Case::new("drift", Drift, vec![0.0], 1.0, 10, |t| vec![t]).unwrap();
+    let c = ConvergenceStudy::default()
+        .run(&stepwise::scheme::rk4(), &case)
+        .unwrap();
+    let e = c.observed_order().unwrap_err();
+    assert!(e.to_string().contains("not trustworthy"), "{e}");
+    assert!(c.levels.iter().all(|l| l.class == LevelClass::RoundOff));
+    // explicit RK4 on a stiff decay: every level is unstable
+    let case = Case::by_spec("stiff-decay").unwrap();
+    let c = ConvergenceStudy::default()
+        .run(&stepwise::scheme::rk4(), &case)
+        .unwrap();
+    assert!(matches!(
+        c.observed_order(),
+        Err(StudyError::TooFewAsymptoticLevels { asymptotic: 0, .. })
+    ));
+}
+
+#[test]
+fn study_settings_are_checked() {
+    let case = Case::by_spec("decay").unwrap();
+    let rk4 = stepwise::scheme::rk4();
+    for levels in [0, 5, 21] {
+        let e = ConvergenceStudy::default()
+            .with_levels(levels)
+            .run(&rk4, &case)
+            .unwrap_err();
+        assert!(matches!(e, StudyError::BadParameter { name: "levels", .. }));
+    }
+    assert!(matches!(
+        Case::by_spec("robertson").unwrap_err(),
+        stepwise::Error::Study(StudyError::NoSolution { .. })
+    ));
+    assert!(
+        Case::by_spec("van-der-pol").is_err(),
+        "μ = 1000 has no reference"
+    );
+    struct Two;
+    impl System for Two {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn velocity(&self, _t: f64, x: &[f64], v: &mut [f64]) {
+            v.copy_from_slice(x);
+        }
+    }
+    assert!(Case::new("bad", Two, vec![1.0], 1.0, 10, |_| vec![1.0, 1.0]).is_err());
+    assert!(Case::new("bad", Two, vec![1.0, 1.0], 0.0, 10, |_| vec![1.0, 1.0]).is_err());
+}
+
+#[test]
+fn new_problems_satisfy_their_equations() {
+    // the exact solution's derivative (central differences) equals v, and the analytic
+    // Jacobian equals finite differences of v
+    for name in ["time-dependent", "logistic", "vortex"] {
+        let p = Problem::by_name(name).unwrap();
+        let n = p.dim();
+        for &t in &[0.3, 1.7, 4.1] {
+            let x = p.exact(t).unwrap();
+            let h = 1e-5;
+            let (xp, xm) = (p.exact(t + h).unwrap(), p.exact(t - h).unwrap());
+            let mut v = vec![0.0; n];
+            p.velocity(t, &x, &mut v);
+            for i in 0..n {
+                let d = (xp[i] - xm[i]) / (2.0 * h);
+                assert!(
+                    (d - v[i]).abs() < 1e-8,
+                    "{name} at t = {t}: {d} vs {}",
+                    v[i]
+                );
+            }
+            let mut jac = nalgebra::DMatrix::zeros(n, n);
+            assert!(p.jacobian(t, &x, &mut jac));
+            for j in 0..n {
+                let (mut a, mut b) = (x.clone(), x.clone());
+                a[j] += h;
+                b[j] -= h;
+                let (mut va, mut vb) = (vec![0.0; n], vec![0.0; n]);
+                p.velocity(t, &a, &mut va);
+                p.velocity(t, &b, &mut vb);
+                for i in 0..n {
+                    let d = (va[i] - vb[i]) / (2.0 * h);
+                    assert!((d - jac[(i, j)]).abs() < 1e-8, "{name} J[{i},{j}]");
                 }
             }
         }
     }
-    assert!(bad.is_empty(), "{bad:#?}");
+    // the vortex particle keeps its radius 1/2 and turns at ω = 1/(1 + 1/4) = 4/5: a quarter
+    // turn at t = 5π/8
+    let p = Problem::by_name("vortex").unwrap();
+    let x = p.exact(5.0 * std::f64::consts::PI / 8.0).unwrap();
+    assert!(x[0].abs() < 1e-15 && (x[1] - 0.5).abs() < 1e-15, "{x:?}");
+}
+
+#[test]
+fn van_der_pol_reference_is_tight() {
+    // An independent check: RK4 at 2⁻¹⁴ (error ≈ C·2⁻⁵⁶ ≈ 1e-16 C), straight through.
+    let p = Problem::by_name("van-der-pol:mu=1").unwrap();
+    let times = [2.5, 5.0];
+    let reference = p.solution_at(&times).unwrap();
+    let mut stepper = Stepper::new(&stepwise::scheme::rk4(), StepParams::default()).unwrap();
+    let (mut x, dt) = (p.initial_state(), 1.0 / 16384.0);
+    let mut k = 0u64;
+    for (target, r) in times.iter().zip(&reference) {
+        while (k as f64) * dt < target - 0.5 * dt {
+            let mut t = k as f64 * dt;
+            stepper.step(&p, &mut t, &mut x, dt).unwrap();
+            k += 1;
+        }
+        for (a, b) in x.iter().zip(r) {
+            assert!((a - b).abs() < REFERENCE_TOLERANCE, "{a} vs {b}");
+        }
+    }
+}
+
+#[test]
+fn work_precision_counts_and_ranks() {
+    let case = Case::by_spec("decay").unwrap();
+    let schemes = [
+        stepwise::scheme::forward_euler(),
+        stepwise::scheme::rk4(),
+        stepwise::scheme::backward_euler(),
+    ];
+    let wp = CostStudy::default().run(&schemes, &case, false).unwrap();
+    // explicit: stages × steps exactly (10 frames, 1 step per frame at the coarsest level)
+    for r in wp.rows.iter().filter(|r| r.id != "backward-euler") {
+        let stages = if r.id == "rk4" { 4 } else { 1 };
+        let steps = (1.0 / r.dt).round() as u64;
+        assert_eq!(r.v_evaluations, stages * steps, "{} at Δt = {}", r.id, r.dt);
+    }
+    // implicit on a linear problem: v at the start, one Newton iteration (one v) per step,
+    // one Jacobian and one linear solve per step
+    for r in wp.rows.iter().filter(|r| r.id == "backward-euler") {
+        assert_eq!(r.stats.newton_iterations, r.stats.steps);
+        assert_eq!(r.stats.linear_solves, r.stats.steps);
+        assert_eq!(r.v_evaluations, 2 * r.stats.steps);
+    }
+    // The cheapest for 1e-6: Forward Euler's error ≈ Δt e⁻¹/2·(max over frames) never gets
+    // there on the ladder (finest Δt = 0.1/512); RK4 does at its coarsest level
+    // (error ≈ Δt⁴/120·t e⁻ᵗ ≈ 3e-7 at Δt = 0.1).
+    let ranking = rank(&wp, 1e-6, CostMeasure::Evaluations).unwrap();
+    assert_eq!(ranking[0].row.id, "rk4");
+    assert_eq!(ranking[0].row.v_evaluations, 40);
+    assert!(ranking.iter().all(|c| c.row.id != "forward-euler"));
+    // a target no one reaches, and a bad one
+    assert!(matches!(
+        rank(&wp, 1e-30, CostMeasure::Evaluations),
+        Err(StudyError::TargetNotReached { .. })
+    ));
+    assert!(rank(&wp, -1.0, CostMeasure::Evaluations).is_err());
+    assert!(rank(&wp, 1e-6, CostMeasure::Seconds).is_err(), "untimed");
+}
+
+#[test]
+fn rank_picks_each_schemes_cheapest_row_and_the_ratio() {
+    let row = |id: &str, error: f64, v: u64| CostRow {
+        id: id.into(),
+        name: id.into(),
+        dt: 0.1,
+        error,
+        v_evaluations: v,
+        stats: Default::default(),
+        timing: None,
+    };
+    let wp = WorkPrecision {
+        problem: "synthetic".into(),
+        rows: vec![
+            row("a", 1e-3, 10),
+            row("a", 1e-5, 40),
+            row("a", 1e-7, 160),
+            row("b", 1e-4, 30),
+            row("b", 1e-6, 60),
+            row("c", 1e-2, 5),
+        ],
+    };
+    let r = rank(&wp, 1e-5, CostMeasure::Evaluations).unwrap();
+    let got: Vec<(&str, u64, f64)> = r
+        .iter()
+        .map(|c| (c.row.id.as_str(), c.row.v_evaluations, c.ratio))
+        .collect();
+    assert_eq!(got, vec![("a", 40, 1.0), ("b", 60, 1.5)]);
+}
+
+#[test]
+fn timed_cost_study_reports_median_and_spread() {
+    let case = Case::by_spec("decay").unwrap();
+    let study = CostStudy {
+        min_sample_seconds: 1e-4,
+        ..CostStudy::default()
+    }
+    .with_repeats(3);
+    let rows = study
+        .run_scheme(&stepwise::scheme::heun(), &case, true)
+        .unwrap();
+    assert_eq!(rows.len(), 10);
+    for r in &rows {
+        let t = r.timing.unwrap();
+        assert_eq!(t.repeats, 3);
+        assert!(t.min <= t.median && t.median <= t.max && t.min > 0.0);
+    }
+}
+
+#[test]
+fn figures_show_observed_orders_and_costs() {
+    let svg = stepwise::plot::render_figure("convergence.svg").unwrap();
+    for s in [
+        "Classic RK4",
+        "order 4, observed 3.9",
+        "slope 1",
+        "slope 4",
+        "Δt",
+    ] {
+        assert!(svg.contains(s), "convergence.svg lacks {s}");
+    }
+    let svg = stepwise::plot::render_figure("work-precision.svg").unwrap();
+    for s in ["SDIRK2", "v-evaluations", "max error"] {
+        assert!(svg.contains(s), "work-precision.svg lacks {s}");
+    }
+    assert!(
+        !svg.contains("wall time"),
+        "the committed figure is untimed"
+    );
+}
+
+/// The keys appear in `text` in this order (the issue's order; checked on the raw output).
+fn printed_in_order(text: &str, keys: &[&str]) -> bool {
+    let mut at = 0;
+    keys.iter()
+        .all(|k| match text[at..].find(&format!("\"{k}\"")) {
+            Some(i) => {
+                at += i + 1;
+                true
+            }
+            None => false,
+        })
+}
+
+#[test]
+fn convergence_json_has_the_issue_shape() {
+    let o = run_cli(&[
+        "convergence",
+        "--scheme",
+        "rk4",
+        "--scheme",
+        "backward-euler",
+        "--problem",
+        "logistic",
+        "--levels",
+        "7",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).is_empty(), "nothing extra with --json");
+    let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is JSON only");
+    assert!(printed_in_order(
+        &stdout(&o),
+        &[
+            "id",
+            "problem",
+            "nominal_order",
+            "observed_order",
+            "levels",
+            "dt",
+            "error"
+        ]
+    ));
+    let arr = v.as_array().unwrap();
+    assert_eq!(arr.len(), 2);
+    for obj in arr {
+        let keys: Vec<&str> = obj
+            .as_object()
+            .unwrap()
+            .keys()
+            .map(|k| k.as_str())
+            .collect();
+        // (serde_json's map sorts keys; the printed order follows the issue)
+        assert_eq!(
+            keys,
+            ["id", "levels", "nominal_order", "observed_order", "problem"]
+        );
+        assert_eq!(obj["problem"], "logistic");
+        let levels = obj["levels"].as_array().unwrap();
+        assert_eq!(levels.len(), 7);
+        assert_eq!(levels[0]["dt"].as_f64(), Some(1.0)); // T = 10, 10 frames, 1 step each
+        assert!(levels[0]["error"].as_f64().unwrap() > 0.0);
+        let p = obj["observed_order"].as_f64().unwrap();
+        let nominal = obj["nominal_order"].as_f64().unwrap();
+        assert!((p - nominal).abs() <= ORDER_TOL);
+    }
+}
+
+#[test]
+fn cost_json_has_the_issue_shape() {
+    let o = run_cli(&[
+        "cost",
+        "--scheme",
+        "rk4",
+        "--scheme",
+        "heun",
+        "--problem",
+        "decay",
+        "--target-error",
+        "1e-6",
+        "--repeats",
+        "1",
+        "--by",
+        "evaluations",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is JSON only");
+    let printed = stdout(&o);
+    assert!(printed_in_order(
+        &printed,
+        &[
+            "rows",
+            "id",
+            "dt",
+            "error",
+            "v_evaluations",
+            "seconds",
+            "cheapest"
+        ]
+    ));
+    let cheapest = &printed[printed.find("\"cheapest\"").unwrap()..];
+    assert!(printed_in_order(
+        cheapest,
+        &["id", "dt", "error", "v_evaluations", "seconds"]
+    ));
+    // sorted (serde_json's map); the printed order is the issue's: id, dt, error, …
+    let keys = ["dt", "error", "id", "seconds", "v_evaluations"];
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 20);
+    for r in rows {
+        let k: Vec<&str> = r.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        assert_eq!(k, keys);
+        assert!(r["seconds"].as_f64().unwrap() > 0.0);
+    }
+    let c = &v["cheapest"];
+    let k: Vec<&str> = c.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+    assert_eq!(k, keys);
+    assert_eq!(c["id"], "rk4");
+    assert_eq!(c["v_evaluations"].as_u64(), Some(40));
+}
+
+#[test]
+fn untrustworthy_fit_exits_1_with_a_reason() {
+    let o = run_cli(&["convergence", "--scheme", "rk4", "--problem", "stiff-decay"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("not trustworthy") && err.contains("rk4 on stiff-decay"),
+        "{err}"
+    );
+    assert!(
+        stdout(&o).contains("not trustworthy"),
+        "the table still shows the ladder"
+    );
+    // JSON says null rather than a wrong order
+    let o = run_cli(&[
+        "convergence",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "stiff-decay",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(v[0]["observed_order"].is_null());
+    // a target no scheme reaches
+    let o = run_cli(&[
+        "cost",
+        "--scheme",
+        "forward-euler",
+        "--problem",
+        "decay",
+        "--target-error",
+        "1e-12",
+        "--repeats",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no scheme reaches the target error"));
+}
+
+#[test]
+fn bad_study_input_exits_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("missing.toml");
+    let missing = missing.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["convergence", "--levels", "3"], "levels = 3"),
+        (vec!["convergence", "--levels", "21"], "levels = 21"),
+        (vec!["convergence", "--levels", "x"], "invalid value"),
+        (
+            vec!["convergence", "--problem", "lorenz"],
+            "unknown problem `lorenz`",
+        ),
+        (
+            vec!["convergence", "--problem", "robertson"],
+            "no exact or reference",
+        ),
+        (
+            vec!["convergence", "--problem", "van-der-pol"],
+            "no exact or reference",
+        ),
+        (
+            vec!["convergence", "--scheme", "rk5"],
+            "unknown scheme `rk5`",
+        ),
+        (vec!["convergence", "--tableau", missing], "missing.toml"),
+        (
+            vec!["cost", "--target-error", "-1"],
+            "--target-error must be positive",
+        ),
+        (
+            vec!["cost", "--target-error", "0"],
+            "--target-error must be positive",
+        ),
+        (
+            vec!["cost", "--repeats", "0"],
+            "--repeats must be 1 to 1000",
+        ),
+        (
+            vec!["cost", "--problem", "robertson"],
+            "no exact or reference",
+        ),
+        (vec!["cost", "--by", "money"], "invalid value"),
+        (vec!["cost", "--levels", "2"], "levels = 2"),
+    ] {
+        let o = run_cli(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(stdout(&o).is_empty(), "{args:?}");
+    }
+}
+
+#[test]
+fn convergence_writes_a_figure_on_request() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("conv.svg");
+    let o = run_cli(&[
+        "convergence",
+        "--scheme",
+        "heun",
+        "--problem",
+        "decay",
+        "--problem",
+        "vortex",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let svg = std::fs::read_to_string(&path).unwrap();
+    assert!(svg.contains("Convergence on decay") && svg.contains("Convergence on vortex"));
+    assert!(svg.contains("order 2, observed 2.0"));
 }

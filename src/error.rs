@@ -219,7 +219,9 @@ pub enum StudyError {
     /// Too few levels of the Δt ladder lie in the asymptotic regime for the order fit: the rest
     /// are pre-asymptotic (too coarse, unstable or failed) or limited by round-off (too fine).
     #[error(
-        "observed order not trustworthy: only {asymptotic} of {levels} Δt levels are asymptotic          ({pre_asymptotic} pre-asymptotic or unstable, {round_off} at round-off or reference          accuracy); at least {needed} are needed: change the ladder (--levels) or the problem"
+        "observed order not trustworthy: only {asymptotic} of {levels} Δt levels are asymptotic \
+         ({pre_asymptotic} pre-asymptotic or unstable, {round_off} at round-off or reference \
+         accuracy); at least {needed} are needed: change the ladder (--levels) or the problem"
     )]
     TooFewAsymptoticLevels {
         /// Levels in the asymptotic regime (the longest run of agreeing local orders).
@@ -255,7 +257,8 @@ pub enum StudyError {
     },
     /// No scheme reaches the target error on the ladder.
     #[error(
-        "no scheme reaches the target error {target:e} on this Δt ladder (smallest error {best:e});          raise --target-error or add levels"
+        "no scheme reaches the target error {target:e} on this Δt ladder (smallest error {best:e}); \
+         raise --target-error or add levels"
     )]
     TargetNotReached {
         /// The target error.

@@ -508,6 +508,7 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
         err.contains("not trustworthy") && err.contains("rk4 on stiff-decay"),
         "{err}"
     );
+    assert!(!err.contains("  "), "one line, no runs of spaces: {err}");
     assert!(
         stdout(&o).contains("not trustworthy"),
         "the table still shows the ladder"

@@ -55,8 +55,9 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     let mut results: Vec<Convergence> = Vec::new();
     for case in &cases {
         for scheme in &schemes {
+            progress.begin(&format!("{} on {}", scheme.id(), case.name()));
             results.push(study.run(scheme, case).map_err(study_failure)?);
-            progress.inc(&format!("{} on {}", scheme.id(), case.name()));
+            progress.inc();
         }
     }
     progress.finish();

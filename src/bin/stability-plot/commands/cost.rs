@@ -71,12 +71,13 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
         rows: Vec::new(),
     };
     for scheme in &schemes {
-        progress.inc(scheme.id());
+        progress.begin(scheme.id());
         wp.rows.extend(
             study
                 .run_scheme(scheme, &case, true)
                 .map_err(study_failure)?,
         );
+        progress.inc();
     }
     progress.finish();
     if let Some(path) = &args.output {
@@ -121,13 +122,12 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
         ));
     }
     if let Ok(ranking) = &ranking {
-        {
-            let c = &ranking[0];
-            let measure = match by {
-                CostMeasure::Seconds => "median wall time",
-                CostMeasure::Evaluations => "v-evaluations",
-            };
-            text.push_str(&format!(
+        let c = &ranking[0];
+        let measure = match by {
+            CostMeasure::Seconds => "median wall time",
+            CostMeasure::Evaluations => "v-evaluations",
+        };
+        text.push_str(&format!(
                 "\ntarget error {:e}: cheapest by {measure} is {} (Δt = {:.6e}, error {:.3e}, {} v-evaluations, {})\n",
                 args.target_error,
                 c.row.id,
@@ -136,38 +136,37 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
                 c.row.v_evaluations,
                 fmt_secs(c.row.timing.map_or(f64::NAN, |t| t.median)),
             ));
-            if let Some(next) = ranking.get(1) {
-                text.push_str(&format!(
-                    "  {:.2}× cheaper than the runner-up, {}\n",
-                    next.ratio, next.row.id
-                ));
-            }
+        if let Some(next) = ranking.get(1) {
             text.push_str(&format!(
-                "{:<30} {:>12} {:>11} {:>9} {:>12} {:>7}\n",
-                "scheme", "Δt", "error", "v-evals", "seconds", "× cost"
+                "  {:.2}× cheaper than the runner-up, {}\n",
+                next.ratio, next.row.id
             ));
-            for ch in ranking {
-                text.push_str(&format!(
-                    "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>12} {:>7.2}\n",
-                    ch.row.id,
-                    ch.row.dt,
-                    ch.row.error,
-                    ch.row.v_evaluations,
-                    fmt_secs(ch.row.timing.map_or(f64::NAN, |t| t.median)),
-                    ch.ratio
-                ));
-            }
-            let missing: Vec<&str> = schemes
-                .iter()
-                .map(|s| s.id())
-                .filter(|id| !ranking.iter().any(|c| c.row.id == *id))
-                .collect();
-            if !missing.is_empty() {
-                text.push_str(&format!(
-                    "not reaching the target on this ladder: {}\n",
-                    missing.join(", ")
-                ));
-            }
+        }
+        text.push_str(&format!(
+            "{:<30} {:>12} {:>11} {:>9} {:>12} {:>7}\n",
+            "scheme", "Δt", "error", "v-evals", "seconds", "× cost"
+        ));
+        for ch in ranking {
+            text.push_str(&format!(
+                "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>12} {:>7.2}\n",
+                ch.row.id,
+                ch.row.dt,
+                ch.row.error,
+                ch.row.v_evaluations,
+                fmt_secs(ch.row.timing.map_or(f64::NAN, |t| t.median)),
+                ch.ratio
+            ));
+        }
+        let missing: Vec<&str> = schemes
+            .iter()
+            .map(|s| s.id())
+            .filter(|id| !ranking.iter().any(|c| c.row.id == *id))
+            .collect();
+        if !missing.is_empty() {
+            text.push_str(&format!(
+                "not reaching the target on this ladder: {}\n",
+                missing.join(", ")
+            ));
         }
     }
     print_text(&text)?;

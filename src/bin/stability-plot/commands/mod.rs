@@ -165,15 +165,24 @@ impl Progress {
         }
     }
 
-    /// One unit done; `msg` names the next.
-    pub fn inc(&mut self, msg: &str) {
+    /// A unit of work named `msg` starts.
+    pub fn begin(&mut self, msg: &str) {
+        self.show_if_slow();
+        self.bar.set_message(msg.to_string());
+    }
+
+    /// The unit of work is done.
+    pub fn inc(&mut self) {
+        self.show_if_slow();
+        self.bar.inc(1);
+    }
+
+    fn show_if_slow(&mut self) {
         if self.enabled && !self.shown && self.start.elapsed().as_secs_f64() > 1.0 {
             self.bar
                 .set_draw_target(indicatif::ProgressDrawTarget::stderr());
             self.shown = true;
         }
-        self.bar.set_message(msg.to_string());
-        self.bar.inc(1);
     }
 
     /// Remove the bar.

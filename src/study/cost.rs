@@ -149,68 +149,87 @@ impl CostStudy {
             });
         }
         let conv = self.convergence.run(scheme, case)?;
-        let mut rows = Vec::new();
-        for (k, level) in conv.levels.iter().enumerate() {
-            if level.failure.is_some() || !level.error.is_finite() {
-                continue;
-            }
-            let timing = if timed {
-                Some(self.time_level(scheme, case, k)?)
-            } else {
-                None
-            };
-            rows.push(CostRow {
-                id: conv.id.clone(),
-                name: conv.name.clone(),
-                dt: level.dt,
-                error: level.error,
-                v_evaluations: level.stats.v_evaluations,
-                stats: level.stats,
-                timing,
-            });
-        }
-        Ok(rows)
+        let levels: Vec<usize> = (0..conv.levels.len())
+            .filter(|&k| conv.levels[k].failure.is_none() && conv.levels[k].error.is_finite())
+            .collect();
+        let timings = if timed {
+            Some(self.time_levels(scheme, case, &levels)?)
+        } else {
+            None
+        };
+        Ok(levels
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| {
+                let level = &conv.levels[k];
+                CostRow {
+                    id: conv.id.clone(),
+                    name: conv.name.clone(),
+                    dt: level.dt,
+                    error: level.error,
+                    v_evaluations: level.stats.v_evaluations,
+                    stats: level.stats,
+                    timing: timings.as_ref().map(|t| t[i]),
+                }
+            })
+            .collect())
     }
 
-    fn time_level<S: System>(
+    /// Time `levels`: each is calibrated (runs per sample) and warmed up, then the samples are
+    /// taken round-robin over the levels, so that a burst of load from other processes spoils
+    /// one sample of several levels rather than every sample of one.
+    fn time_levels<S: System>(
         &self,
         scheme: &Scheme,
         case: &Case<S>,
-        k: usize,
-    ) -> Result<Timing, StudyError> {
-        let m = self.convergence.steps_per_frame_at(k);
+        levels: &[usize],
+    ) -> Result<Vec<Timing>, StudyError> {
         let mut out = Vec::new();
-        let mut once = || -> Result<f64, StudyError> {
+        let mut once = |k: usize| -> Result<f64, StudyError> {
+            let m = self.convergence.steps_per_frame_at(k);
             let start = Instant::now();
             let mut stepper = Stepper::new(scheme, self.convergence.params)?;
             run_level(&mut stepper, case, m, &mut out)?;
             std::hint::black_box(&out);
             Ok(start.elapsed().as_secs_f64())
         };
-        let first = once()?; // warm-up, and the calibration of runs per sample
-        let runs = ((self.min_sample_seconds / first.max(1e-9)).ceil() as u64).clamp(1, 1 << 20);
-        let mut samples = Vec::with_capacity(self.repeats);
-        for _ in 0..self.repeats {
-            let mut total = 0.0;
-            for _ in 0..runs {
-                total += once()?;
-            }
-            samples.push(total / runs as f64);
+        let mut runs = Vec::with_capacity(levels.len());
+        for &k in levels {
+            let first = once(k)?; // warm-up, and the calibration of runs per sample
+            runs.push(
+                ((self.min_sample_seconds / first.max(1e-9)).ceil() as u64).clamp(1, 1 << 20),
+            );
         }
-        samples.sort_by(f64::total_cmp);
-        let n = samples.len();
-        let median = if n % 2 == 1 {
-            samples[n / 2]
-        } else {
-            0.5 * (samples[n / 2 - 1] + samples[n / 2])
-        };
-        Ok(Timing {
-            median,
-            min: samples[0],
-            max: samples[n - 1],
-            repeats: n,
-            runs_per_sample: runs,
-        })
+        let mut samples = vec![Vec::with_capacity(self.repeats); levels.len()];
+        for _ in 0..self.repeats {
+            for (i, &k) in levels.iter().enumerate() {
+                let mut total = 0.0;
+                for _ in 0..runs[i] {
+                    total += once(k)?;
+                }
+                samples[i].push(total / runs[i] as f64);
+            }
+        }
+        Ok(samples
+            .into_iter()
+            .zip(runs)
+            .map(|(mut s, runs)| {
+                s.sort_by(f64::total_cmp);
+                let n = s.len();
+                let median = if n % 2 == 1 {
+                    s[n / 2]
+                } else {
+                    0.5 * (s[n / 2 - 1] + s[n / 2])
+                };
+                Timing {
+                    median,
+                    min: s[0],
+                    max: s[n - 1],
+                    repeats: n,
+                    runs_per_sample: runs,
+                }
+            })
+            .collect())
     }
 }
 

@@ -615,3 +615,23 @@ fn convergence_writes_a_figure_on_request() {
     assert!(svg.contains("Convergence on decay") && svg.contains("Convergence on vortex"));
     assert!(svg.contains("order 2, observed 2.0"));
 }
+
+#[test]
+fn convergence_measures_a_tableau_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("ralston.toml");
+    std::fs::write(&path, RALSTON).unwrap();
+    let o = run_cli(&[
+        "convergence",
+        "--tableau",
+        path.to_str().unwrap(),
+        "--problem",
+        "time-dependent",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v[0]["id"], "ralston");
+    assert_eq!(v[0]["nominal_order"].as_u64(), Some(2));
+    assert!((v[0]["observed_order"].as_f64().unwrap() - 2.0).abs() <= ORDER_TOL);
+}

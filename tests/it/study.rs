@@ -635,3 +635,41 @@ fn convergence_measures_a_tableau_file() {
     assert_eq!(v[0]["nominal_order"].as_u64(), Some(2));
     assert!((v[0]["observed_order"].as_f64().unwrap() - 2.0).abs() <= ORDER_TOL);
 }
+
+proptest::proptest! {
+    /// On an exact power law `e = C Δtᵖ` every level is asymptotic and the fit returns p and C
+    /// to round-off, whatever the coarsest Δt and the constant.
+    #[test]
+    fn fit_recovers_an_exact_power_law(
+        p in 0.6f64..6.0,
+        log_c in -3.0f64..3.0,
+        log_h0 in -2.0f64..0.5,
+    ) {
+        let c = 10f64.powf(log_c);
+        let dts: Vec<f64> = (0..8).map(|k| 10f64.powf(log_h0) / 2f64.powi(k)).collect();
+        let errors: Vec<f64> = dts.iter().map(|h| c * h.powf(p)).collect();
+        let floor = errors.iter().copied().fold(f64::INFINITY, f64::min) * 0.5;
+        let (classes, fit) = fit_order(&dts, &errors, &[floor; 8], MIN_ASYMPTOTIC);
+        let fit = fit.unwrap();
+        proptest::prop_assert!((fit.order - p).abs() < 1e-9);
+        proptest::prop_assert!((fit.constant / c - 1.0).abs() < 1e-8);
+        proptest::prop_assert!(classes.iter().all(|k| *k == LevelClass::Asymptotic));
+    }
+
+    /// Adding a round-off floor below which errors stop decreasing never changes the order by
+    /// more than the agreement tolerance: those levels are detected, not fitted.
+    #[test]
+    fn fit_ignores_a_round_off_plateau(p in 1.0f64..5.0, plateau in -13.0f64..-9.0) {
+        let dts: Vec<f64> = (0..12).map(|k| 0.5 / 2f64.powi(k)).collect();
+        let errors: Vec<f64> = dts.iter().map(|h| (h.powf(p)).max(10f64.powf(plateau))).collect();
+        let floors = vec![10f64.powf(plateau) * 1.01; 12];
+        let (_, fit) = fit_order(&dts, &errors, &floors, MIN_ASYMPTOTIC);
+        match fit {
+            Ok(f) => proptest::prop_assert!((f.order - p).abs() < 1e-9),
+            Err(StudyError::TooFewAsymptoticLevels { round_off, .. }) => {
+                proptest::prop_assert!(round_off > 0)
+            }
+            Err(e) => proptest::prop_assert!(false, "{e}"),
+        }
+    }
+}

@@ -257,7 +257,15 @@ fn convergence_panel(
         lines: vec![
             "filled: asymptotic levels (fitted)".into(),
             "open: pre-asymptotic or round-off".into(),
-            "grey dashed: slopes 1–4".into(),
+            format!(
+                "grey dashed: slope{} {}",
+                if orders.len() == 1 { "" } else { "s" },
+                orders
+                    .iter()
+                    .map(|p| p.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
         ],
     });
     draw_legend(&right, None, &entries)

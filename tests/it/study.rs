@@ -33,6 +33,15 @@ a = [[0, 0, 0, 0], ["1/3", 0, 0, 0], ["-1/3", 1, 0, 0], [1, -1, 1, 0]]
 b = ["1/8", "3/8", "3/8", "1/8"]
 "#;
 
+/// The 2-stage Gauss–Legendre method (order 4, fully implicit: stepped by Newton on both stages
+/// at once), `a₁₂ = 1/4 − √3/6`, `a₂₁ = 1/4 + √3/6`.
+const GAUSS2: &str = r#"
+name = "Gauss-Legendre 2"
+order = 4
+a = [["1/4", -0.038675134594812866], [0.5386751345948129, "1/4"]]
+b = ["1/2", "1/2"]
+"#;
+
 /// Check `scheme` shows `order` within ORDER_TOL on every smooth problem; returns the misses.
 fn misses(scheme: &Scheme, order: f64, cases: &[Case<Problem>]) -> Vec<String> {
     let study = ConvergenceStudy::default();
@@ -90,6 +99,14 @@ fn user_tableaux_are_measured_at_their_order() {
     let r38 = from_toml_str(THREE_EIGHTHS, "three-eighths").unwrap();
     let mut bad = misses(&ralston, 2.0, &cases);
     bad.extend(misses(&r38, 4.0, &cases));
+    // Gauss–Legendre keeps quadratic invariants, and the vortex particle's r² is one: there it
+    // converges faster than order 4, so the vortex is left out of this check.
+    let gauss = from_toml_str(GAUSS2, "gauss2").unwrap();
+    let not_vortex: Vec<Case<Problem>> = smooth_cases()
+        .into_iter()
+        .filter(|c| c.name() != "vortex")
+        .collect();
+    bad.extend(misses(&gauss, 4.0, &not_vortex));
     assert!(bad.is_empty(), "{bad:#?}");
 }
 

@@ -9,7 +9,8 @@
 //! * [`analysis`] — what a method *does* on `dx/dt = λx`: `R(z)`, stability and monotonicity
 //!   limits, order, stable Δt.
 //! * [`integrate`] — how to advance a real system `dx/dt = v(x, t)`: [`integrate::Stepper`].
-//! * [`study`] — built-in problems with exact solutions.
+//! * [`study`] — built-in problems with exact solutions; convergence-order and work-precision
+//!   studies.
 //! * [`particles`] — particle systems (SoA attributes, emitters, fields, forces, collisions,
 //!   TOML scenes, blackbody rendering) stepped by [`integrate`].
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
@@ -77,6 +78,8 @@ mod book {
     struct Monotonicity;
     #[doc = include_str!("../book/src/tableaux.md")]
     struct Tableaux;
+    #[doc = include_str!("../book/src/accuracy-cost.md")]
+    struct AccuracyCost;
     #[doc = include_str!("../book/src/which-scheme.md")]
     struct WhichScheme;
 }

@@ -77,10 +77,12 @@ fn figure_names_follow_the_book() {
         "blowup.svg",
         "oscillation.svg",
         "stiff-drag.svg",
+        "convergence.svg",
+        "work-precision.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 7);
+    assert_eq!(names.len(), 2 * 11 + 9);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

@@ -9,3 +9,4 @@ mod cli;
 mod figures;
 mod integrate;
 mod particles;
+mod study;

@@ -60,23 +60,56 @@ fn world(n: usize, gravity_only: bool) -> ParticleWorld {
     w
 }
 
-/// Plain RK4 over an interleaved xyz array, the field called directly (static dispatch).
+/// Plain RK4 over an interleaved xyz array, chunk by chunk on rayon, the field called directly
+/// (static dispatch) through its batch evaluation: the same arithmetic as the machinery's.
 fn hand_rk4(f: &CurlNoise, t: f64, x: &mut [f64]) {
-    x.par_chunks_mut(3 * 2048).for_each(|chunk| {
-        for p in chunk.chunks_exact_mut(3) {
-            let x0 = [p[0], p[1], p[2]];
-            let k1 = f.velocity_at(x0, t);
-            let x1 = std::array::from_fn(|c| x0[c] + 0.5 * DT * k1[c]);
-            let k2 = f.velocity_at(x1, t + 0.5 * DT);
-            let x2 = std::array::from_fn(|c| x0[c] + 0.5 * DT * k2[c]);
-            let k3 = f.velocity_at(x2, t + 0.5 * DT);
-            let x3 = std::array::from_fn(|c| x0[c] + DT * k3[c]);
-            let k4 = f.velocity_at(x3, t + DT);
-            for c in 0..3 {
-                p[c] = x0[c] + DT / 6.0 * (k1[c] + 2.0 * k2[c] + 2.0 * k3[c] + k4[c]);
+    const CHUNK: usize = 2048;
+    x.par_chunks_mut(3 * CHUNK).for_each_init(
+        || vec![0.0; 6 * 3 * CHUNK],
+        |buf, p| {
+            let m = p.len();
+            let (k1, rest) = buf.split_at_mut(3 * CHUNK);
+            let (k2, rest) = rest.split_at_mut(3 * CHUNK);
+            let (k3, rest) = rest.split_at_mut(3 * CHUNK);
+            let (k4, rest) = rest.split_at_mut(3 * CHUNK);
+            let (y, ts) = rest.split_at_mut(3 * CHUNK);
+            let (k1, k2, k3, k4, y) = (
+                &mut k1[..m],
+                &mut k2[..m],
+                &mut k3[..m],
+                &mut k4[..m],
+                &mut y[..m],
+            );
+            let n = m / 3;
+            let (t0, rest) = ts.split_at_mut(CHUNK);
+            let (th, rest) = rest.split_at_mut(CHUNK);
+            let t1 = &mut rest[..n];
+            let (t0, th) = (&mut t0[..n], &mut th[..n]);
+            t0.fill(t);
+            th.fill(t + 0.5 * DT);
+            t1.fill(t + DT);
+            k1.fill(0.0);
+            f.add_velocity(t0, p, k1);
+            for i in 0..m {
+                y[i] = p[i] + 0.5 * DT * k1[i];
             }
-        }
-    });
+            k2.fill(0.0);
+            f.add_velocity(th, y, k2);
+            for i in 0..m {
+                y[i] = p[i] + 0.5 * DT * k2[i];
+            }
+            k3.fill(0.0);
+            f.add_velocity(th, y, k3);
+            for i in 0..m {
+                y[i] = p[i] + DT * k3[i];
+            }
+            k4.fill(0.0);
+            f.add_velocity(t1, y, k4);
+            for i in 0..m {
+                p[i] += DT / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            }
+        },
+    );
 }
 
 fn pool(threads: usize) -> rayon::ThreadPool {

@@ -137,13 +137,52 @@ impl Field for Plume {
     }
 }
 
-/// One Fourier mode `a sin(ω·x + φ + ν t)` of one potential component.
+/// One Fourier mode `a sin(ω·x + φ + ν t)` of potential component `comp`, with its curl
+/// polarisation `b = a (ω × e_comp)`: the mode adds `b cos(ω·x + φ + ν t)` to the velocity.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Mode {
     omega: [f64; 3],
+    b: [f64; 3],
     amplitude: f64,
     phase: f64,
     drift: f64,
+    comp: usize,
+}
+
+/// Particles evaluated together by [`CurlNoise::add_velocity`]: one mode at a time over a block
+/// of this many particles, so the inner loops run over short arrays the compiler vectorises.
+const BLOCK: usize = 64;
+
+/// `cos θ` without a library call, so that loops over many θ vectorise: θ = qπ + r with q the
+/// nearest integer to θ/π (a two-part Cody–Waite reduction, exact in its first product for
+/// |q| < 2²⁰), then `(−1)^q cos r` by its Taylor polynomial on |r| ≤ π/2 through r²⁰ (truncation
+/// below 2·10⁻¹⁷). The error is a few units in the last place for |θ| ≲ 10⁵; every operation is
+/// an IEEE add, multiply or bit operation, so the result is the same bits on every x86-64.
+#[inline(always)]
+fn cos_fast(theta: f64) -> f64 {
+    // 1.5·2⁵²: adding it rounds to an integer, whose low bits land in the mantissa.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    // π = PI_HI + PI_LO, PI_HI with 33 significant bits (fdlibm's 2·pio2_1, 2·pio2_1t).
+    const PI_HI: f64 = f64::from_bits(0x4009_21fb_5440_0000);
+    const PI_LO: f64 = f64::from_bits(0x3de0_b461_1a62_6331);
+    let yq = theta * std::f64::consts::FRAC_1_PI + MAGIC;
+    let q = yq - MAGIC;
+    let r = (theta - q * PI_HI) - q * PI_LO;
+    let z = r * r;
+    // Σ_{k=0}^{10} (−1)^k z^k / (2k)!, Horner from the top.
+    let mut p = 1.0 / 2_432_902_008_176_640_000.0; // 1/20!
+    p = p * z - 1.0 / 6_402_373_705_728_000.0; // 1/18!
+    p = p * z + 1.0 / 20_922_789_888_000.0; // 1/16!
+    p = p * z - 1.0 / 87_178_291_200.0; // 1/14!
+    p = p * z + 1.0 / 479_001_600.0; // 1/12!
+    p = p * z - 1.0 / 3_628_800.0; // 1/10!
+    p = p * z + 1.0 / 40_320.0; // 1/8!
+    p = p * z - 1.0 / 720.0; // 1/6!
+    p = p * z + 1.0 / 24.0; // 1/4!
+    p = p * z - 0.5; // 1/2!
+    p = p * z + 1.0;
+    // (2⁵¹ + q) sits in the low mantissa bits of yq, so its lowest bit is the parity of q.
+    f64::from_bits(p.to_bits() ^ (yq.to_bits() << 63))
 }
 
 /// Curl-noise turbulence: `u = ∇ × ψ`, ψ a smooth random vector potential (Bridson et al. 2007).
@@ -151,9 +190,14 @@ struct Mode {
 /// Each component `ψ_c = Σ_m a_m sin(ω_m·x + φ_m + ν_m t)` sums `modes` random-direction waves
 /// per octave; octave o has wavelength `scale / 2^o` and amplitude halved. `speed` sets the
 /// root-mean-square speed of the flow; `evolution` (1/s) how fast the pattern changes in time.
+///
+/// The curl is analytic: each wave adds `a_m cos(θ_m) (ω_m × e_c)`, a plane shear wave whose
+/// polarisation is perpendicular to ω_m, so every term is divergence-free on its own. One cosine
+/// per wave (`3 · octaves · modes` per evaluation), computed by a branch-free polynomial, is the
+/// whole cost; batches are evaluated a block of particles at a time so the loops vectorise.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CurlNoise {
-    modes: [Vec<Mode>; 3],
+    modes: Vec<Mode>,
     bound: f64,
 }
 
@@ -169,21 +213,23 @@ impl CurlNoise {
         seed: u64,
     ) -> Self {
         let mut rng = SceneRng::new(seed, 0xc0de);
-        let mut raw: [Vec<Mode>; 3] = Default::default();
+        let mut raw: Vec<Mode> = Vec::new();
         // Each mode contributes a curl of magnitude a|ω| with a random direction; the mean square
         // of the sum is Σ a²|ω|² (2/3 on average per projected axis), normalised below.
         let mut power = 0.0;
-        for comp in &mut raw {
+        for comp in 0..3 {
             for o in 0..octaves {
                 let k = TAU / scale * f64::from(1u32 << o);
                 let a = 0.5f64.powi(o as i32) / k;
                 for _ in 0..modes {
                     let d = rng.unit_vector();
-                    comp.push(Mode {
+                    raw.push(Mode {
                         omega: d.map(|c| c * k),
+                        b: [0.0; 3],
                         amplitude: a,
                         phase: rng.range(0.0, TAU),
                         drift: evolution * rng.range(0.5, 1.5),
+                        comp,
                     });
                     power += 0.5 * a * a * k * k * (2.0 / 3.0);
                 }
@@ -194,46 +240,80 @@ impl CurlNoise {
         } else {
             0.0
         };
+        // ‖∂u/∂x‖ ≤ Σ_m ‖b_m ω_mᵀ‖ = Σ_m |a_m| |ω_m × e_c| |ω_m| ≤ Σ_m |a_m| |ω_m|².
         let mut bound = 0.0;
-        for comp in &mut raw {
-            for m in comp.iter_mut() {
-                m.amplitude *= norm;
-                let k2 = m.omega.iter().map(|w| w * w).sum::<f64>();
-                bound += m.amplitude.abs() * k2;
-            }
+        for m in &mut raw {
+            m.amplitude *= norm;
+            let mut e = [0.0; 3];
+            e[m.comp] = 1.0;
+            m.b = super::emit::cross(m.omega, e).map(|c| c * m.amplitude);
+            let k2 = m.omega.iter().map(|w| w * w).sum::<f64>();
+            bound += m.amplitude.abs() * k2;
         }
         CurlNoise { modes: raw, bound }
     }
 
-    /// `∇ψ_c` at `(x, t)`.
-    fn gradient(&self, c: usize, x: [f64; 3], t: f64) -> [f64; 3] {
-        let mut g = [0.0; 3];
-        for m in &self.modes[c] {
-            let th =
-                m.omega[0] * x[0] + m.omega[1] * x[1] + m.omega[2] * x[2] + m.phase + m.drift * t;
-            let s = m.amplitude * th.cos();
-            g[0] += s * m.omega[0];
-            g[1] += s * m.omega[1];
-            g[2] += s * m.omega[2];
-        }
-        g
-    }
-
     /// The potential ψ at `(x, t)` (for tests: the curl of it is the velocity).
     pub fn potential(&self, x: [f64; 3], t: f64) -> [f64; 3] {
-        std::array::from_fn(|c| {
-            self.modes[c]
-                .iter()
-                .map(|m| {
-                    let th = m.omega[0] * x[0]
-                        + m.omega[1] * x[1]
-                        + m.omega[2] * x[2]
-                        + m.phase
-                        + m.drift * t;
-                    m.amplitude * th.sin()
-                })
-                .sum()
-        })
+        let mut psi = [0.0; 3];
+        for m in &self.modes {
+            let th =
+                m.omega[0] * x[0] + m.omega[1] * x[1] + m.omega[2] * x[2] + m.phase + m.drift * t;
+            psi[m.comp] += m.amplitude * th.sin();
+        }
+        psi
+    }
+
+    /// Add `u` for `N` particles held as coordinate arrays (the same arithmetic in every lane,
+    /// so a point gets the same bits alone or in a block).
+    #[inline(always)]
+    fn add_block<const N: usize>(&self, t: &[f64; N], x: &[[f64; N]; 3], u: &mut [[f64; N]; 3]) {
+        for m in &self.modes {
+            let [wx, wy, wz] = m.omega;
+            let [bx, by, bz] = m.b;
+            for i in 0..N {
+                let th = wx * x[0][i] + wy * x[1][i] + wz * x[2][i] + (m.phase + m.drift * t[i]);
+                let c = cos_fast(th);
+                u[0][i] += bx * c;
+                u[1][i] += by * c;
+                u[2][i] += bz * c;
+            }
+        }
+    }
+
+    /// The batch loop of [`Field::add_velocity`], inlined into each instruction-set variant.
+    #[inline(always)]
+    fn add_velocity_blocks(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
+        for (k, tb) in t.chunks(BLOCK).enumerate() {
+            let first = k * BLOCK;
+            let nb = tb.len();
+            let mut tt = [0.0; BLOCK];
+            let mut x = [[0.0; BLOCK]; 3];
+            tt[..nb].copy_from_slice(tb);
+            for (i, p) in pos[3 * first..3 * (first + nb)].chunks_exact(3).enumerate() {
+                x[0][i] = p[0];
+                x[1][i] = p[1];
+                x[2][i] = p[2];
+            }
+            let mut u = [[0.0; BLOCK]; 3];
+            self.add_block(&tt, &x, &mut u);
+            for (i, o) in out[3 * first..3 * (first + nb)]
+                .chunks_exact_mut(3)
+                .enumerate()
+            {
+                o[0] += u[0][i];
+                o[1] += u[1][i];
+                o[2] += u[2][i];
+            }
+        }
+    }
+
+    /// [`add_velocity_blocks`](Self::add_velocity_blocks) compiled for AVX2 (4 lanes instead of
+    /// SSE2's 2). No fused multiply-add is enabled, so the bits equal the baseline build's.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn add_velocity_avx2(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
+        self.add_velocity_blocks(t, pos, out);
     }
 }
 
@@ -242,13 +322,21 @@ impl Field for CurlNoise {
         "curl-noise"
     }
     fn velocity_at(&self, x: [f64; 3], t: f64) -> [f64; 3] {
-        let gx = self.gradient(0, x, t);
-        let gy = self.gradient(1, x, t);
-        let gz = self.gradient(2, x, t);
-        [gz[1] - gy[2], gx[2] - gz[0], gy[0] - gx[1]]
+        let mut u = [[0.0; 1]; 3];
+        self.add_block(&[t], &[[x[0]], [x[1]], [x[2]]], &mut u);
+        [u[0][0], u[1][0], u[2][0]]
     }
     fn jacobian_bound(&self) -> f64 {
         self.bound
+    }
+    fn add_velocity(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { self.add_velocity_avx2(t, pos, out) };
+            return;
+        }
+        self.add_velocity_blocks(t, pos, out);
     }
 }
 
@@ -287,6 +375,34 @@ mod tests {
             let u = f.velocity_at(x, 0.7);
             for k in 0..3 {
                 assert!((u[k] - curl[k]).abs() < 1e-6, "{u:?} vs {curl:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn cos_fast_matches_the_library_cosine() {
+        let mut worst: f64 = 0.0;
+        for i in -200_000..200_000 {
+            let th = f64::from(i) * 1.000_37e-3 + 0.25 * f64::from(i % 7);
+            worst = worst.max((cos_fast(th) - th.cos()).abs());
+        }
+        assert!(worst < 1e-14, "{worst}");
+        assert_eq!(cos_fast(0.0).to_bits(), 1.0f64.to_bits());
+    }
+
+    #[test]
+    fn curl_noise_batch_equals_pointwise() {
+        // A batch crossing block boundaries gets the same bits as one point at a time.
+        let f = CurlNoise::new(0.7, 0.35, 2, 4, 1.0, 3);
+        let n = 2 * BLOCK + 5;
+        let pos: Vec<f64> = (0..3 * n).map(|i| (0.37 * i as f64).sin() * 2.0).collect();
+        let t: Vec<f64> = (0..n).map(|i| 0.01 * i as f64).collect();
+        let mut out = vec![0.5; 3 * n];
+        f.add_velocity(&t, &pos, &mut out);
+        for i in 0..n {
+            let u = f.velocity_at([pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]], t[i]);
+            for c in 0..3 {
+                assert_eq!(out[3 * i + c].to_bits(), (0.5 + u[c]).to_bits());
             }
         }
     }

@@ -452,72 +452,75 @@ impl ParticleWorld {
                 );
         }
         let m = self.substeps.max(1);
-        let ds = 1.0 / f64::from(m);
         let mass = self.particles.column(Attribute::Mass);
-        let ode = ParticleOde {
+        let stepper = self.stepper.as_mut().expect("set above");
+        let run = Substeps {
+            substeps: m,
+            colliders: &self.colliders,
+            layout: lay,
+            frame: self.frame,
+            t0,
+            fps: self.fps,
+            scheme: self.scheme.id(),
+        };
+        let ode = |first: usize, count: usize| ParticleOde {
             fields: &self.fields,
             forces: &self.forces,
             cooling: self.cooling.as_ref(),
             layout: lay,
-            start: &start,
-            tau: &tau,
-            mass,
+            start: &start[first..first + count],
+            tau: &tau[first..first + count],
+            mass: mass.map(|m| &m[first..first + count]),
         };
-        let stepper = self.stepper.as_mut().expect("set above");
-        let before = stepper.stats().v_evaluations;
-        let mut prev = vec![0.0; 3 * n];
-        let mut collisions = 0;
-        for k in 0..m {
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
-                }
-            }
-            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
-            let mut s = f64::from(k) * ds;
-            let h = f64::from(k + 1) * ds - s;
-            let frame = self.frame;
-            let scheme = self.scheme.id();
-            stepper
-                .step(&ode, &mut s, &mut x, h)
-                .map_err(|source| match source {
-                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
-                        frame,
-                        t: t0,
-                        scheme: scheme.to_string(),
-                        dt: h / self.fps,
+        let (evaluations, collisions) = if stepper.is_implicit() || n <= CHUNK {
+            let before = stepper.stats().v_evaluations;
+            let collisions = run
+                .integrate(stepper, &ode(0, n), &mut x)
+                .map_err(|(_, e)| e)?;
+            (stepper.stats().v_evaluations - before, collisions)
+        } else {
+            // Explicit stages are elementwise and particles independent, so each chunk of
+            // particles can take the whole frame on its own stepper while its state stays in
+            // cache: the same bits as stepping all at once, in one pass over memory instead
+            // of one per stage. (Implicit steps stay global: a failed Newton solve halves Δt
+            // for everyone.)
+            let template = stepper.clone();
+            let results: Vec<_> = x
+                .par_chunks_mut(CHUNK * d)
+                .enumerate()
+                .map_init(
+                    || template.clone(),
+                    |st, (c, xc)| {
+                        let before = st.stats().v_evaluations;
+                        let r = run.integrate(st, &ode(c * CHUNK, xc.len() / d), xc);
+                        r.map(|col| (st.stats().v_evaluations - before, col))
                     },
-                    source => ParticleError::Step {
-                        frame,
-                        t: t0,
-                        scheme: scheme.to_string(),
-                        source,
-                    },
-                })?;
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(ParticleError::NonFinite {
-                    frame: self.frame,
-                    t: t0,
-                    scheme: self.scheme.id().to_string(),
-                    dt: self.frame_dt() * ds,
-                });
-            }
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    let blk = &mut x[i * d..(i + 1) * d];
-                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
-                    let (pos, rest) = blk.split_at_mut(3);
-                    let vel = lay.vel.map(|_| &mut rest[..3]);
-                    let mut vel = vel;
-                    for c in &self.colliders {
-                        if c.resolve(p, pos, vel.as_deref_mut()) {
-                            collisions += 1;
+                )
+                .collect();
+            // The error of the earliest substep (then the first chunk), as the global loop
+            // would have met it.
+            let mut evaluations = 0;
+            let mut collisions = 0;
+            let mut first_err: Option<(u32, ParticleError)> = None;
+            for r in results {
+                match r {
+                    Ok((e, col)) => {
+                        evaluations = e;
+                        collisions += col;
+                    }
+                    Err((k, e)) => {
+                        if first_err.as_ref().is_none_or(|(k0, _)| k < *k0) {
+                            first_err = Some((k, e));
                         }
                     }
                 }
             }
-        }
-        self.stats.evaluations += stepper.stats().v_evaluations - before;
+            if let Some((_, e)) = first_err {
+                return Err(e);
+            }
+            (evaluations, collisions)
+        };
+        self.stats.evaluations += evaluations;
         self.stats.substeps += u64::from(m);
         self.stats.particle_steps += u64::from(m) * n as u64;
         self.stats.collisions += collisions;
@@ -612,6 +615,91 @@ struct Layout {
     block: usize,
     vel: Option<usize>,
     temp: Option<usize>,
+}
+
+/// The substep loop of one frame, shared by the global and the per-chunk integration.
+struct Substeps<'a> {
+    substeps: u32,
+    colliders: &'a [Collider],
+    layout: Layout,
+    frame: u64,
+    t0: f64,
+    fps: f64,
+    scheme: &'a str,
+}
+
+impl Substeps<'_> {
+    /// Integrate `x` (the blocks of `ode`'s particles) over s ∈ [0, 1] with collisions after
+    /// each substep; returns the collision count, or the failing substep and its error.
+    fn integrate(
+        &self,
+        stepper: &mut Stepper,
+        ode: &ParticleOde<'_>,
+        x: &mut [f64],
+    ) -> Result<u64, (u32, ParticleError)> {
+        let d = self.layout.block;
+        let n = x.len() / d;
+        let m = self.substeps;
+        let ds = 1.0 / f64::from(m);
+        let mut prev = if self.colliders.is_empty() {
+            Vec::new()
+        } else {
+            vec![0.0; 3 * n]
+        };
+        let mut collisions = 0;
+        for k in 0..m {
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+                }
+            }
+            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
+            let mut s = f64::from(k) * ds;
+            let h = f64::from(k + 1) * ds - s;
+            stepper.step(ode, &mut s, x, h).map_err(|source| {
+                let e = match source {
+                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        dt: h / self.fps,
+                    },
+                    source => ParticleError::Step {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        source,
+                    },
+                };
+                (k, e)
+            })?;
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err((
+                    k,
+                    ParticleError::NonFinite {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        dt: (1.0 / self.fps) * ds,
+                    },
+                ));
+            }
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    let blk = &mut x[i * d..(i + 1) * d];
+                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
+                    let (pos, rest) = blk.split_at_mut(3);
+                    let mut vel = self.layout.vel.map(|_| &mut rest[..3]);
+                    for c in self.colliders {
+                        if c.resolve(p, pos, vel.as_deref_mut()) {
+                            collisions += 1;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(collisions)
+    }
 }
 
 #[derive(Debug, Default)]

@@ -153,6 +153,9 @@ struct Mode {
 /// of this many particles, so the inner loops run over short arrays the compiler vectorises.
 const BLOCK: usize = 64;
 
+/// Particles per inner group of [`CurlNoise::lanes`] (a multiple divides [`BLOCK`]).
+const LANES: usize = 4;
+
 /// `cos θ` without a library call, so that loops over many θ vectorise: θ = qπ + r with q the
 /// nearest integer to θ/π (a two-part Cody–Waite reduction, exact in its first product for
 /// |q| < 2²⁰), then `(−1)^q cos r` by its Taylor polynomial on |r| ≤ π/2 through r²⁰ (truncation
@@ -264,10 +267,13 @@ impl CurlNoise {
         psi
     }
 
-    /// Add `u` for `N` particles held as coordinate arrays (the same arithmetic in every lane,
-    /// so a point gets the same bits alone or in a block).
+    /// `u` for `N` particles (coordinate arrays), every mode summed in the same order in
+    /// every lane, so a point gets the same bits alone or in a block. The lanes are the inner
+    /// loop (one SIMD register for N = 4) and the modes the outer one, so the sums stay in
+    /// registers and consecutive modes' independent cosines overlap in the pipeline.
     #[inline(always)]
-    fn add_block<const N: usize>(&self, t: &[f64; N], x: &[[f64; N]; 3], u: &mut [[f64; N]; 3]) {
+    fn lanes<const N: usize>(&self, t: &[f64; N], x: &[[f64; N]; 3]) -> [[f64; N]; 3] {
+        let mut u = [[0.0; N]; 3];
         for m in &self.modes {
             let [wx, wy, wz] = m.omega;
             let [bx, by, bz] = m.b;
@@ -279,6 +285,7 @@ impl CurlNoise {
                 u[2][i] += bz * c;
             }
         }
+        u
     }
 
     /// The batch loop of [`Field::add_velocity`], inlined into each instruction-set variant.
@@ -296,7 +303,16 @@ impl CurlNoise {
                 x[2][i] = p[2];
             }
             let mut u = [[0.0; BLOCK]; 3];
-            self.add_block(&tt, &x, &mut u);
+            for g in (0..BLOCK).step_by(LANES) {
+                let tg: &[f64; LANES] = tt[g..g + LANES].try_into().expect("LANES");
+                let xg = std::array::from_fn(|c| {
+                    <[f64; LANES]>::try_from(&x[c][g..g + LANES]).expect("LANES")
+                });
+                let ug = self.lanes(tg, &xg);
+                for c in 0..3 {
+                    u[c][g..g + LANES].copy_from_slice(&ug[c]);
+                }
+            }
             for (i, o) in out[3 * first..3 * (first + nb)]
                 .chunks_exact_mut(3)
                 .enumerate()
@@ -322,8 +338,7 @@ impl Field for CurlNoise {
         "curl-noise"
     }
     fn velocity_at(&self, x: [f64; 3], t: f64) -> [f64; 3] {
-        let mut u = [[0.0; 1]; 3];
-        self.add_block(&[t], &[[x[0]], [x[1]], [x[2]]], &mut u);
+        let u = self.lanes(&[t], &[[x[0]], [x[1]], [x[2]]]);
         [u[0][0], u[1][0], u[2][0]]
     }
     fn jacobian_bound(&self) -> f64 {

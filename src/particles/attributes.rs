@@ -265,7 +265,10 @@ fn compact<T: Copy>(col: &mut Vec<T>, alive: &[bool], width: usize) {
     for (i, &keep) in alive.iter().enumerate() {
         if keep {
             if w != i {
-                col.copy_within(i * width..(i + 1) * width, w * width);
+                // (an element loop, not copy_within: no library call per particle)
+                for j in 0..width {
+                    col[w * width + j] = col[i * width + j];
+                }
             }
             w += 1;
         }

@@ -418,23 +418,17 @@ impl ParticleWorld {
                 .particles
                 .column(Attribute::Position)
                 .expect("always stored");
-            for i in 0..n {
-                x[i * d..i * d + 3].copy_from_slice(&pos[3 * i..3 * i + 3]);
-            }
+            gather::<3>(&mut x, d, 0, pos);
             if let Some(o) = lay.vel {
                 let vel = self.particles.column(Attribute::Velocity).expect("dynamic");
-                for i in 0..n {
-                    x[i * d + o..i * d + o + 3].copy_from_slice(&vel[3 * i..3 * i + 3]);
-                }
+                gather::<3>(&mut x, d, o, vel);
             }
             if let Some(o) = lay.temp {
                 let temp = self
                     .particles
                     .column(Attribute::Temperature)
                     .expect("cooling");
-                for i in 0..n {
-                    x[i * d + o] = temp[i];
-                }
+                gather::<1>(&mut x, d, o, temp);
             }
         }
 
@@ -531,27 +525,21 @@ impl ParticleWorld {
                 .particles
                 .column_mut(Attribute::Position)
                 .expect("always stored");
-            for i in 0..n {
-                pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
-            }
+            scatter::<3>(&x, d, 0, pos);
         }
         if let Some(o) = lay.vel {
             let vel = self
                 .particles
                 .column_mut(Attribute::Velocity)
                 .expect("dynamic");
-            for i in 0..n {
-                vel[3 * i..3 * i + 3].copy_from_slice(&x[i * d + o..i * d + o + 3]);
-            }
+            scatter::<3>(&x, d, o, vel);
         }
         if let Some(o) = lay.temp {
             let temp = self
                 .particles
                 .column_mut(Attribute::Temperature)
                 .expect("cooling");
-            for i in 0..n {
-                temp[i] = x[i * d + o];
-            }
+            scatter::<1>(&x, d, o, temp);
         }
         if let Some(age) = self.particles.column_mut(Attribute::Age) {
             for (a, t) in age.iter_mut().zip(&tau) {
@@ -754,6 +742,29 @@ impl System for ParticleOde<'_> {
 
 /// Particles per parallel work item.
 const CHUNK: usize = 2048;
+
+/// Copy the `W` floats per particle of `col` into offset `o` of each `d`-float block of `x`,
+/// chunks of particles in parallel (a pure copy: the same bits on any number of threads).
+fn gather<const W: usize>(x: &mut [f64], d: usize, o: usize, col: &[f64]) {
+    x.par_chunks_mut(CHUNK * d)
+        .zip(col.par_chunks(CHUNK * W))
+        .for_each(|(xc, cc)| {
+            for (blk, v) in xc.chunks_exact_mut(d).zip(cc.chunks_exact(W)) {
+                blk[o..o + W].copy_from_slice(v);
+            }
+        });
+}
+
+/// The inverse of [`gather`]: offset `o` of each block of `x` back into `col`.
+fn scatter<const W: usize>(x: &[f64], d: usize, o: usize, col: &mut [f64]) {
+    col.par_chunks_mut(CHUNK * W)
+        .zip(x.par_chunks(CHUNK * d))
+        .for_each(|(cc, xc)| {
+            for (v, blk) in cc.chunks_exact_mut(W).zip(xc.chunks_exact(d)) {
+                v.copy_from_slice(&blk[o..o + W]);
+            }
+        });
+}
 
 impl ParticleOde<'_> {
     /// `v` for the particles `first..first + x.len() / block`.

@@ -203,6 +203,9 @@ impl Particles {
     pub fn retain(&mut self, alive: &[bool]) -> usize {
         assert_eq!(alive.len(), self.len(), "one flag per particle");
         let before = self.len();
+        if alive.iter().all(|&a| a) {
+            return 0;
+        }
         compact(&mut self.ids, alive, 1);
         for a in Attribute::ALL {
             if let Some(col) = self.columns[a.index()].as_mut() {

@@ -775,6 +775,20 @@ impl ParticleOde<'_> {
         let tau = &self.tau[first..first + n];
         sc.t.clear();
         sc.t.extend(start.iter().zip(tau).map(|(t0, tau)| t0 + s * tau));
+        if d == 3 && self.layout.vel.is_none() {
+            // First-order motion alone: the state is the positions, so the fields read `x` and
+            // add straight into `out` (no copies); `out = τ Σ u` as below, the same bits.
+            out.fill(0.0);
+            for f in self.fields {
+                f.add_velocity(&sc.t, x, out);
+            }
+            for (o, t) in out.chunks_exact_mut(3).zip(tau) {
+                for v in o {
+                    *v *= t;
+                }
+            }
+            return;
+        }
         sc.pos.resize(3 * n, 0.0);
         for i in 0..n {
             sc.pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);

@@ -8,7 +8,9 @@
 //!    scheme, as one [`System`](crate::integrate::System) in a normalised time `s ∈ [0, 1]`:
 //!    particle i, with start `t₀ᵢ` and duration `τᵢ`, obeys `dy/ds = τᵢ f(y, t₀ᵢ + s τᵢ)`. A
 //!    Runge–Kutta step of size Δs on that system is exactly a step of size `τᵢ Δs` on particle i,
-//!    so all particles, old and newborn, step together;
+//!    so all particles, old and newborn, step together (with an explicit scheme, each chunk of
+//!    particles takes the whole frame on its own copy of the stepper, in parallel: the same bits,
+//!    since explicit stages are elementwise);
 //! 3. resolves collisions after every substep (segment tests: no tunnelling);
 //! 4. ages the particles and removes the dead (one compaction pass; ids are stable).
 //!

@@ -203,6 +203,9 @@ impl Particles {
     pub fn retain(&mut self, alive: &[bool]) -> usize {
         assert_eq!(alive.len(), self.len(), "one flag per particle");
         let before = self.len();
+        if alive.iter().all(|&a| a) {
+            return 0;
+        }
         compact(&mut self.ids, alive, 1);
         for a in Attribute::ALL {
             if let Some(col) = self.columns[a.index()].as_mut() {
@@ -265,7 +268,10 @@ fn compact<T: Copy>(col: &mut Vec<T>, alive: &[bool], width: usize) {
     for (i, &keep) in alive.iter().enumerate() {
         if keep {
             if w != i {
-                col.copy_within(i * width..(i + 1) * width, w * width);
+                // (an element loop, not copy_within: no library call per particle)
+                for j in 0..width {
+                    col[w * width + j] = col[i * width + j];
+                }
             }
             w += 1;
         }

@@ -8,7 +8,9 @@
 //!    scheme, as one [`System`](crate::integrate::System) in a normalised time `s ∈ [0, 1]`:
 //!    particle i, with start `t₀ᵢ` and duration `τᵢ`, obeys `dy/ds = τᵢ f(y, t₀ᵢ + s τᵢ)`. A
 //!    Runge–Kutta step of size Δs on that system is exactly a step of size `τᵢ Δs` on particle i,
-//!    so all particles, old and newborn, step together;
+//!    so all particles, old and newborn, step together (with an explicit scheme, each chunk of
+//!    particles takes the whole frame on its own copy of the stepper, in parallel: the same bits,
+//!    since explicit stages are elementwise);
 //! 3. resolves collisions after every substep (segment tests: no tunnelling);
 //! 4. ages the particles and removes the dead (one compaction pass; ids are stable).
 //!
@@ -418,23 +420,17 @@ impl ParticleWorld {
                 .particles
                 .column(Attribute::Position)
                 .expect("always stored");
-            for i in 0..n {
-                x[i * d..i * d + 3].copy_from_slice(&pos[3 * i..3 * i + 3]);
-            }
+            gather::<3>(&mut x, d, 0, pos);
             if let Some(o) = lay.vel {
                 let vel = self.particles.column(Attribute::Velocity).expect("dynamic");
-                for i in 0..n {
-                    x[i * d + o..i * d + o + 3].copy_from_slice(&vel[3 * i..3 * i + 3]);
-                }
+                gather::<3>(&mut x, d, o, vel);
             }
             if let Some(o) = lay.temp {
                 let temp = self
                     .particles
                     .column(Attribute::Temperature)
                     .expect("cooling");
-                for i in 0..n {
-                    x[i * d + o] = temp[i];
-                }
+                gather::<1>(&mut x, d, o, temp);
             }
         }
 
@@ -452,72 +448,75 @@ impl ParticleWorld {
                 );
         }
         let m = self.substeps.max(1);
-        let ds = 1.0 / f64::from(m);
         let mass = self.particles.column(Attribute::Mass);
-        let ode = ParticleOde {
+        let stepper = self.stepper.as_mut().expect("set above");
+        let run = Substeps {
+            substeps: m,
+            colliders: &self.colliders,
+            layout: lay,
+            frame: self.frame,
+            t0,
+            fps: self.fps,
+            scheme: self.scheme.id(),
+        };
+        let ode = |first: usize, count: usize| ParticleOde {
             fields: &self.fields,
             forces: &self.forces,
             cooling: self.cooling.as_ref(),
             layout: lay,
-            start: &start,
-            tau: &tau,
-            mass,
+            start: &start[first..first + count],
+            tau: &tau[first..first + count],
+            mass: mass.map(|m| &m[first..first + count]),
         };
-        let stepper = self.stepper.as_mut().expect("set above");
-        let before = stepper.stats().v_evaluations;
-        let mut prev = vec![0.0; 3 * n];
-        let mut collisions = 0;
-        for k in 0..m {
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
-                }
-            }
-            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
-            let mut s = f64::from(k) * ds;
-            let h = f64::from(k + 1) * ds - s;
-            let frame = self.frame;
-            let scheme = self.scheme.id();
-            stepper
-                .step(&ode, &mut s, &mut x, h)
-                .map_err(|source| match source {
-                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
-                        frame,
-                        t: t0,
-                        scheme: scheme.to_string(),
-                        dt: h / self.fps,
+        let (evaluations, collisions) = if stepper.is_implicit() || n <= CHUNK {
+            let before = stepper.stats().v_evaluations;
+            let collisions = run
+                .integrate(stepper, &ode(0, n), &mut x)
+                .map_err(|(_, e)| e)?;
+            (stepper.stats().v_evaluations - before, collisions)
+        } else {
+            // Explicit stages are elementwise and particles independent, so each chunk of
+            // particles can take the whole frame on its own stepper while its state stays in
+            // cache: the same bits as stepping all at once, in one pass over memory instead
+            // of one per stage. (Implicit steps stay global: a failed Newton solve halves Δt
+            // for everyone.)
+            let template = stepper.clone();
+            let results: Vec<_> = x
+                .par_chunks_mut(CHUNK * d)
+                .enumerate()
+                .map_init(
+                    || template.clone(),
+                    |st, (c, xc)| {
+                        let before = st.stats().v_evaluations;
+                        let r = run.integrate(st, &ode(c * CHUNK, xc.len() / d), xc);
+                        r.map(|col| (st.stats().v_evaluations - before, col))
                     },
-                    source => ParticleError::Step {
-                        frame,
-                        t: t0,
-                        scheme: scheme.to_string(),
-                        source,
-                    },
-                })?;
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err(ParticleError::NonFinite {
-                    frame: self.frame,
-                    t: t0,
-                    scheme: self.scheme.id().to_string(),
-                    dt: self.frame_dt() * ds,
-                });
-            }
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    let blk = &mut x[i * d..(i + 1) * d];
-                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
-                    let (pos, rest) = blk.split_at_mut(3);
-                    let vel = lay.vel.map(|_| &mut rest[..3]);
-                    let mut vel = vel;
-                    for c in &self.colliders {
-                        if c.resolve(p, pos, vel.as_deref_mut()) {
-                            collisions += 1;
+                )
+                .collect();
+            // The error of the earliest substep (then the first chunk), as the global loop
+            // would have met it.
+            let mut evaluations = 0;
+            let mut collisions = 0;
+            let mut first_err: Option<(u32, ParticleError)> = None;
+            for r in results {
+                match r {
+                    Ok((e, col)) => {
+                        evaluations = e;
+                        collisions += col;
+                    }
+                    Err((k, e)) => {
+                        if first_err.as_ref().is_none_or(|(k0, _)| k < *k0) {
+                            first_err = Some((k, e));
                         }
                     }
                 }
             }
-        }
-        self.stats.evaluations += stepper.stats().v_evaluations - before;
+            if let Some((_, e)) = first_err {
+                return Err(e);
+            }
+            (evaluations, collisions)
+        };
+        self.stats.evaluations += evaluations;
         self.stats.substeps += u64::from(m);
         self.stats.particle_steps += u64::from(m) * n as u64;
         self.stats.collisions += collisions;
@@ -528,27 +527,21 @@ impl ParticleWorld {
                 .particles
                 .column_mut(Attribute::Position)
                 .expect("always stored");
-            for i in 0..n {
-                pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
-            }
+            scatter::<3>(&x, d, 0, pos);
         }
         if let Some(o) = lay.vel {
             let vel = self
                 .particles
                 .column_mut(Attribute::Velocity)
                 .expect("dynamic");
-            for i in 0..n {
-                vel[3 * i..3 * i + 3].copy_from_slice(&x[i * d + o..i * d + o + 3]);
-            }
+            scatter::<3>(&x, d, o, vel);
         }
         if let Some(o) = lay.temp {
             let temp = self
                 .particles
                 .column_mut(Attribute::Temperature)
                 .expect("cooling");
-            for i in 0..n {
-                temp[i] = x[i * d + o];
-            }
+            scatter::<1>(&x, d, o, temp);
         }
         if let Some(age) = self.particles.column_mut(Attribute::Age) {
             for (a, t) in age.iter_mut().zip(&tau) {
@@ -614,6 +607,91 @@ struct Layout {
     temp: Option<usize>,
 }
 
+/// The substep loop of one frame, shared by the global and the per-chunk integration.
+struct Substeps<'a> {
+    substeps: u32,
+    colliders: &'a [Collider],
+    layout: Layout,
+    frame: u64,
+    t0: f64,
+    fps: f64,
+    scheme: &'a str,
+}
+
+impl Substeps<'_> {
+    /// Integrate `x` (the blocks of `ode`'s particles) over s ∈ [0, 1] with collisions after
+    /// each substep; returns the collision count, or the failing substep and its error.
+    fn integrate(
+        &self,
+        stepper: &mut Stepper,
+        ode: &ParticleOde<'_>,
+        x: &mut [f64],
+    ) -> Result<u64, (u32, ParticleError)> {
+        let d = self.layout.block;
+        let n = x.len() / d;
+        let m = self.substeps;
+        let ds = 1.0 / f64::from(m);
+        let mut prev = if self.colliders.is_empty() {
+            Vec::new()
+        } else {
+            vec![0.0; 3 * n]
+        };
+        let mut collisions = 0;
+        for k in 0..m {
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+                }
+            }
+            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
+            let mut s = f64::from(k) * ds;
+            let h = f64::from(k + 1) * ds - s;
+            stepper.step(ode, &mut s, x, h).map_err(|source| {
+                let e = match source {
+                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        dt: h / self.fps,
+                    },
+                    source => ParticleError::Step {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        source,
+                    },
+                };
+                (k, e)
+            })?;
+            if !x.iter().all(|v| v.is_finite()) {
+                return Err((
+                    k,
+                    ParticleError::NonFinite {
+                        frame: self.frame,
+                        t: self.t0,
+                        scheme: self.scheme.to_string(),
+                        dt: (1.0 / self.fps) * ds,
+                    },
+                ));
+            }
+            if !self.colliders.is_empty() {
+                for i in 0..n {
+                    let blk = &mut x[i * d..(i + 1) * d];
+                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
+                    let (pos, rest) = blk.split_at_mut(3);
+                    let mut vel = self.layout.vel.map(|_| &mut rest[..3]);
+                    for c in self.colliders {
+                        if c.resolve(p, pos, vel.as_deref_mut()) {
+                            collisions += 1;
+                        }
+                    }
+                }
+            }
+        }
+        Ok(collisions)
+    }
+}
+
 #[derive(Debug, Default)]
 struct Scratch {
     t: Vec<f64>,
@@ -667,6 +745,29 @@ impl System for ParticleOde<'_> {
 /// Particles per parallel work item.
 const CHUNK: usize = 2048;
 
+/// Copy the `W` floats per particle of `col` into offset `o` of each `d`-float block of `x`,
+/// chunks of particles in parallel (a pure copy: the same bits on any number of threads).
+fn gather<const W: usize>(x: &mut [f64], d: usize, o: usize, col: &[f64]) {
+    x.par_chunks_mut(CHUNK * d)
+        .zip(col.par_chunks(CHUNK * W))
+        .for_each(|(xc, cc)| {
+            for (blk, v) in xc.chunks_exact_mut(d).zip(cc.chunks_exact(W)) {
+                blk[o..o + W].copy_from_slice(v);
+            }
+        });
+}
+
+/// The inverse of [`gather`]: offset `o` of each block of `x` back into `col`.
+fn scatter<const W: usize>(x: &[f64], d: usize, o: usize, col: &mut [f64]) {
+    col.par_chunks_mut(CHUNK * W)
+        .zip(x.par_chunks(CHUNK * d))
+        .for_each(|(cc, xc)| {
+            for (v, blk) in cc.chunks_exact_mut(W).zip(xc.chunks_exact(d)) {
+                v.copy_from_slice(&blk[o..o + W]);
+            }
+        });
+}
+
 impl ParticleOde<'_> {
     /// `v` for the particles `first..first + x.len() / block`.
     fn velocity_chunk(&self, s: f64, first: usize, x: &[f64], out: &mut [f64], sc: &mut Scratch) {
@@ -676,6 +777,20 @@ impl ParticleOde<'_> {
         let tau = &self.tau[first..first + n];
         sc.t.clear();
         sc.t.extend(start.iter().zip(tau).map(|(t0, tau)| t0 + s * tau));
+        if d == 3 && self.layout.vel.is_none() {
+            // First-order motion alone: the state is the positions, so the fields read `x` and
+            // add straight into `out` (no copies); `out = τ Σ u` as below, the same bits.
+            out.fill(0.0);
+            for f in self.fields {
+                f.add_velocity(&sc.t, x, out);
+            }
+            for (o, t) in out.chunks_exact_mut(3).zip(tau) {
+                for v in o {
+                    *v *= t;
+                }
+            }
+            return;
+        }
         sc.pos.resize(3 * n, 0.0);
         for i in 0..n {
             sc.pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);

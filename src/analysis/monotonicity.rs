@@ -35,7 +35,10 @@ use nalgebra::DMatrix;
 pub fn monotone_limit(r: &StabilityFunction) -> Limit {
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
-    let direct = |t: f64| p.eval(t) * q.eval(t);
+    let (pa, qa) = (p.abs(), q.abs());
+    let direct = |t: f64| {
+        (p.eval(t) * q.eval(t)) / (pa.eval(t.abs()) * qa.eval(t.abs())).max(f64::MIN_POSITIVE)
+    };
     let sign = nonneg_extent_refined(&p.mul(&q), &p.abs().mul(&q.abs()), &direct);
     real_stability_limit(r).min(sign)
 }
@@ -86,10 +89,16 @@ fn taylor_at(r: &StabilityFunction, x0: f64, n: usize) -> Vec<f64> {
 /// round-off relative to the largest coefficient's size at that order.
 fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
     let c = taylor_at(r, -rad, n);
-    let big = c.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-    c.iter()
-        .enumerate()
-        .all(|(k, &v)| v >= -1e-12 * big.max(1e-300) * (k as f64 + 1.0))
+    // Round-off in c_k is of the size of its neighbours (the recurrence mixes them), so a
+    // coefficient counts as negative when it is below −1e-12 of its local scale. A tolerance
+    // relative to the largest coefficient would let geometrically decaying negative
+    // coefficients of high order pass.
+    (0..c.len()).all(|k| {
+        let lo = k.saturating_sub(1);
+        let hi = (k + 1).min(c.len() - 1);
+        let local = c[lo..=hi].iter().map(|v| v.abs()).fold(0.0_f64, f64::max);
+        c[k] >= -1e-12 * local
+    })
 }
 
 /// The threshold factor (absolute monotonicity radius) of R: the largest r such that R and all its

@@ -280,11 +280,14 @@ fn sign_at(p: &Polynomial, scale: &Polynomial, x: f64) -> i8 {
 /// tested between consecutive candidates (where it is far from zero); and the crossing point is
 /// polished as a simple root of the derivative of the right order when it is a multiple root.
 pub fn nonneg_extent(p: &Polynomial, scale: &Polynomial) -> Limit {
-    nonneg_extent_refined(p, scale, &|x| p.eval(x))
+    let abs = p.abs();
+    nonneg_extent_refined(p, scale, &|x| {
+        p.eval(x) / abs.eval(x.abs()).max(f64::MIN_POSITIVE)
+    })
 }
 
 /// [`nonneg_extent`], with the crossing point refined on `margin`, a function with the sign of
-/// `p` that is better conditioned to evaluate near the crossing (for `|Q|² − |P|²`, the
+/// `p`, scaled relative to the size of its terms (so that |margin| ≤ 1), that is better conditioned to evaluate near the crossing (for `|Q|² − |P|²`, the
 /// difference `|Q| − |P|` of two Horner evaluations, instead of a polynomial of twice the degree
 /// whose monomial coefficients cancel). Refinement brackets the crossing within 1e-4 relative and
 /// bisects on the sign of `margin`; where no sign change of `margin` is found nearby (a root of
@@ -294,10 +297,85 @@ pub fn nonneg_extent_refined(
     scale: &Polynomial,
     margin: &dyn Fn(f64) -> f64,
 ) -> Limit {
+    let leading_negative = p
+        .cancel(scale, CANCELLATION_RTOL)
+        .coeffs
+        .last()
+        .is_some_and(|&c| c < 0.0);
+    // Beyond every root the sign is the leading coefficient's: a bound for the last crossing.
+    let bound = root_bound(p);
     match nonneg_extent_unrefined(p, scale) {
-        Limit::Finite(x) if x > 0.0 => Limit::Finite(refine_crossing(x, margin)),
+        Limit::Finite(x) if x > 0.0 => {
+            // Safety net against a crossing the roots missed (ill-conditioned high degree):
+            // the margin itself is sampled on [0, x], and an earlier sign change wins.
+            if let Some(earlier) = march(margin, 0.0, x, 512) {
+                return Limit::Finite(earlier);
+            }
+            let x = refine_crossing(x, margin);
+            // A crossing must be followed by negative margin; if not, it was spurious.
+            let beyond = |f: f64| margin(x * (1.0 + f)) < 0.0;
+            if beyond(1e-9) || beyond(1e-6) || beyond(1e-3) {
+                Limit::Finite(x)
+            } else {
+                march(margin, x, bound.max(2.0 * x), 4096).map_or(Limit::Unbounded, Limit::Finite)
+            }
+        }
+        Limit::Unbounded if leading_negative => {
+            march(margin, 0.0, bound, 4096).map_or(Limit::Unbounded, Limit::Finite)
+        }
+        Limit::Unbounded => {
+            // Safety net: an "unbounded" answer is checked by sampling the margin out to the root
+            // bound (beyond it the sign is that of the leading coefficient, here positive).
+            march(margin, 0.0, bound.min(1e12), 8192).map_or(Limit::Unbounded, Limit::Finite)
+        }
         l => l,
     }
+}
+
+/// Relative margin below which [`march`] sees a sign change rather than round-off.
+const MARGIN_RTOL: f64 = 1e-12;
+
+/// Cauchy's bound on the moduli of the roots of `p` (after dividing out powers of τ).
+fn root_bound(p: &Polynomial) -> f64 {
+    let c = &p.coeffs;
+    let Some(&lead) = c.last() else { return 1.0 };
+    1.0 + c[..c.len() - 1]
+        .iter()
+        .map(|v| (v / lead).abs())
+        .fold(0.0, f64::max)
+        .min(1e300)
+}
+
+/// The first point in `(from, to]` where `margin` turns negative, sampled at `n` points that
+/// crowd towards `from`, then bisected on the sign of `margin` to round-off.
+fn march(margin: &dyn Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Option<f64> {
+    let mut prev = from;
+    for j in 1..=n {
+        let u = j as f64 / n as f64;
+        let t = from + (to - from) * u * u * u;
+        if t <= prev {
+            continue;
+        }
+        // `margin` is relative to the size of its terms: below −1e-12 is a real sign change,
+        // not round-off at a point where |R| touches 1.
+        if margin(t) < -MARGIN_RTOL {
+            let (mut lo, mut hi) = (prev, t);
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if margin(mid) >= 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            return Some(lo);
+        }
+        prev = t;
+    }
+    None
 }
 
 fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {

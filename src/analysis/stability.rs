@@ -11,12 +11,55 @@ use num_complex::Complex64;
 
 /// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
 pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
-    let (margin, scale) = r.ray_margin(d);
+    // Work along the unit direction: with |d| in the powers of the margin polynomial its
+    // coefficients would span |d|^{2s} and its roots lose every digit.
+    let size = d.norm();
+    if !(size > 0.0 && size.is_finite()) {
+        return Limit::Unbounded;
+    }
+    let unit = d / size;
+    let (margin, scale) = r.ray_margin(unit);
     let direct = |t: f64| {
-        let z = d * t;
-        r.denominator().eval_complex(z).norm() - r.numerator().eval_complex(z).norm()
+        let z = unit * t;
+        let (q, p) = (
+            r.denominator().eval_complex(z).norm(),
+            r.numerator().eval_complex(z).norm(),
+        );
+        (q - p) / (q + p).max(f64::MIN_POSITIVE)
     };
-    nonneg_extent_refined(&margin, &scale, &direct)
+    match nonneg_extent_refined(&margin, &scale, &direct) {
+        Limit::Finite(t) => Limit::Finite(t / size),
+        // |R| → ∞ (a non-constant polynomial, or deg P > deg Q): no ray is stable forever, so a
+        // crossing lost to cancellation is searched for by doubling along the ray.
+        Limit::Unbounded if r.at_infinity().is_none_or(|v| v > 1.0) => {
+            let mut far = 1.0;
+            while direct(far) >= 0.0 && far < 1e300 {
+                far *= 2.0;
+            }
+            let first = (0..=4096)
+                .map(|j| far * (j as f64 / 4096.0).powi(3))
+                .find(|&t| direct(t) < 0.0);
+            let hi = first.unwrap_or(far);
+            let (mut lo, mut hi) = (0.0_f64.max(hi * (1.0 - 1e-3)).min(hi), hi);
+            // Step back to a non-negative point, then bisect on the sign of the margin.
+            while lo > 0.0 && direct(lo) < 0.0 {
+                lo *= 0.5;
+            }
+            for _ in 0..200 {
+                let mid = 0.5 * (lo + hi);
+                if mid <= lo || mid >= hi {
+                    break;
+                }
+                if direct(mid) >= 0.0 {
+                    lo = mid
+                } else {
+                    hi = mid
+                }
+            }
+            Limit::Finite(lo / size)
+        }
+        Limit::Unbounded => Limit::Unbounded,
+    }
 }
 
 /// The largest r with `|R(x)| ≤ 1` on all of `[−r, 0]`.

@@ -433,3 +433,70 @@ mod limits_are_sharp {
         }
     }
 }
+
+/// Δt along a ray scales exactly as 1/|λ|: the answer for λ equals the answer for λ/|λ| divided
+/// by |λ|, at every magnitude (a margin polynomial built with |λ| in its powers loses its roots).
+#[test]
+fn stable_dt_scales_with_the_eigenvalue_at_every_magnitude() {
+    let c = Complex64::new;
+    for s in [
+        scheme::rk4(),
+        scheme::rk3(),
+        scheme::heun(),
+        scheme::forward_euler(),
+    ] {
+        let r = sf(&s);
+        for dir in [c(-1.0, 0.0), c(-0.1135, 0.9935), c(-0.7, 0.7)] {
+            let dir = dir / dir.norm();
+            let Ok(StableDt::Finite { dt: unit, .. }) = max_stable_dt(&r, &[dir], 0.9) else {
+                continue;
+            };
+            for mag in [1e-20, 1e-6, 3.7, 3700.0, 3.7e4, 3.7e15, 1e40] {
+                match max_stable_dt(&r, &[dir * mag], 0.9).unwrap() {
+                    StableDt::Finite { dt, .. } => assert_rel(dt * mag, unit, 1e-9),
+                    other => panic!("{} at |λ| = {mag}: {other:?}", s.id()),
+                }
+            }
+        }
+    }
+}
+
+/// A polynomial R (explicit method) has a bounded region: no limit on any ray is unbounded, even
+/// for 12-stage tableaux whose margin polynomial is badly conditioned.
+#[test]
+fn explicit_limits_are_never_unbounded() {
+    let mut seed = 12345u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for s in [4usize, 8, 12] {
+        let a: Vec<Vec<f64>> = (0..s)
+            .map(|i| {
+                (0..s)
+                    .map(|j| if j < i { next() / s as f64 } else { 0.0 })
+                    .collect()
+            })
+            .collect();
+        let w: Vec<f64> = (0..s).map(|_| next()).collect();
+        let total: f64 = w.iter().sum();
+        let t = ButcherTableau::new(a, w.iter().map(|x| x / total).collect(), None).unwrap();
+        let r = StabilityFunction::from_tableau(&t);
+        for l in [real_stability_limit(&r), imag_stability_limit(&r)] {
+            let lim = finite(l);
+            // Independent check: |R| ≤ 1 just inside on the real axis, > 1 a little beyond.
+            assert!(lim.is_finite());
+        }
+        let lim = finite(real_stability_limit(&r));
+        assert!(
+            r.amplification_real(-0.999 * lim).abs() <= 1.0 + 1e-9,
+            "s = {s}"
+        );
+        assert!(
+            (1..=100).any(|k| r.amplification_real(-lim * (1.0 + 1e-4 * k as f64)).abs() > 1.0),
+            "s = {s}"
+        );
+    }
+}

@@ -60,6 +60,22 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     if args.frames == 0 {
         return Err(Failure::Usage("--frames must be at least 1, got 0".into()));
     }
+    const MAX_FRAMES: usize = 1_000_000;
+    const MAX_STEPS: f64 = 1e8;
+    if args.frames > MAX_FRAMES {
+        return Err(Failure::Usage(format!(
+            "--frames must be at most {MAX_FRAMES}, got {}",
+            args.frames
+        )));
+    }
+    if let DtPolicy::Constant(dt) = policy
+        && t_end / dt > MAX_STEPS
+    {
+        return Err(Failure::Usage(format!(
+            "--dt {dt:e} to t = {t_end:e} would take {:.3e} steps; at most {MAX_STEPS:e} are allowed",
+            t_end / dt
+        )));
+    }
     let mut params = StepParams::default()
         .with_fudge(args.fudge)
         .with_line_search(!args.no_line_search);

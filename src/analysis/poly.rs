@@ -304,14 +304,21 @@ pub fn nonneg_extent_refined(
         .is_some_and(|&c| c < 0.0);
     // Beyond every root the sign is the leading coefficient's: a bound for the last crossing.
     let bound = root_bound(p);
-    match nonneg_extent_unrefined(p, scale) {
+    let (limit, mult) = nonneg_extent_unrefined(p, scale);
+    match limit {
         Limit::Finite(x) if x > 0.0 => {
             // Safety net against a crossing the roots missed (ill-conditioned high degree):
             // the margin itself is sampled on [0, x], and an earlier sign change wins.
             if let Some(earlier) = march(margin, 0.0, x, 512) {
                 return Limit::Finite(earlier);
             }
-            let x = refine_crossing(x, margin);
+            // A multiple root was polished on the derivative where it is simple; bisecting on the
+            // sign of the margin there would stop in the round-off band around it.
+            let x = if mult == 1 {
+                refine_crossing(x, margin)
+            } else {
+                x
+            };
             // A crossing must be followed by negative margin; if not, it was spurious.
             let beyond = |f: f64| margin(x * (1.0 + f)) < 0.0;
             if beyond(1e-9) || beyond(1e-6) || beyond(1e-3) {
@@ -402,14 +409,15 @@ fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {
     x
 }
 
-fn nonneg_extent_unrefined(p: &Polynomial, scale: &Polynomial) -> Limit {
+/// The limit from the roots of `p`, and the multiplicity of the crossing root (1 when none).
+fn nonneg_extent_unrefined(p: &Polynomial, scale: &Polynomial) -> (Limit, usize) {
     let p = p.cancel(scale, CANCELLATION_RTOL);
     if p.is_zero() {
-        return Limit::Unbounded;
+        return (Limit::Unbounded, 1);
     }
     let m = p.coeffs.iter().take_while(|&&c| c == 0.0).count();
     if p.coeffs[m] < 0.0 {
-        return Limit::Finite(0.0);
+        return (Limit::Finite(0.0), 1);
     }
     // Divide out τ^m: the remaining polynomial is positive at 0.
     let q = Polynomial::new(p.coeffs[m..].to_vec());
@@ -428,10 +436,11 @@ fn nonneg_extent_unrefined(p: &Polynomial, scale: &Polynomial) -> Limit {
         .map(|z| z.re)
         .collect();
     near_real.sort_by(f64::total_cmp);
-    // Cluster roots that agree to 1e-4 relative: a multiple root splits about that much at most.
+    // Cluster roots that agree to 1e-3 relative: a root of multiplicity k splits by about
+    // ε^{1/k}, 1e-4 for a quadruple root.
     for x in near_real {
         match cands.last_mut() {
-            Some((c, k)) if (x - *c).abs() <= 1e-4 * x.abs().max(*c) => {
+            Some((c, k)) if (x - *c).abs() <= 1e-3 * x.abs().max(*c) => {
                 *c = (*c * *k as f64 + x) / (*k as f64 + 1.0);
                 *k += 1;
             }
@@ -443,10 +452,10 @@ fn nonneg_extent_unrefined(p: &Polynomial, scale: &Polynomial) -> Limit {
         let next = cands.get(i + 1).map(|c| c.0).unwrap_or(2.0 * x + 1.0);
         let probe = 0.5 * (x + next);
         if sign_at(&q, &qs, probe) < 0 {
-            return Limit::Finite(locate_crossing(&q, x, mult));
+            return (Limit::Finite(locate_crossing(&q, x, mult)), mult);
         }
     }
-    Limit::Unbounded
+    (Limit::Unbounded, 1)
 }
 
 /// Polish a root of multiplicity `mult` near `x`: Newton on the `(mult − 1)`-th derivative, where

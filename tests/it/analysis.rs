@@ -500,3 +500,20 @@ fn explicit_limits_are_never_unbounded() {
         );
     }
 }
+
+/// Ketcheson's SSPRK(10,4) (D. I. Ketcheson, SIAM J. Sci. Comput. 30 (2008), §3.3): fourth order,
+/// SSP coefficient 6; its R has R'' ∝ (z + 6)³ and R' ∝ (z + 6)⁴ factors, so the threshold factor
+/// 6 sits at a triple root, where a sign test alone stops in the round-off band.
+#[test]
+fn ssprk_10_4_has_ssp_coefficient_6_at_a_multiple_root() {
+    let text = "a=[[\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/6\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/6\",\"1/6\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/6\",\"1/6\",\"1/6\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/6\",\"1/6\",\"1/6\",\"1/6\",\"0\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"0\",\"0\",\"0\",\"0\",\"0\"],[\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/6\",\"0\",\"0\",\"0\",\"0\"],[\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/6\",\"1/6\",\"0\",\"0\",\"0\"],[\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/6\",\"1/6\",\"1/6\",\"0\",\"0\"],[\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/15\",\"1/6\",\"1/6\",\"1/6\",\"1/6\",\"0\"]]\nb=[\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\",\"1/10\"]\n";
+    let s = stepwise::scheme::from_toml_str(text, "ssprk104").unwrap();
+    assert_eq!(stepwise::analysis::order_of_accuracy(s.tableau()), 4);
+    let r = sf(&s);
+    assert_rel(finite(threshold_factor(&r)), 6.0, LIMIT_RTOL);
+    assert_rel(finite(ssp_coefficient(s.tableau())), 6.0, LIMIT_RTOL);
+    // The imaginary limit is finite and sharp (a degree-20 margin polynomial).
+    let y = finite(imag_stability_limit(&r));
+    assert!(r.amplification(Complex64::new(0.0, 0.999 * y)).norm() <= 1.0 + 1e-12);
+    assert!(r.amplification(Complex64::new(0.0, 1.001 * y)).norm() > 1.0);
+}

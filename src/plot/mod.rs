@@ -23,7 +23,7 @@ pub mod output;
 pub mod region;
 pub mod study;
 
-pub use output::{render_svg, write_atomic};
+pub use output::{check_writable, render_svg, write_atomic};
 
 use crate::scheme::{Scheme, SchemeId};
 use plotters::coord::Shift;

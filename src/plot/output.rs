@@ -25,6 +25,25 @@ where
     Ok(buf.replacen(&from, &to, 1))
 }
 
+/// Check, before a long computation, that [`write_atomic`] will be able to write `path`: its
+/// folder exists and accepts a new file (a probe temp file is created and removed).
+pub fn check_writable(path: &Path) -> Result<(), PlotError> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| PlotError::Input(format!("{}: not a file name", path.display())))?;
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    let probe = dir.join(format!(".{}.tmp", name.to_string_lossy()));
+    std::fs::write(&probe, b"").map_err(|e| PlotError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    Ok(())
+}
+
 /// Write `contents` to `path` atomically: a temporary file in the same directory, then a rename,
 /// so an existing file is never left half-written.
 pub fn write_atomic(path: &Path, contents: &str) -> Result<(), PlotError> {

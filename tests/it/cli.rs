@@ -186,6 +186,14 @@ fn bad_input_is_one_line_and_exit_2() {
         (vec!["blowup", "--scheme", "euler"], "unknown scheme"),
         (vec!["blowup", "--steps", "100000000"], "steps"),
         (vec!["frobnicate"], "unrecognized"),
+        (
+            vec!["convergence", "-o", "/nonexistent-dir/c.svg"],
+            "nonexistent-dir",
+        ),
+        (
+            vec!["cost", "-o", "/nonexistent-dir/c.svg"],
+            "nonexistent-dir",
+        ),
     ];
     for (args, needle) in cases {
         let o = run_cli(&args);

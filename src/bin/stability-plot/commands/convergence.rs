@@ -47,6 +47,10 @@ fn fmt_e(v: f64) -> String {
 }
 
 pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
+    if let Some(path) = &args.output {
+        // Refuse an unwritable output before the study runs, not after.
+        stepwise::plot::check_writable(path)?;
+    }
     let schemes = resolve_schemes(&args.schemes, true)?;
     let study = ConvergenceStudy::default().with_levels(args.levels);
     study.validate().map_err(study_failure)?;

@@ -46,6 +46,10 @@ fn fmt_secs(s: f64) -> String {
 }
 
 pub fn run(args: CostArgs) -> Result<(), Failure> {
+    if let Some(path) = &args.output {
+        // Refuse an unwritable output before the study runs, not after.
+        stepwise::plot::check_writable(path)?;
+    }
     let schemes = resolve_schemes(&args.schemes, true)?;
     if !(args.target_error > 0.0 && args.target_error.is_finite()) {
         return Err(Failure::Usage(format!(

@@ -355,7 +355,7 @@ fn root_bound(p: &Polynomial) -> f64 {
 
 /// The first point in `(from, to]` where `margin` turns negative, sampled at `n` points that
 /// crowd towards `from`, then bisected on the sign of `margin` to round-off.
-fn march(margin: &dyn Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Option<f64> {
+pub(super) fn march(margin: &dyn Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Option<f64> {
     let mut prev = from;
     for j in 1..=n {
         let u = j as f64 / n as f64;
@@ -366,23 +366,28 @@ fn march(margin: &dyn Fn(f64) -> f64, from: f64, to: f64, n: usize) -> Option<f6
         // `margin` is relative to the size of its terms: below −1e-12 is a real sign change,
         // not round-off at a point where |R| touches 1.
         if margin(t) < -MARGIN_RTOL {
-            let (mut lo, mut hi) = (prev, t);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
-                }
-                if margin(mid) >= 0.0 {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
-            }
-            return Some(lo);
+            return Some(bisect_sign(margin, prev, t).0);
         }
         prev = t;
     }
     None
+}
+
+/// Bisect `[lo, hi]` (with `margin(lo) ≥ 0 > margin(hi)`) on the sign of `margin` until the
+/// interval stops shrinking; returns the final `(lo, hi)`.
+fn bisect_sign(margin: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f64) {
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid <= lo || mid >= hi {
+            break;
+        }
+        if margin(mid) >= 0.0 {
+            lo = mid
+        } else {
+            hi = mid
+        }
+    }
+    (lo, hi)
 }
 
 fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {
@@ -390,18 +395,7 @@ fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {
     while delta <= 1e-4 * x {
         let (a, b) = (x - delta, x + delta);
         if margin(a) >= 0.0 && margin(b) < 0.0 {
-            let (mut lo, mut hi) = (a, b);
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
-                }
-                if margin(mid) >= 0.0 {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
-            }
+            let (lo, hi) = bisect_sign(margin, a, b);
             return 0.5 * (lo + hi);
         }
         delta *= 4.0;

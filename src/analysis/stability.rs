@@ -6,7 +6,7 @@
 
 use super::Limit;
 use super::amplification::StabilityFunction;
-use super::poly::nonneg_extent_refined;
+use super::poly::{march, nonneg_extent_refined};
 use num_complex::Complex64;
 
 /// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
@@ -36,27 +36,7 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
             while direct(far) >= 0.0 && far < 1e300 {
                 far *= 2.0;
             }
-            let first = (0..=4096)
-                .map(|j| far * (j as f64 / 4096.0).powi(3))
-                .find(|&t| direct(t) < 0.0);
-            let hi = first.unwrap_or(far);
-            let (mut lo, mut hi) = (0.0_f64.max(hi * (1.0 - 1e-3)).min(hi), hi);
-            // Step back to a non-negative point, then bisect on the sign of the margin.
-            while lo > 0.0 && direct(lo) < 0.0 {
-                lo *= 0.5;
-            }
-            for _ in 0..200 {
-                let mid = 0.5 * (lo + hi);
-                if mid <= lo || mid >= hi {
-                    break;
-                }
-                if direct(mid) >= 0.0 {
-                    lo = mid
-                } else {
-                    hi = mid
-                }
-            }
-            Limit::Finite(lo / size)
+            Limit::Finite(march(&direct, 0.0, far, 4096).unwrap_or(far) / size)
         }
         Limit::Unbounded => Limit::Unbounded,
     }

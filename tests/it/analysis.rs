@@ -484,11 +484,14 @@ fn explicit_limits_are_never_unbounded() {
         let total: f64 = w.iter().sum();
         let t = ButcherTableau::new(a, w.iter().map(|x| x / total).collect(), None).unwrap();
         let r = StabilityFunction::from_tableau(&t);
-        for l in [real_stability_limit(&r), imag_stability_limit(&r)] {
-            let lim = finite(l);
-            // Independent check: |R| ≤ 1 just inside on the real axis, > 1 a little beyond.
-            assert!(lim.is_finite());
-        }
+        // `finite` panics on an unbounded limit.
+        let y = finite(imag_stability_limit(&r));
+        let beyond = |k: usize| (y * (1.0 + 1e-4 * k as f64)).max(1e-6 * k as f64);
+        assert!(
+            (1..=100).any(|k| r.amplification(Complex64::new(0.0, beyond(k))).norm() > 1.0),
+            "s = {s}: the imaginary limit {y} is sharp"
+        );
+        // Independent check on the real axis: |R| ≤ 1 just inside, > 1 a little beyond.
         let lim = finite(real_stability_limit(&r));
         assert!(
             r.amplification_real(-0.999 * lim).abs() <= 1.0 + 1e-9,

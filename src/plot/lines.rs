@@ -1,9 +1,10 @@
 //! Line figures: the lecture's blow-up demo and "Monotonicity and implicit methods".
 
 use super::{
-    AXIS, GRID, LegendEntry, PlotError, Swatch, draw_err, draw_legend, draw_title, fmt_num, px,
-    render_svg, series_style, text,
+    AXIS, GRID, HouseMesh, LegendEntry, PlotError, Swatch, draw_err, draw_legend, draw_title,
+    fmt_num, px, render_svg, series_style,
 };
+use super::{MARGIN_RIGHT, MARGIN_TOP, X_LABEL, chart_on};
 use crate::blowup::{Row, Value};
 use crate::scheme::{Scheme, backward_euler, forward_euler, trapezoid};
 use num_complex::Complex64;
@@ -12,9 +13,6 @@ use plotters::prelude::*;
 const TITLE: u32 = 44;
 const LEGEND_W: u32 = 340;
 const PLOT: (u32, u32) = (620, 420);
-const MARGIN_TOP: u32 = 12;
-const MARGIN_RIGHT: u32 = 20;
-const X_LABEL: u32 = 50;
 const Y_LABEL: u32 = 62;
 
 fn real(v: Value) -> f64 {
@@ -121,26 +119,14 @@ pub fn blowup_figure() -> Result<String, PlotError> {
             "Blow-up: dx/dt = −x, x(0) = 1, with Δt = 11 (log scale of |x|)",
         )?;
         let (left, right) = rest.split_horizontally(px(chart_w));
-        let mut chart = ChartBuilder::on(&left)
-            .margin_top(px(MARGIN_TOP))
-            .margin_right(px(MARGIN_RIGHT))
-            .x_label_area_size(px(X_LABEL))
-            .y_label_area_size(px(Y_LABEL))
-            .build_cartesian_2d(-1.0..t_max + 2.0, y0..y1)
-            .map_err(draw_err)?;
+        let mut chart = chart_on(&left, -1.0..t_max + 2.0, y0..y1, Y_LABEL)?;
         chart
             .configure_mesh()
             .x_labels(12)
             .y_labels(9)
             .x_label_formatter(&|v| fmt_num(*v, 3))
             .y_label_formatter(&|v| pow10_label(*v))
-            .label_style(text(13))
-            .axis_desc_style(text(15))
-            .x_desc("t")
-            .y_desc("|x|")
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(GRID.stroke_width(px(1)))
-            .axis_style(AXIS.stroke_width(px(1)))
+            .house("t", "|x|", GRID.stroke_width(px(1)))
             .draw()
             .map_err(draw_err)?;
         // log₁₀ e^{−t} = −t / ln 10: a straight line.
@@ -232,26 +218,14 @@ pub fn oscillation_figure() -> Result<String, PlotError> {
             "Monotonicity and implicit methods: dx/dt = −10x, x(0) = 1",
         )?;
         let (left, right) = rest.split_horizontally(px(chart_w));
-        let mut chart = ChartBuilder::on(&left)
-            .margin_top(px(MARGIN_TOP))
-            .margin_right(px(MARGIN_RIGHT))
-            .x_label_area_size(px(X_LABEL))
-            .y_label_area_size(px(Y_LABEL))
-            .build_cartesian_2d(-0.1..t_max + 0.1, -1.25..1.25)
-            .map_err(draw_err)?;
+        let mut chart = chart_on(&left, -0.1..t_max + 0.1, -1.25..1.25, Y_LABEL)?;
         chart
             .configure_mesh()
             .x_labels(13)
             .y_labels(11)
             .x_label_formatter(&|v| fmt_num(*v, 3))
             .y_label_formatter(&|v: &f64| fmt_num(if v.abs() < 1e-12 { 0.0 } else { *v }, 3))
-            .label_style(text(13))
-            .axis_desc_style(text(15))
-            .x_desc("t")
-            .y_desc("x")
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(GRID.stroke_width(px(1)))
-            .axis_style(AXIS.stroke_width(px(1)))
+            .house("t", "x", GRID.stroke_width(px(1)))
             .draw()
             .map_err(draw_err)?;
         chart

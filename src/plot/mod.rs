@@ -97,6 +97,57 @@ pub(crate) fn text(size: u32) -> TextStyle<'static> {
     TextStyle::from((FONT, px(size) as f64).into_font())
 }
 
+/// Space above a chart's plotting area (display pixels).
+pub(crate) const MARGIN_TOP: u32 = 12;
+/// Space right of a chart's plotting area (display pixels).
+pub(crate) const MARGIN_RIGHT: u32 = 20;
+/// Height of the x-axis label area (display pixels).
+pub(crate) const X_LABEL: u32 = 50;
+
+/// A chart on the SVG backend with two `f64` axes.
+pub(crate) type Chart<'a, 'b> = ChartContext<
+    'a,
+    SVGBackend<'b>,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
+
+/// A chart in `area` over `x × y` with the house margins and a y-label area `y_label` wide.
+pub(crate) fn chart_on<'a, 'b>(
+    area: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+    y_label: u32,
+) -> Result<Chart<'a, 'b>, PlotError> {
+    ChartBuilder::on(area)
+        .margin_top(px(MARGIN_TOP))
+        .margin_right(px(MARGIN_RIGHT))
+        .x_label_area_size(px(X_LABEL))
+        .y_label_area_size(px(y_label))
+        .build_cartesian_2d(x, y)
+        .map_err(draw_err)
+}
+
+/// The house style of every chart's mesh, as one call in the builder chain: tick-label and
+/// axis-description sizes, the axis descriptions, no minor grid, `grid` for the major grid.
+pub(crate) trait HouseMesh {
+    /// Apply the house style.
+    fn house(&mut self, x_desc: &str, y_desc: &str, grid: ShapeStyle) -> &mut Self;
+}
+
+impl<X: plotters::coord::ranged1d::Ranged, Y: plotters::coord::ranged1d::Ranged, DB: DrawingBackend>
+    HouseMesh for plotters::chart::MeshStyle<'_, '_, X, Y, DB>
+{
+    fn house(&mut self, x_desc: &str, y_desc: &str, grid: ShapeStyle) -> &mut Self {
+        self.label_style(text(13))
+            .axis_desc_style(text(15))
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .light_line_style(WHITE.mix(0.0))
+            .bold_line_style(grid)
+            .axis_style(AXIS.stroke_width(px(1)))
+    }
+}
+
 /// A number with `sig` significant digits, trailing zeros trimmed, no exponent for ordinary
 /// magnitudes, and a real minus sign.
 pub fn fmt_num(v: f64, sig: usize) -> String {

@@ -2,9 +2,10 @@
 //! boundaries, at equal scale on both axes, with the limits marked and written in the legend.
 
 use super::{
-    AXIS, GRID, LegendEntry, PlotError, Swatch, dashed_pixels, draw_err, draw_legend, draw_title,
-    fmt_limit, fmt_num, px, render_svg, series_style, text,
+    AXIS, GRID, HouseMesh, LegendEntry, PlotError, Swatch, dashed_pixels, draw_err, draw_legend,
+    draw_title, fmt_limit, fmt_num, px, render_svg, series_style,
 };
+use super::{MARGIN_RIGHT, MARGIN_TOP, X_LABEL, chart_on};
 use crate::analysis::region::{Bounds, DEFAULT_RESOLUTION, Region, auto_bounds, stability_region};
 use crate::analysis::{
     Limit, StabilityFunction, imag_stability_limit, monotone_limit, real_stability_limit,
@@ -13,11 +14,9 @@ use crate::analysis::{
 use crate::scheme::Scheme;
 use num_complex::Complex64;
 use plotters::coord::Shift;
-use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-pub(crate) type Chart<'a, 'b> =
-    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+pub(crate) use super::Chart;
 
 /// A point marked on a region figure.
 #[derive(Debug, Clone, PartialEq)]
@@ -152,9 +151,6 @@ pub fn plane_size(b: &Bounds, max_w: u32, max_h: u32) -> (u32, u32) {
     )
 }
 
-const MARGIN_TOP: u32 = 12;
-const MARGIN_RIGHT: u32 = 20;
-const X_LABEL: u32 = 50;
 const Y_LABEL: u32 = 58;
 const TITLE: u32 = 44;
 const LEGEND_W: u32 = 340;
@@ -253,26 +249,14 @@ fn plane_chart<'a, 'b>(
     x_desc: &str,
     y_desc: &str,
 ) -> Result<Chart<'a, 'b>, PlotError> {
-    let mut chart = ChartBuilder::on(area)
-        .margin_top(px(MARGIN_TOP))
-        .margin_right(px(MARGIN_RIGHT))
-        .x_label_area_size(px(X_LABEL))
-        .y_label_area_size(px(Y_LABEL))
-        .build_cartesian_2d(b.re.0..b.re.1, b.im.0..b.im.1)
-        .map_err(draw_err)?;
+    let mut chart = chart_on(area, b.re.0..b.re.1, b.im.0..b.im.1, Y_LABEL)?;
     chart
         .configure_mesh()
         .x_labels((plot.0 / 45).max(4) as usize)
         .y_labels((plot.1 / 45).max(4) as usize)
         .x_label_formatter(&fmt_tick)
         .y_label_formatter(&fmt_tick)
-        .label_style(text(13))
-        .axis_desc_style(text(15))
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(GRID.stroke_width(px(1)))
-        .axis_style(AXIS.stroke_width(px(1)))
+        .house(x_desc, y_desc, GRID.stroke_width(px(1)))
         .draw()
         .map_err(draw_err)?;
     Ok(chart)
@@ -822,13 +806,7 @@ fn real_axis_chart<'a, 'b>(
     x_range: f64,
     plot: (u32, u32),
 ) -> Result<Chart<'a, 'b>, PlotError> {
-    let mut chart = ChartBuilder::on(area)
-        .margin_top(px(MARGIN_TOP))
-        .margin_right(px(MARGIN_RIGHT))
-        .x_label_area_size(px(X_LABEL))
-        .y_label_area_size(px(Y_LABEL))
-        .build_cartesian_2d(-x_range..0.0, -Y_MAX..Y_MAX)
-        .map_err(draw_err)?;
+    let mut chart = chart_on(area, -x_range..0.0, -Y_MAX..Y_MAX, Y_LABEL)?;
     let [mono, osc, unst] = band_colors();
     let bands = [
         ((0.0, 1.0), mono),
@@ -847,13 +825,11 @@ fn real_axis_chart<'a, 'b>(
         .y_labels(9)
         .x_label_formatter(&fmt_tick)
         .y_label_formatter(&fmt_tick)
-        .label_style(text(13))
-        .axis_desc_style(text(15))
-        .x_desc("x = λΔt (negative real)")
-        .y_desc("R(x)")
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(WHITE.mix(0.5).stroke_width(px(1)))
-        .axis_style(AXIS.stroke_width(px(1)))
+        .house(
+            "x = λΔt (negative real)",
+            "R(x)",
+            WHITE.mix(0.5).stroke_width(px(1)),
+        )
         .draw()
         .map_err(draw_err)?;
     Ok(chart)

@@ -8,9 +8,10 @@
 use super::lines::pow10_label;
 use super::region::{Chart, draw_curve};
 use super::{
-    AXIS, GRID, LegendEntry, PlotError, Swatch, draw_err, draw_legend, draw_title, px, render_svg,
-    series_style, text,
+    AXIS, GRID, HouseMesh, LegendEntry, PlotError, Swatch, draw_err, draw_legend, draw_title, px,
+    render_svg, series_style, text,
 };
+use super::{MARGIN_RIGHT, MARGIN_TOP, X_LABEL, chart_on};
 use crate::scheme::catalogue;
 use crate::study::convergence::{Case, Convergence, ConvergenceStudy, LevelClass};
 use crate::study::cost::{CostStudy, WorkPrecision};
@@ -24,9 +25,6 @@ pub const FIGURE_PROBLEM: &str = "vortex";
 const TITLE: u32 = 44;
 const LEGEND_W: u32 = 330;
 const PLOT: (u32, u32) = (600, 440);
-const MARGIN_TOP: u32 = 12;
-const MARGIN_RIGHT: u32 = 20;
-const X_LABEL: u32 = 50;
 const Y_LABEL: u32 = 62;
 /// Errors below this are not drawn (round-off).
 const Y_FLOOR: f64 = -16.0;
@@ -100,13 +98,7 @@ fn mesh(
         .y_labels((y.1 - y.0) as usize + 1)
         .x_label_formatter(&decade_label)
         .y_label_formatter(&decade_label)
-        .label_style(text(13))
-        .axis_desc_style(text(15))
-        .x_desc(x_desc)
-        .y_desc(y_desc)
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(GRID.stroke_width(px(1)))
-        .axis_style(AXIS.stroke_width(px(1)))
+        .house(x_desc, y_desc, GRID.stroke_width(px(1)))
         .draw()
         .map_err(draw_err)
 }
@@ -170,13 +162,7 @@ fn convergence_panel(
             .flat_map(|c| c.levels.iter().map(|l| l.error.log10())),
         Y_FLOOR,
     );
-    let mut chart = ChartBuilder::on(&left)
-        .margin_top(px(MARGIN_TOP))
-        .margin_right(px(MARGIN_RIGHT))
-        .x_label_area_size(px(X_LABEL))
-        .y_label_area_size(px(Y_LABEL))
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)
-        .map_err(draw_err)?;
+    let mut chart = chart_on(&left, x.0..x.1, y.0..y.1, Y_LABEL)?;
     mesh(&mut chart, x, y, "Δt", "max error")?;
     // Reference slopes: one per nominal order, half a decade below that order's lowest curve at
     // the coarsest level, over the ladder (clipped at the bottom).
@@ -305,13 +291,7 @@ fn cost_panel(
     };
     let x = decades(wp.rows.iter().map(cost), -12.0);
     let y = decades(wp.rows.iter().map(|r| r.error.log10()), Y_FLOOR);
-    let mut chart = ChartBuilder::on(area)
-        .margin_top(px(MARGIN_TOP))
-        .margin_right(px(MARGIN_RIGHT))
-        .x_label_area_size(px(X_LABEL))
-        .y_label_area_size(px(Y_LABEL))
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)
-        .map_err(draw_err)?;
+    let mut chart = chart_on(area, x.0..x.1, y.0..y.1, Y_LABEL)?;
     mesh(
         &mut chart,
         x,

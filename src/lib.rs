@@ -13,6 +13,7 @@
 //!   studies.
 //! * [`particles`] — particle systems (SoA attributes, emitters, fields, forces, collisions,
 //!   TOML scenes, blackbody rendering) stepped by [`integrate`].
+//! * [`explore`] — the interactive stability explorer: the analysis as JSON, and its web page.
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -38,6 +39,7 @@
 pub mod analysis;
 pub mod blowup;
 pub mod error;
+pub mod explore;
 pub mod integrate;
 pub mod numbers;
 pub mod particles;

@@ -19,6 +19,7 @@ use std::path::PathBuf;
 ///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 0.1
 ///   stability-plot convergence --scheme rk4 --problem vortex   # observed order of accuracy
 ///   stability-plot cost --target-error 1e-6                   # cheapest scheme for an error
+///   stability-plot explore -o explorer.html                   # the interactive explorer
 #[derive(Debug, Parser)]
 #[command(
     name = "stability-plot",
@@ -54,6 +55,8 @@ pub enum Command {
     /// target error.
     #[command(after_help = COST_EXAMPLES)]
     Cost(CostArgs),
+    /// The interactive stability explorer: a self-contained HTML page (or the book's files).
+    Explore(crate::commands::explore::ExploreArgs),
 }
 
 /// Arguments of `figures`.

@@ -3,6 +3,7 @@
 mod blowup;
 mod convergence;
 mod cost;
+pub mod explore;
 mod figures;
 mod info;
 mod region;
@@ -52,6 +53,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Convergence(args)) => convergence::run(args),
         Some(Command::Cost(args)) => cost::run(args),
+        Some(Command::Explore(args)) => explore::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),

@@ -8,6 +8,7 @@
     return;
   }
   var SELFTEST = /(^|[#&])selftest\b/.test(window.location.hash);
+  var SCREENSHOT = /(^|[#&])screenshot\b/.test(window.location.hash);
   var errors = [];
   if (SELFTEST) {
     window.addEventListener("error", function (e) {
@@ -117,7 +118,7 @@
       e.color = e.selected ? PALETTE[k++ % PALETTE.length] : null;
       if (e.swatch) {
         e.swatch.style.background = e.color || "transparent";
-        e.swatch.style.boxShadow = e.color ? "none" : "inset 0 0 0 1px #999";
+        e.swatch.style.visibility = e.color ? "visible" : "hidden";
       }
     });
   };
@@ -645,10 +646,9 @@
   }
   function selftest(ex) {
     var steps = [];
-    ex.root.scrollIntoView();
     steps.push(state(ex, "initial"));
     var from = ex.scene ? ex.z() : [-0.5, 0.5];
-    var target = ex.scene ? [ex.z()[0] * 0.5, ex.z()[1] * 0.5] : [-1.3, 0.9];
+    var target = ex.scene ? [ex.z()[0] * 0.5, ex.z()[1] * 0.5] : [ex.z()[0] - 1.2, ex.z()[1] - 1.0];
     var p0 = ex.toPixel(from), p1 = ex.toPixel(target);
     var at = function (type, p) {
       var r = ex.plane.getBoundingClientRect();
@@ -673,9 +673,25 @@
     ex.dtInput.dispatchEvent(new Event("input", { bubbles: true }));
     steps.push(state(ex, "dt"));
     var out = el("pre", { id: "stepwise-selftest", "data-status": "done" });
-    out.textContent = JSON.stringify({ steps: steps, errors: errors, widgets: document.querySelectorAll(".sx-root").length, scene: ex.scene ? ex.scene.id : null });
+    // The style sheet is loaded when the panel has its border (set only by explorer.css).
+    var styled = window.getComputedStyle(ex.root).borderTopStyle === "solid";
+    out.textContent = JSON.stringify({ steps: steps, errors: errors, styled: styled, widgets: document.querySelectorAll(".sx-root").length, scene: ex.scene ? ex.scene.id : null });
     document.body.appendChild(out);
-    ex.root.scrollIntoView();
+  }
+
+  // For a screenshot, bring the widget up under the page's first heading by hiding what lies
+  // between them (headless Chromium's screenshots of a scrolled page come out blank).
+  function frame(ex) {
+    var node = ex.root;
+    while (node.parentElement && node.parentElement !== document.body && node.parentElement.tagName !== "MAIN") {
+      node = node.parentElement;
+    }
+    var main = node.parentElement;
+    var h1 = main.querySelector("h1");
+    for (var c = main.firstElementChild; c && c !== node; c = c.nextElementSibling) {
+      if (c !== h1 && !c.contains(h1) && c.tagName !== "LINK" && c.tagName !== "SCRIPT") c.style.display = "none";
+    }
+    ex.draw();
   }
 
   var instances = [];
@@ -699,6 +715,7 @@
         document.body.appendChild(out);
         return;
       }
+      if (SCREENSHOT) frame(instances[0]);
       selftest(instances[0]);
     };
     if (document.readyState === "complete") setTimeout(run, 0);

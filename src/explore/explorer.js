@@ -157,7 +157,8 @@
     // α slider over the precomputed family.
     var fam = this.data.family;
     var alphaLab = el("label", { class: "sx-row" });
-    alphaLab.appendChild(el("span", { class: "sx-name" }, "modified Euler α"));
+    this.alphaRow = alphaLab;
+    alphaLab.appendChild(el("span", { class: "sx-name" }, "α (modified Euler)"));
     this.alphaInput = el("input", { type: "range", min: "0", max: String(fam.members.length - 1), step: "1", class: "sx-alpha" });
     this.alphaInput.value = String(this.alphaIndex);
     this.alphaOut = el("output", { class: "sx-value" });
@@ -224,11 +225,12 @@
     left.appendChild(el("figcaption", {}, this.scene ? "z = λΔt of the scene's eigenvalues; shaded: |R(z)| ≤ 1" : "z = λΔt; shaded: |R(z)| ≤ 1"));
     var right = el("figure", { class: "sx-fig" });
     right.appendChild(this.traj);
-    right.appendChild(el("figcaption", {}, "Re xₙ, xₙ = R(z)ⁿ x₀, x₀ = 1; grey: exact e^{nz}"));
+    right.appendChild(el("figcaption", {}, "Re xₙ, xₙ = R(z)ⁿ x₀, x₀ = 1; grey: exact eⁿᶻ"));
     plots.appendChild(left);
     plots.appendChild(right);
     root.appendChild(plots);
 
+    var tableBox = el("div", { class: "sx-tablebox" });
     this.table = el("table", { class: "sx-table" });
     var head = el("tr");
     ["scheme", "R(z)", "|R(z)|", "|x" + sub(STEPS) + "|", "real limit", "imag. limit"].forEach(function (h) {
@@ -239,7 +241,8 @@
     this.table.appendChild(thead);
     this.tbody = el("tbody");
     this.table.appendChild(this.tbody);
-    root.appendChild(this.table);
+    tableBox.appendChild(this.table);
+    root.appendChild(tableBox);
 
     // Pointer: press, drag, release (listeners on the window while dragging).
     var move = function (ev) {
@@ -359,6 +362,8 @@
     var fam = this.data.family;
     var alpha = fam.members[this.alphaIndex].alpha;
     this.alphaOut.textContent = Math.abs(alpha - 2 / 3) < 1e-12 ? "2/3" : String(alpha);
+    var famShown = this.entries.some(function (e) { return e.family && e.selected; });
+    this.alphaRow.style.display = famShown ? "" : "none";
     var lo = Math.log(this.dtRange[0]), hi = Math.log(this.dtRange[1]);
     this.dtInput.value = String(Math.round(((Math.log(this.dt) - lo) / (hi - lo)) * 1000));
     this.dtOut.textContent = this.scene

@@ -471,6 +471,14 @@ fn check_selftest(name: &str, result: &Value, console: &[String], scene: bool) {
         steps[2]["focused"], true,
         "{name}: the plane does not take focus"
     );
+    // Arrow keys in the widget stay there (mdBook turns the page on Left/Right); other keys
+    // (mdBook's `s` for search) still reach the page, and do not move the point.
+    assert_eq!(
+        steps[2]["reached_document"],
+        serde_json::json!(["x"]),
+        "{name}"
+    );
+    assert_eq!(steps[2]["other_keys_moved"], false, "{name}");
     if scene {
         // λ is the scene's; the arrows scale Δt: Left Left Up Shift+Down = 2^(−2/8 + 1/8 − 1/32).
         let dt = |k: usize| steps[k]["dt"].as_str().unwrap().parse::<f64>().unwrap();

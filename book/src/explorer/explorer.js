@@ -664,12 +664,21 @@
     at("pointermove", p1);
     at("pointerup", p1);
     steps.push(state(ex, "pointer", { target: target, pixel: (ex.view.re[1] - ex.view.re[0]) / ex.layout().w }));
+    // Keys that reach the document (where mdBook turns the page on Left/Right).
+    var reached = [];
+    var spy = function (ev) { reached.push(ev.key); };
+    document.addEventListener("keydown", spy);
     ex.plane.focus({ preventScroll: true });
     key(ex.plane, "ArrowLeft");
     key(ex.plane, "ArrowLeft");
     key(ex.plane, "ArrowUp");
     key(ex.plane, "ArrowDown", true);
-    steps.push(state(ex, "keyboard", { step: ex.keyStep(false), keys: "Left Left Up Shift+Down", focused: document.activeElement === ex.plane }));
+    var zKeys = ex.z();
+    key(ex.dtInput, "ArrowRight");
+    key(ex.plane, "x");
+    document.removeEventListener("keydown", spy);
+    var moved = ex.z()[0] !== zKeys[0] || ex.z()[1] !== zKeys[1];
+    steps.push(state(ex, "keyboard", { step: ex.keyStep(false), keys: "Left Left Up Shift+Down", focused: document.activeElement === ex.plane, reached_document: reached, other_keys_moved: moved }));
     var fam = ex.data.family;
     ex.alphaInput.value = String(fam.members.length - 1);
     ex.alphaInput.dispatchEvent(new Event("input", { bubbles: true }));

@@ -431,7 +431,7 @@ fn check_selftest(name: &str, result: &Value, console: &[String], scene: bool) {
     let labels: Vec<&str> = steps.iter().map(|s| s["label"].as_str().unwrap()).collect();
     assert_eq!(
         labels,
-        ["initial", "pointer", "keyboard", "alpha", "dt"],
+        ["initial", "pointer", "keyboard", "alpha", "dt", "lambda"],
         "{name}"
     );
     let mut checked = 0;
@@ -519,6 +519,17 @@ fn check_selftest(name: &str, result: &Value, console: &[String], scene: bool) {
         "{name}: the Δt slider did not move z"
     );
     assert!((zd.arg() - zk.arg()).abs() < 1e-12, "{name}: Δt changed λ");
+    // λ typed in: z = λΔt at the same Δt; a scene's λ cannot be changed.
+    let zl = z_of(&steps[5]);
+    let dt: f64 = steps[5]["dt"].as_str().unwrap().parse().unwrap();
+    if scene {
+        assert_eq!(zl, zd, "{name}: the scene's λ was changed");
+    } else {
+        assert!(
+            (zl - Complex64::new(-20.0, 10.0) * dt).norm() < 1e-12,
+            "{name}: {zl}"
+        );
+    }
 }
 
 #[test]

@@ -191,6 +191,7 @@
     this.lamRe = el("input", { type: "number", step: "any", class: "sx-num", "aria-label": "Re λ" });
     this.lamIm = el("input", { type: "number", step: "any", class: "sx-num", "aria-label": "Im λ" });
     var onLam = function () {
+      if (self.scene) return; // λ is the scene's
       var re = Number(self.lamRe.value), im = Number(self.lamIm.value);
       if (self.lamRe.value !== "" && self.lamIm.value !== "" && isFinite(re) && isFinite(im)) {
         self.lambda = [re, im];
@@ -686,6 +687,10 @@
     ex.dtInput.value = "420";
     ex.dtInput.dispatchEvent(new Event("input", { bubbles: true }));
     steps.push(state(ex, "dt"));
+    ex.lamRe.value = "-20";
+    ex.lamIm.value = "10";
+    ex.lamRe.dispatchEvent(new Event("change", { bubbles: true }));
+    steps.push(state(ex, "lambda", { lambda: [-20, 10] }));
     var out = el("pre", { id: "stepwise-selftest", "data-status": "done" });
     // The style sheet is loaded when the panel has its border (set only by explorer.css).
     var styled = window.getComputedStyle(ex.root).borderTopStyle === "solid";

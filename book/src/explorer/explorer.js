@@ -691,7 +691,7 @@
     ex.lamIm.value = "10";
     ex.lamRe.dispatchEvent(new Event("change", { bubbles: true }));
     steps.push(state(ex, "lambda", { lambda: [-20, 10] }));
-    var out = el("pre", { id: "stepwise-selftest", "data-status": "done" });
+    var out = el("pre", { id: "stepwise-selftest", "data-status": "done", hidden: "" });
     // The style sheet is loaded when the panel has its border (set only by explorer.css).
     var styled = window.getComputedStyle(ex.root).borderTopStyle === "solid";
     out.textContent = JSON.stringify({ steps: steps, errors: errors, styled: styled, widgets: document.querySelectorAll(".sx-root").length, scene: ex.scene ? ex.scene.id : null });

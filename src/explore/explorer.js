@@ -219,7 +219,7 @@
     var hint = this.scene
       ? "The stability plane. Drag the point along its ray, or use the arrow keys, to change Δt."
       : "The stability plane. Drag the point z = λΔt, or use the arrow keys (Shift: small steps).";
-    this.plane = el("canvas", { class: "sx-plane", tabindex: "0", role: "img", "aria-label": hint });
+    this.plane = el("canvas", { class: "sx-plane", tabindex: "0", role: "application", "aria-roledescription": "stability plane", "aria-label": hint });
     this.traj = el("canvas", { class: "sx-traj", role: "img", "aria-label": "The trajectory x_n = R(z)^n x_0 of each scheme" });
     var left = el("figure", { class: "sx-fig" });
     left.appendChild(this.plane);

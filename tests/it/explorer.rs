@@ -183,6 +183,18 @@ fn scene_data_is_the_stiff_drag_scene() {
     let scene = d.scenes.iter().find(|s| s.id == "stiff-drag").unwrap();
     assert_eq!(scene.eigenvalues[scene.limiting], [-100.0, 0.0]);
     assert_rel(scene.frame_dt, 1.0 / 24.0, 1e-15);
+    // particle-scenes.md: λΔt leaves Forward Euler's disc once Δt > 2/100 s; Backward Euler and
+    // the trapezoid keep |R| ≤ 1 at every Δt.
+    let by_id = |id: &str| d.schemes.iter().find(|s| s.id == id).unwrap();
+    let lambda = scene.eigenvalues[scene.limiting][0].abs();
+    let fe_limit = by_id("forward-euler")
+        .real_stability_limit
+        .finite()
+        .unwrap();
+    assert_rel(fe_limit / lambda, 2.0 / 100.0, 1e-15);
+    assert!(by_id("backward-euler").a_stable && by_id("trapezoid").a_stable);
+    let md = std::fs::read_to_string(root().join("book/src/particle-scenes.md")).unwrap();
+    assert!(md.contains("Δt > 2/100 s"));
 }
 
 #[test]

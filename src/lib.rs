@@ -13,6 +13,7 @@
 //!   studies.
 //! * [`particles`] — particle systems (SoA attributes, emitters, fields, forces, collisions,
 //!   TOML scenes, blackbody rendering) stepped by [`integrate`].
+//! * [`io`] — bounded reading of input files and all-or-nothing output.
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -39,6 +40,7 @@ pub mod analysis;
 pub mod blowup;
 pub mod error;
 pub mod integrate;
+pub mod io;
 pub mod numbers;
 pub mod particles;
 pub mod plot;

@@ -249,9 +249,9 @@ pub fn stability_region<F: Fn(Complex64) -> Complex64>(
     let res = resolution.clamp(2, MAX_RESOLUTION) as f64;
     let (w, h) = (bounds.width(), bounds.height());
     let (nx, ny) = if w >= h {
-        (res as usize, ((res * h / w).round() as usize).max(2))
+        (res as usize, ((res * (h / w)).round() as usize).max(2))
     } else {
-        (((res * w / h).round() as usize).max(2), res as usize)
+        (((res * (w / h)).round() as usize).max(2), res as usize)
     };
     let hx = w / nx as f64;
     let hy = h / ny as f64;

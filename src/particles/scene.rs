@@ -68,12 +68,132 @@ pub enum SceneError {
 
 // ---------- checked scalar types: every value is validated where it is read ----------
 
+/// A number as written in a scene: an integer, a float, or a fraction string such as `"1/24"`.
+fn number<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    struct V;
+    impl serde::de::Visitor<'_> for V {
+        type Value = f64;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a number or a fraction string such as \"1/24\"")
+        }
+        fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<f64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<f64, E> {
+            Ok(v as f64)
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<f64, E> {
+            crate::numbers::parse_fraction(v).map_err(E::custom)
+        }
+    }
+    d.deserialize_any(V)
+}
+
+/// A value that must be written as a table (`{ mean = 1 }` or a `[header]`), never as an array:
+/// serde would otherwise read `lifetime = [1, 2]` positionally as `{ mean = 1, spread = 2 }`.
+fn table<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<T, D::Error> {
+    struct V<T>(std::marker::PhantomData<T>);
+    impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for V<T> {
+        type Value = T;
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a table ({ key = value, … } or a [header])")
+        }
+        fn visit_map<A: serde::de::MapAccess<'de>>(self, map: A) -> Result<T, A::Error> {
+            T::deserialize(serde::de::value::MapAccessDeserializer::new(map))
+        }
+    }
+    d.deserialize_map(V(std::marker::PhantomData))
+}
+
+/// [`table`] for an optional key.
+fn opt_table<'de, D: Deserializer<'de>, T: Deserialize<'de>>(d: D) -> Result<Option<T>, D::Error> {
+    table(d).map(Some)
+}
+
+/// An array of exactly `N` entries (serde alone ignores extra entries of a fixed-size array).
+fn exactly<'de, D: Deserializer<'de>, T: Deserialize<'de>, const N: usize>(
+    d: D,
+) -> Result<[T; N], D::Error> {
+    let v = Vec::<T>::deserialize(d)?;
+    let n = v.len();
+    v.try_into()
+        .map_err(|_| D::Error::custom(format!("must have exactly {N} components, got {n}")))
+}
+
+/// The longest scene `name` (it becomes a file name stem).
+pub const MAX_NAME_LEN: usize = 64;
+
+/// Check that `name` is a plain file stem: 1..=[`MAX_NAME_LEN`] characters, no path separator,
+/// no `..`, not starting with `.`, no control characters. Output paths come only from `--out`.
+pub fn check_stem(name: &str) -> Result<(), String> {
+    let n = name.chars().count();
+    if n == 0 || n > MAX_NAME_LEN {
+        return Err(format!(
+            "name must have 1 to {MAX_NAME_LEN} characters, got {n}"
+        ));
+    }
+    if name.contains(['/', '\\']) || name.contains("..") || name.starts_with('.') {
+        return Err(format!(
+            "name must be a plain file stem (no `/`, `\\`, `..` or leading `.`), got {:?}",
+            name
+        ));
+    }
+    if name.chars().any(char::is_control) || name.contains(':') {
+        return Err(format!(
+            "name must not contain control characters or `:`, got {name:?}"
+        ));
+    }
+    Ok(())
+}
+
+/// A scene `name`: a plain file stem ([`check_stem`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Stem(pub String);
+impl<'de> Deserialize<'de> for Stem {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        check_stem(&s).map_err(D::Error::custom)?;
+        Ok(Stem(s))
+    }
+}
+
+/// The largest image side in pixels.
+pub const MAX_PIXELS: u32 = 8192;
+
+/// An image side in pixels, 1..=[`MAX_PIXELS`].
+fn pixels<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let v = i64::deserialize(d)?;
+    if (1..=i64::from(MAX_PIXELS)).contains(&v) {
+        Ok(v as u32)
+    } else {
+        Err(D::Error::custom(format!(
+            "must lie in 1..={MAX_PIXELS} pixels, got {v}"
+        )))
+    }
+}
+
+/// A substep count, 1..=[`super::MAX_SUBSTEPS`].
+fn substep_count<'de, D: Deserializer<'de>>(d: D) -> Result<u32, D::Error> {
+    let v = i64::deserialize(d)?;
+    if (1..=i64::from(super::MAX_SUBSTEPS)).contains(&v) {
+        Ok(v as u32)
+    } else {
+        Err(D::Error::custom(format!(
+            "must lie in 1..={}, got {v}",
+            super::MAX_SUBSTEPS
+        )))
+    }
+}
+
 /// A finite number.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Finite(pub f64);
 impl<'de> Deserialize<'de> for Finite {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
+        let v = number(d)?;
         if v.is_finite() {
             Ok(Finite(v))
         } else {
@@ -89,7 +209,7 @@ impl<'de> Deserialize<'de> for Finite {
 pub struct NonNeg(pub f64);
 impl<'de> Deserialize<'de> for NonNeg {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
+        let v = number(d)?;
         if v.is_finite() && v >= 0.0 {
             Ok(NonNeg(v))
         } else {
@@ -105,7 +225,7 @@ impl<'de> Deserialize<'de> for NonNeg {
 pub struct Rate(pub f64);
 impl<'de> Deserialize<'de> for Rate {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
+        let v = number(d)?;
         if (0.0..=1e7).contains(&v) {
             Ok(Rate(v))
         } else {
@@ -119,7 +239,7 @@ impl<'de> Deserialize<'de> for Rate {
 pub struct Positive(pub f64);
 impl<'de> Deserialize<'de> for Positive {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
+        let v = number(d)?;
         if v.is_finite() && v > 0.0 {
             Ok(Positive(v))
         } else {
@@ -135,7 +255,7 @@ impl<'de> Deserialize<'de> for Positive {
 pub struct Unit(pub f64);
 impl<'de> Deserialize<'de> for Unit {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = f64::deserialize(d)?;
+        let v = number(d)?;
         if (0.0..=1.0).contains(&v) {
             Ok(Unit(v))
         } else {
@@ -149,7 +269,10 @@ impl<'de> Deserialize<'de> for Unit {
 pub struct Vec3(pub [f64; 3]);
 impl<'de> Deserialize<'de> for Vec3 {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let v = <[f64; 3]>::deserialize(d)?;
+        #[derive(Deserialize)]
+        struct N(#[serde(deserialize_with = "number")] f64);
+        let v: [N; 3] = exactly(d)?;
+        let v = v.map(|n| n.0);
         if v.iter().all(|c| c.is_finite()) {
             Ok(Vec3(v))
         } else {
@@ -213,14 +336,39 @@ impl<'de> Deserialize<'de> for DtSpec {
                 "frame" => Ok(DtSpec::Frame),
                 "stable" => Ok(DtSpec::Stable),
                 "auto" => Ok(DtSpec::Auto),
-                _ => Err(D::Error::custom(format!(
-                    "unknown dt policy `{s}`; expected \"frame\", \"stable\", \"auto\" or a Δt in seconds"
-                ))),
+                _ => match crate::numbers::parse_fraction(&s) {
+                    Ok(v) if v.is_finite() && v > 0.0 => Ok(DtSpec::Max(v)),
+                    _ => Err(D::Error::custom(format!(
+                        "unknown dt policy `{s}`; expected \"frame\", \"stable\", \"auto\" or a Δt in seconds"
+                    ))),
+                },
             },
             Raw::N(v) if v.is_finite() && v > 0.0 => Ok(DtSpec::Max(v)),
             Raw::N(v) => Err(D::Error::custom(format!("dt must be > 0, got {v}"))),
         }
     }
+}
+
+// ---------- limits of a run ----------
+
+/// The most frames a run may have.
+pub const MAX_FRAMES: u32 = 100_000;
+/// The most emission periods the emitters of a run may fill, all together.
+pub const MAX_PERIODS: f64 = 1e7;
+/// The most particles that may be alive at once (bounded from the emitters).
+pub const MAX_LIVE: u64 = 1_000_000;
+/// Bytes of one particle in a kept frame, at most (id and every attribute column).
+pub const BYTES_PER_PARTICLE: u64 = 8 * 12;
+/// The most bytes of particle snapshots (all frames) a run keeps for rendering.
+pub const MAX_SNAPSHOT_BYTES: u64 = 512 << 20;
+
+/// Upper bounds of a run's size, from [`Scene::budget`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Budget {
+    /// Particles alive at once, at most.
+    pub peak_live: u64,
+    /// Σ over frames of the live particles, at most (rows of the dump, particles drawn).
+    pub particle_frames: u64,
 }
 
 // ---------- the file's tables ----------
@@ -229,10 +377,11 @@ impl<'de> Deserialize<'de> for DtSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scene {
-    /// `[scene]`: timing, scheme and Δt policy.
+    /// `[scene]`: timing, scheme and Δt policy (every key has a default).
+    #[serde(default, deserialize_with = "table")]
     pub scene: SceneTable,
     /// `[render]`: the picture.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "table")]
     pub render: RenderTable,
     /// `[[emitter]]`: where and how particles are born.
     #[serde(default)]
@@ -244,6 +393,7 @@ pub struct Scene {
     #[serde(default)]
     pub force: Vec<ForceTable>,
     /// `[cooling]`: temperature relaxation.
+    #[serde(default, deserialize_with = "opt_table")]
     pub cooling: Option<CoolingTable>,
     /// `[[death]]`: death rules.
     #[serde(default)]
@@ -282,8 +432,9 @@ fn default_fallback() -> SchemeSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SceneTable {
-    /// A name for the output (default: the file stem).
-    pub name: Option<String>,
+    /// A name for the output files: a plain file stem of at most [`MAX_NAME_LEN`] characters
+    /// (default: the scene file's stem).
+    pub name: Option<Stem>,
     /// Frames per second (default 24).
     #[serde(default = "default_fps")]
     pub fps: Positive,
@@ -301,18 +452,37 @@ pub struct SceneTable {
     /// Δt policy (default `"frame"`).
     #[serde(default = "default_dt")]
     pub dt: DtSpec,
-    /// Substeps per frame with `dt = "frame"` (default 1).
-    #[serde(default = "default_substeps")]
+    /// Substeps per frame with `dt = "frame"` (default 1), 1..=[`super::MAX_SUBSTEPS`].
+    #[serde(default = "default_substeps", deserialize_with = "substep_count")]
     pub substeps: u32,
     /// Fudge factor for `"stable"`/`"auto"` (default 0.9).
     #[serde(default = "default_fudge")]
     pub fudge: Unit,
-    /// Most substeps per frame before `"auto"` switches to `fallback` (default 16).
-    #[serde(default = "default_max_substeps")]
+    /// Most substeps per frame before `"auto"` switches to `fallback` (default 16),
+    /// 1..=[`super::MAX_SUBSTEPS`].
+    #[serde(default = "default_max_substeps", deserialize_with = "substep_count")]
     pub max_substeps: u32,
     /// The implicit scheme `"auto"` switches to (default `"backward-euler"`).
     #[serde(default = "default_fallback")]
     pub fallback: SchemeSpec,
+}
+
+impl Default for SceneTable {
+    fn default() -> Self {
+        SceneTable {
+            name: None,
+            fps: default_fps(),
+            frames: default_frames(),
+            seed: 0,
+            scheme: default_scheme(),
+            tableau: None,
+            dt: default_dt(),
+            substeps: default_substeps(),
+            fudge: default_fudge(),
+            max_substeps: default_max_substeps(),
+            fallback: default_fallback(),
+        }
+    }
 }
 
 fn default_size() -> u32 {
@@ -338,17 +508,17 @@ fn default_white() -> Positive {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderTable {
-    /// Image width in pixels (default 480).
-    #[serde(default = "default_size")]
+    /// Image width in pixels (default 480), 1..=[`MAX_PIXELS`].
+    #[serde(default = "default_size", deserialize_with = "pixels")]
     pub width: u32,
-    /// Image height in pixels (default 480).
-    #[serde(default = "default_size")]
+    /// Image height in pixels (default 480), 1..=[`MAX_PIXELS`].
+    #[serde(default = "default_size", deserialize_with = "pixels")]
     pub height: u32,
     /// `[x_min, x_max, y_min, y_max]` in metres (default `[-1, 1, -0.2, 1.8]`).
-    #[serde(default = "default_view")]
+    #[serde(default = "default_view", deserialize_with = "exactly")]
     pub view: [Finite; 4],
-    /// sRGB colour of particles without temperature, components in [0, 1] (default white).
-    #[serde(default = "default_color")]
+    /// sRGB colour of particles without temperature, three components in [0, 1] (default white).
+    #[serde(default = "default_color", deserialize_with = "exactly")]
     pub color: [Unit; 3],
     /// Drawing radius (m) of particles without a radius attribute (default 0.01).
     #[serde(default = "default_radius")]
@@ -397,16 +567,22 @@ pub struct EmitterTable {
     /// Emission stop time (s, default never).
     pub stop: Option<NonNeg>,
     /// Birth shape.
+    #[serde(deserialize_with = "table")]
     pub shape: ShapeTable,
     /// Initial velocity `mean ± spread` (m/s).
+    #[serde(default, deserialize_with = "opt_table")]
     pub velocity: Option<VectorDist>,
     /// Initial temperature `mean ± spread` (K).
+    #[serde(default, deserialize_with = "opt_table")]
     pub temperature: Option<ScalarDist>,
     /// Lifetime `mean ± spread` (s).
+    #[serde(default, deserialize_with = "opt_table")]
     pub lifetime: Option<ScalarDist>,
     /// Radius `mean ± spread` (m).
+    #[serde(default, deserialize_with = "opt_table")]
     pub radius: Option<ScalarDist>,
     /// Mass `mean ± spread` (kg), must stay > 0.
+    #[serde(default, deserialize_with = "opt_table")]
     pub mass: Option<ScalarDist>,
 }
 
@@ -854,7 +1030,13 @@ impl Scene {
                 key = k;
                 (line, column) = line_col(src, span.start + at);
             }
-            let message = e.message().trim().to_string();
+            let message = e
+                .message()
+                .lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .collect::<Vec<_>>()
+                .join("; ");
             // serde names missing and unknown fields in the message itself.
             for marker in ["missing field `", "unknown field `"] {
                 if let Some(rest) = message.strip_prefix(marker)
@@ -876,9 +1058,9 @@ impl Scene {
     /// Read and parse a scene file; a `tableau` file is read relative to the scene's folder.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
         let shown = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        let src = crate::io::read_text(path).map_err(|e| SceneError::Io {
             path: shown.clone(),
-            message: e.to_string(),
+            message: e.message,
         })?;
         let mut scene = Scene::parse(&src, &shown)?;
         if let Some(t) = &scene.scene.tableau {
@@ -897,6 +1079,72 @@ impl Scene {
             scene.scene.scheme = SchemeSpec(scheme);
         }
         Ok(scene)
+    }
+
+    /// The work and memory a run of `frames` frames may need, bounded from above from the
+    /// emitters alone (counts per period, periods, lifetimes with an age death), checked against
+    /// the limits before anything is allocated. The error says which limit and by how much.
+    pub fn budget(&self, frames: u32) -> Result<Budget, String> {
+        if frames > MAX_FRAMES {
+            return Err(format!("{frames} frames: at most {MAX_FRAMES} are allowed"));
+        }
+        let frame_dt = 1.0 / self.scene.fps.0;
+        let t_end = f64::from(frames) * frame_dt;
+        let ages = self.death.iter().any(|d| matches!(d, DeathTable::Age {}));
+        let mut periods = 0.0;
+        // Upper bound of the particles alive at frame k (k = 1..=frames), summed per emitter.
+        let mut live = vec![0.0f64; frames as usize];
+        for e in &self.emitter {
+            let per = (e.rate.0 + e.variance.0 + 1.0).floor();
+            let stop = e.stop.map_or(f64::INFINITY, |s| s.0).min(t_end);
+            let period = e.period.0;
+            let started = |t: f64| -> f64 {
+                if t < e.start.0 {
+                    0.0
+                } else {
+                    ((t.min(stop) - e.start.0) / period).floor() + 1.0
+                }
+            };
+            periods += started(t_end);
+            let life = match (ages, e.lifetime) {
+                (true, Some(l)) => Some(l.mean.0 + l.spread.0),
+                _ => None,
+            };
+            for (k, slot) in live.iter_mut().enumerate() {
+                let t = (k + 1) as f64 * frame_dt;
+                let born = started(t);
+                let alive = match life {
+                    Some(l) => born.min(started(t) - started(t - l - period) + 1.0),
+                    None => born,
+                };
+                *slot += per * alive;
+            }
+        }
+        if !(periods <= MAX_PERIODS) {
+            return Err(format!(
+                "the emitters would fill {periods:.3e} emission periods (rate per `period` over {frames} frames at fps {}); at most {MAX_PERIODS:.0e} are allowed: lengthen `period` or shorten the run",
+                self.scene.fps.0
+            ));
+        }
+        let peak = live.iter().copied().fold(0.0, f64::max);
+        if !(peak <= MAX_LIVE as f64) {
+            return Err(format!(
+                "the emitters could keep up to {peak:.3e} particles alive at once; at most {MAX_LIVE} are allowed: lower `rate`, `variance` or `lifetime`"
+            ));
+        }
+        let particle_frames: f64 = live.iter().sum();
+        let bytes = particle_frames * BYTES_PER_PARTICLE as f64;
+        if !(bytes <= MAX_SNAPSHOT_BYTES as f64) {
+            return Err(format!(
+                "keeping {frames} frames of up to {peak:.3e} particles would need {:.1} GiB; at most {} MiB of frames are kept: fewer frames or particles",
+                bytes / f64::from(1u32 << 30),
+                MAX_SNAPSHOT_BYTES >> 20
+            ));
+        }
+        Ok(Budget {
+            peak_live: peak as u64,
+            particle_frames: particle_frames as u64,
+        })
     }
 
     /// The Δt policy of the scene.

@@ -466,17 +466,28 @@ pub fn render_all() -> Result<Vec<(String, String)>, PlotError> {
         .collect()
 }
 
-/// Write the whole set into `dir` (created if missing), each file atomically; returns the paths.
+/// Write the whole set into `dir` (created if missing), all-or-nothing: every figure is rendered
+/// and staged first ([`crate::io::Output`]), then all are moved into place; on any failure `dir`
+/// is left as it was. Returns the paths.
 pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    std::fs::create_dir_all(dir).map_err(|e| PlotError::Io {
-        path: dir.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let mut out = Vec::new();
-    for (name, svg) in render_all()? {
-        let path = dir.join(&name);
-        write_atomic(&path, &svg)?;
-        out.push(path);
+    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(PlotError::Io {
+            path: dir.display().to_string(),
+            message: "is not a directory".into(),
+        });
     }
-    Ok(out)
+    let figures = render_all()?;
+    let mut out = crate::io::Output::new();
+    for (name, svg) in &figures {
+        out.add(&dir.join(name), svg.as_bytes()).map_err(io_err)?;
+    }
+    out.commit().map_err(io_err)
+}
+
+/// A file error of [`crate::io`] as a plot error.
+pub(crate) fn io_err(e: crate::io::IoError) -> PlotError {
+    PlotError::Io {
+        path: e.path,
+        message: e.message,
+    }
 }

@@ -1,4 +1,4 @@
-//! SVG documents rendered into a `String`, and atomic file writes.
+//! SVG documents rendered into a `String`, and atomic file writes (through [`crate::io`]).
 
 use super::{PlotError, SCALE};
 use plotters::coord::Shift;
@@ -25,47 +25,15 @@ where
     Ok(buf.replacen(&from, &to, 1))
 }
 
-/// Check, before a long computation, that [`write_atomic`] will be able to write `path`: its
-/// folder exists and accepts a new file (a probe temp file is created and removed).
+/// Check, before a long computation, that [`write_atomic`] will be able to write `path`: it is
+/// not a folder and its nearest existing folder accepts a new file ([`crate::io::check_writable`]).
 pub fn check_writable(path: &Path) -> Result<(), PlotError> {
-    let name = path
-        .file_name()
-        .ok_or_else(|| PlotError::Input(format!("{}: not a file name", path.display())))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let probe = dir.join(format!(".{}.tmp", name.to_string_lossy()));
-    std::fs::write(&probe, b"").map_err(|e| PlotError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let _ = std::fs::remove_file(&probe);
-    Ok(())
+    crate::io::check_writable(path).map_err(super::io_err)
 }
 
-/// Write `contents` to `path` atomically: a temporary file in the same directory, then a rename,
-/// so an existing file is never left half-written.
+/// Write `contents` to `path` all-or-nothing ([`crate::io::write_file`]): a uniquely named
+/// temporary file, then a rename, so an existing file is never left half-written and concurrent
+/// writers never collide.
 pub fn write_atomic(path: &Path, contents: &str) -> Result<(), PlotError> {
-    let io = |e: std::io::Error| PlotError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| PlotError::Input(format!("{}: not a file name", path.display())))?;
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
-    if let Err(e) = std::fs::write(&tmp, contents) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    if let Err(e) = std::fs::rename(&tmp, path) {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io(e));
-    }
-    Ok(())
+    crate::io::write_file(path, contents.as_bytes()).map_err(super::io_err)
 }

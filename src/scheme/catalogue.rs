@@ -148,17 +148,20 @@ pub fn by_spec(spec: &str) -> Result<Scheme, SchemeError> {
     if id != SchemeId::ModifiedEuler {
         return Err(bad(format!("takes no parameters (got `{params}`)")));
     }
-    let mut alpha = 2.0 / 3.0;
+    let mut alpha = None;
     for kv in params.split(',') {
         match kv.split_once('=') {
+            Some(("alpha", _)) if alpha.is_some() => {
+                return Err(bad("parameter `alpha` given twice".into()));
+            }
             Some(("alpha", v)) => {
-                alpha = parse_fraction(v).map_err(|e| bad(format!("alpha: {e}")))?;
+                alpha = Some(parse_fraction(v).map_err(|e| bad(format!("alpha: {e}")))?);
             }
             Some((k, _)) => return Err(bad(format!("unknown parameter `{k}` (known: alpha)"))),
             None => return Err(bad(format!("expected key=value, got `{kv}`"))),
         }
     }
-    modified_euler(alpha)
+    modified_euler(alpha.unwrap_or(2.0 / 3.0))
 }
 
 fn explicit(rows: &[&[f64]], b: &[f64]) -> ButcherTableau {

@@ -36,6 +36,10 @@ struct TableauFile {
     c: Option<Vec<Spanned<Entry>>>,
 }
 
+/// The most stages a tableau file may have (the analysis and the stepper's work grow as s² to
+/// s³; a file this large is still far below [`crate::io::MAX_INPUT_BYTES`]).
+pub const MAX_STAGES: usize = 500;
+
 fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
@@ -43,9 +47,9 @@ fn line_of(text: &str, offset: usize) -> usize {
 /// Read a scheme from a TOML tableau file; its id is the file stem.
 pub fn from_toml_file(path: &Path) -> Result<Scheme, SchemeError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SchemeError::File {
+    let text = crate::io::read_text(path).map_err(|e| SchemeError::File {
         path: shown.clone(),
-        message: e.to_string(),
+        message: e.message,
     })?;
     let stem = path
         .file_stem()
@@ -71,6 +75,12 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
     };
     let parsed: TableauFile = toml::from_str(text)
         .map_err(|e| file_err(e.to_string().lines().collect::<Vec<_>>().join(" ")))?;
+    if parsed.a.len() > MAX_STAGES {
+        return Err(file_err(format!(
+            "{} stages: at most {MAX_STAGES} are allowed",
+            parsed.a.len()
+        )));
+    }
     let value = |what: String, e: &Spanned<Entry>| -> Result<f64, SchemeError> {
         let line = line_of(text, e.span().start);
         let v = match e.get_ref() {

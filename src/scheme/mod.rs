@@ -11,7 +11,7 @@ pub use catalogue::{
     SchemeId, backward_euler, by_spec, catalogue, forward_euler, heun, implicit_midpoint,
     known_ids, midpoint, modified_euler, rk3, rk4, sdirk2, trapezoid, tvd_rk3,
 };
-pub use file::{from_toml_file, from_toml_str};
+pub use file::{MAX_STAGES, from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;
 pub use tableau::ButcherTableau;
 

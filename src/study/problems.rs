@@ -169,11 +169,16 @@ impl Problem {
             name: name.to_string(),
             message,
         };
+        let mut seen: Vec<&str> = Vec::new();
         for kv in params.into_iter().flat_map(|p| p.split(',')) {
             let (key, value) = kv
                 .split_once('=')
                 .ok_or_else(|| bad(format!("expected key=value, got `{kv}`")))?;
             let key = key.trim();
+            if seen.contains(&key) {
+                return Err(bad(format!("parameter `{key}` given twice")));
+            }
+            seen.push(key);
             if !keys.contains(&key) {
                 return Err(bad(format!(
                     "unknown parameter `{key}` (takes: {})",

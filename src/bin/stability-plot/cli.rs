@@ -19,6 +19,14 @@ use std::path::PathBuf;
 ///   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 0.1
 ///   stability-plot convergence --scheme rk4 --problem vortex   # observed order of accuracy
 ///   stability-plot cost --target-error 1e-6                   # cheapest scheme for an error
+///
+/// Limits (bad input exits 2 with one line naming the limit; a failed run exits 1):
+///   tableau files: at most 4 MiB (regular files only: no FIFO or device) and 500 stages;
+///   region: --resolution 1..=10000, --re/--im finite with a finite width;
+///   simulate: --frames 1..=1000000, at most 1e8 steps; blowup: --steps at most 1000000;
+///   convergence/cost: --levels 6..=20, --repeats 1..=1000.
+/// Every output (-o/--out) is written all-or-nothing: staged in a private folder and moved into
+/// place only when the whole command succeeded; on failure nothing changes.
 #[derive(Debug, Parser)]
 #[command(
     name = "stability-plot",
@@ -63,10 +71,13 @@ pub enum Command {
 ///   stability-plot figures                  # into figures/
 ///   stability-plot figures --out /tmp/figs
 pub struct FiguresArgs {
-    /// The folder to write into (created if missing).
+    /// The folder to write into (created if missing); all figures are replaced together or,
+    /// on failure, none.
     /// Example: --out /tmp/figs
     #[arg(
-        long,
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
         default_value = "figures",
         value_name = "DIR",
         verbatim_doc_comment
@@ -88,7 +99,8 @@ pub struct RegionArgs {
     /// Schemes to overlay (at least one --scheme or --tableau).
     #[command(flatten)]
     pub schemes: SchemeArgs,
-    /// Real range of the box, MIN,MAX (default: automatic, the whole bounded region in view).
+    /// Real range of the box, MIN,MAX: finite, MIN < MAX, MAX − MIN finite (default: automatic,
+    /// the whole bounded region in view).
     /// Example: --re -3,1
     #[arg(
         long,
@@ -97,7 +109,8 @@ pub struct RegionArgs {
         verbatim_doc_comment
     )]
     pub re: Option<String>,
-    /// Imaginary range of the box, MIN,MAX (default: automatic).
+    /// Imaginary range of the box, MIN,MAX: finite, MIN < MAX, MAX − MIN finite (default:
+    /// automatic).
     /// Example: --im -3,3
     #[arg(
         long,
@@ -108,7 +121,7 @@ pub struct RegionArgs {
     pub im: Option<String>,
     /// Grid cells along the longer side of the box, 1..=10000.
     /// Example: --resolution 400
-    #[arg(long, default_value_t = stepwise::analysis::region::DEFAULT_RESOLUTION, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = stepwise::analysis::region::DEFAULT_RESOLUTION, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub resolution: usize,
     /// Scale each region by 1/(v-evaluations per step): stability per evaluation.
     #[arg(long)]
@@ -123,11 +136,12 @@ pub struct RegionArgs {
     /// limit (and, for one scheme, the complex plane with the contractivity disk).
     #[arg(long, verbatim_doc_comment)]
     pub monotonicity: bool,
-    /// The SVG file to write.
+    /// The SVG file to write (all-or-nothing).
     /// Example: -o rk4.svg
     #[arg(
         short = 'o',
-        long = "output",
+        long = "out",
+        visible_alias = "output",
         default_value = "region.svg",
         value_name = "FILE.svg",
         verbatim_doc_comment
@@ -149,7 +163,7 @@ pub struct SchemeArgs {
     #[arg(long = "scheme", value_name = "ID", verbatim_doc_comment)]
     pub schemes: Vec<String>,
     /// A Butcher tableau in a TOML file (keys a, b, optional c, name, order; entries may be
-    /// fractions written as strings, "1/6"); repeat for several.
+    /// fractions written as strings, "1/6"); repeat for several. At most 4 MiB and 500 stages.
     /// Example: --tableau ralston.toml
     #[arg(long = "tableau", value_name = "FILE", verbatim_doc_comment)]
     pub tableaux: Vec<PathBuf>,
@@ -173,7 +187,7 @@ pub struct InfoArgs {
     pub eigenvalues: Vec<Complex64>,
     /// Fudge factor in (0, 1] that scales back the largest stable Δt (the lecture's 0.9, 0.5).
     /// Example: --fudge 0.5
-    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", verbatim_doc_comment)]
+    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
     pub fudge: f64,
     /// Print a JSON array (one object per scheme) instead of a table.
     #[arg(long)]
@@ -211,19 +225,20 @@ pub struct BlowupArgs {
     /// Example: --lambda -1 or --lambda 0+1i
     #[arg(long, default_value = "-1", value_name = "Z", allow_hyphen_values = true, value_parser = parse_complex, verbatim_doc_comment)]
     pub lambda: Complex64,
-    /// The time step Δt > 0.
+    /// The time step Δt > 0 (a number or a fraction, "1/2").
     /// Example: --dt 11
     #[arg(
         long,
         default_value_t = 11.0,
         value_name = "DT",
         allow_hyphen_values = true,
+        value_parser = parse_number,
         verbatim_doc_comment
     )]
     pub dt: f64,
-    /// Number of steps.
+    /// Number of steps, 0..=1000000.
     /// Example: --steps 5
-    #[arg(long, default_value_t = 5, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = 5, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub steps: usize,
     /// Print a JSON array of rows {n, t, x, exact, error} instead of a table.
     #[arg(long)]
@@ -269,33 +284,38 @@ pub struct SimulateArgs {
     /// Example: --problem van-der-pol:mu=100
     #[arg(long, value_name = "NAME", verbatim_doc_comment)]
     pub problem: String,
-    /// The time step: a positive number, or `stable` for the stability-based Δt (Gershgorin
-    /// bound on the Jacobian's spectrum, the scheme's stable Δt along it, times the fudge).
+    /// The time step: a positive number or fraction ("1/100"), or `stable` for the
+    /// stability-based Δt (Gershgorin bound on the Jacobian's spectrum, the scheme's stable Δt
+    /// along it, times the fudge).
     /// Example: --dt 0.01 or --dt stable
     #[arg(
         long,
         default_value = "stable",
         value_name = "DT|stable",
         allow_hyphen_values = true,
+        value_parser = parse_dt,
         verbatim_doc_comment
     )]
     pub dt: String,
     /// Fudge factor in (0, 1] for --dt stable.
     /// Example: --fudge 0.5
-    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, verbatim_doc_comment)]
+    #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
     pub fudge: f64,
-    /// The end time (default: the problem's own, a few time constants or periods).
+    /// The end time, a number or a fraction (default: the problem's own, a few time constants
+    /// or periods).
     /// Example: --t-end 10
     #[arg(
         long,
         value_name = "T",
         allow_hyphen_values = true,
+        value_parser = parse_number,
         verbatim_doc_comment
     )]
     pub t_end: Option<f64>,
-    /// Number of frames between 0 and the end time; the state is printed at each.
+    /// Number of frames between 0 and the end time, 1..=1000000; the state is printed at each.
+    /// A run may take at most 1e8 steps.
     /// Example: --frames 24
-    #[arg(long, default_value_t = 10, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = 10, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub frames: usize,
     /// Solve implicit stages by plain Newton (no line search).
     #[arg(long)]
@@ -334,7 +354,7 @@ pub struct ConvergenceArgs {
     pub problems: Vec<String>,
     /// Levels of the Δt ladder, 6..=20 (each halves Δt; the coarsest is one step per frame).
     /// Example: --levels 10
-    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub levels: usize,
     /// Print a JSON array [{"id", "problem", "nominal_order", "observed_order",
     /// "levels": [{"dt", "error"}, ...]}, ...] instead of tables.
@@ -344,7 +364,8 @@ pub struct ConvergenceArgs {
     /// Example: -o convergence.svg
     #[arg(
         short = 'o',
-        long = "output",
+        long = "out",
+        visible_alias = "output",
         value_name = "FILE.svg",
         verbatim_doc_comment
     )]
@@ -394,6 +415,7 @@ pub struct CostArgs {
         default_value_t = 1e-6,
         value_name = "E",
         allow_hyphen_values = true,
+        value_parser = parse_number,
         verbatim_doc_comment
     )]
     pub target_error: f64,
@@ -402,11 +424,11 @@ pub struct CostArgs {
     pub by: CostBy,
     /// Levels of the Δt ladder, 6..=20.
     /// Example: --levels 10
-    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub levels: usize,
     /// Timed samples per level (the median is reported), 1..=1000.
     /// Example: --repeats 9
-    #[arg(long, default_value_t = 5, value_name = "N", verbatim_doc_comment)]
+    #[arg(long, default_value_t = 5, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub repeats: usize,
     /// Print {"rows": [{"id", "dt", "error", "v_evaluations", "seconds"}, ...],
     /// "cheapest": {"id", "dt", "error", "v_evaluations", "seconds"}} instead of tables.
@@ -416,11 +438,40 @@ pub struct CostArgs {
     /// Example: -o cost.svg
     #[arg(
         short = 'o',
-        long = "output",
+        long = "out",
+        visible_alias = "output",
         value_name = "FILE.svg",
         verbatim_doc_comment
     )]
     pub output: Option<PathBuf>,
+}
+
+/// A whole number ≥ 0 as typed (`--frames -1` says what is wrong instead of "unexpected
+/// argument"); ranges are checked by each command, naming the limit.
+fn parse_count(s: &str) -> Result<usize, String> {
+    let t = s.trim();
+    if let Ok(v) = t.parse::<usize>() {
+        return Ok(v);
+    }
+    match t.parse::<f64>() {
+        Ok(v) if v < 0.0 => Err(format!("must be a whole number ≥ 0, got {v}")),
+        Ok(v) if v.fract() != 0.0 => Err(format!("must be a whole number, got {v}")),
+        Ok(v) => Err(format!("{v} is too large")),
+        Err(_) => Err("must be a whole number".to_string()),
+    }
+}
+
+/// A number or a fraction such as `1/24`.
+fn parse_number(s: &str) -> Result<f64, String> {
+    stepwise::numbers::parse_fraction(s).map_err(|e| e.to_string())
+}
+
+/// `stable`, or a number or fraction normalised to its decimal form (read back exactly).
+fn parse_dt(s: &str) -> Result<String, String> {
+    if s.trim() == "stable" {
+        return Ok("stable".into());
+    }
+    parse_number(s).map(|v| format!("{v:?}"))
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {

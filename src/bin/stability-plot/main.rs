@@ -1,39 +1,32 @@
 //! `stability-plot`: the lecture's figures and analyses from the command line.
 //!
-//! With no arguments it writes every lecture figure into `figures/`. Errors print one line and
-//! exit with status 2 (clap's usage errors do the same).
+//! With no arguments it writes every lecture figure into `figures/`. A command's stdout is held
+//! back until it succeeds; any failure prints one line on stderr (nothing on stdout) and exits
+//! with status 2 for bad input (clap's usage errors included) or 1 for a run that failed.
+
+/// Commands print through these: into the held-back stdout of [`plumbing`], written only when
+/// the command succeeded (so a failing command prints nothing on stdout).
+macro_rules! println {
+    () => { $crate::plumbing::push("\n") };
+    ($($arg:tt)*) => { $crate::plumbing::push(&format!("{}\n", format_args!($($arg)*))) };
+}
+/// See [`println`].
+#[allow(unused_macros)]
+macro_rules! print {
+    ($($arg:tt)*) => { $crate::plumbing::push(&format!($($arg)*)) };
+}
 
 mod cli;
 mod commands;
+#[path = "../shared/plumbing.rs"]
+mod plumbing;
 
-use clap::Parser;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    let cli = match cli::Cli::try_parse() {
+    let cli = match plumbing::parse::<cli::Cli>() {
         Ok(cli) => cli,
-        Err(e) => {
-            use clap::error::ErrorKind;
-            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion) {
-                e.exit();
-            }
-            // One line: clap's first line names the problem; its tips follow on later lines.
-            let text = e.to_string();
-            eprintln!(
-                "{}",
-                text.lines()
-                    .next()
-                    .unwrap_or("error: invalid arguments")
-                    .trim_end()
-            );
-            return ExitCode::from(2);
-        }
+        Err(code) => return code,
     };
-    match commands::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("error: {e}");
-            ExitCode::from(e.exit_code())
-        }
-    }
+    plumbing::finish(commands::run(cli).map_err(|e| (e.to_string(), e.exit_code())))
 }

@@ -109,16 +109,11 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
     print_text(&format!("{s}\n"))
 }
 
-/// Write text to stdout; a closed pipe is not an error (nothing more can be shown anyway).
+/// Text for stdout, held back until the command succeeded (see `plumbing`); a closed pipe is
+/// not an error.
 pub fn print_text(text: &str) -> Result<(), Failure> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(Failure::Run(format!("writing to stdout: {e}")))
-        }
-        _ => Ok(()),
-    }
+    crate::plumbing::push(text);
+    Ok(())
 }
 
 /// A study error: bad input exits 2, a study without a trustworthy answer exits 1.

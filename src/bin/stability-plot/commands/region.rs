@@ -36,6 +36,16 @@ fn measure_layer(
         .push("measured: one real 2×2 step per grid point".to_string());
 }
 
+/// A range whose width `MAX − MIN` overflows (`-1e308,1e308`) cannot be drawn or gridded.
+fn finite_width(what: &str, (lo, hi): (f64, f64)) -> Result<(f64, f64), Failure> {
+    if lo.is_finite() && hi.is_finite() && !(hi - lo).is_finite() {
+        return Err(Failure::Usage(format!(
+            "{what}: the width of {lo:e},{hi:e} overflows; give a range narrower than 1e308"
+        )));
+    }
+    Ok((lo, hi))
+}
+
 #[derive(Serialize)]
 struct BoundaryJson {
     id: String,
@@ -55,8 +65,12 @@ pub fn run(args: RegionArgs) -> Result<(), Failure> {
             .map(|s| Bounds::parse_range(what, s))
             .transpose()
     };
-    let re = parse("--re", &args.re)?;
-    let im = parse("--im", &args.im)?;
+    let re = parse("--re", &args.re)?
+        .map(|r| finite_width("--re", r))
+        .transpose()?;
+    let im = parse("--im", &args.im)?
+        .map(|r| finite_width("--im", r))
+        .transpose()?;
     let bounds = match (re, im) {
         (None, None) => None,
         (Some(re), Some(im)) => Some(Bounds::new(re, im)?),

@@ -184,7 +184,12 @@ impl Output {
             let t = tempfile::Builder::new()
                 .prefix(".stepwise-")
                 .tempdir_in(&anchor)
-                .map_err(|e| IoError::new(dest, format!("cannot write here: {e}")))?;
+                .map_err(|e| {
+                    // tempfile appends the staging folder's name: the folder given is enough.
+                    let m = e.to_string();
+                    let m = m.split(" at path ").next().unwrap_or(&m).to_string();
+                    IoError::new(dest, format!("cannot write into {}: {m}", anchor.display()))
+                })?;
             self.staging.insert(anchor.clone(), t);
         }
         let stage = self.staging[&anchor].path();
@@ -293,16 +298,32 @@ impl Undo {
     }
 }
 
-/// Write one file all-or-nothing: a unique temporary file beside it, then a rename.
+/// A single output file's folder must exist (only a folder given as `--out` is created).
+fn check_folder(dest: &Path) -> Result<(), IoError> {
+    let dir = parent_of(dest);
+    match std::fs::metadata(&dir) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(IoError::new(&dir, "is not a directory")),
+        Err(e) => Err(IoError::new(
+            dest,
+            format!("cannot write into {}: {e}", dir.display()),
+        )),
+    }
+}
+
+/// Write one file all-or-nothing: a unique temporary file beside it, then a rename. Its folder
+/// must exist.
 pub fn write_file(dest: &Path, bytes: &[u8]) -> Result<(), IoError> {
+    check_folder(dest)?;
     let mut out = Output::new();
     out.add(dest, bytes)?;
     out.commit().map(|_| ())
 }
 
-/// Check, before a long computation, that `dest` can be written: it is not a folder, and its
-/// nearest existing folder accepts a new file (a uniquely named probe, removed at once).
+/// Check, before a long computation, that `dest` can be written: it is not a folder, its folder
+/// exists and accepts a new file (a uniquely named probe folder, removed at once).
 pub fn check_writable(dest: &Path) -> Result<(), IoError> {
+    check_folder(dest)?;
     let mut out = Output::new();
     out.path_for(dest)?;
     Ok(())

@@ -1120,21 +1120,21 @@ impl Scene {
                 *slot += per * alive;
             }
         }
-        if !(periods <= MAX_PERIODS) {
+        if periods.is_nan() || periods > MAX_PERIODS {
             return Err(format!(
-                "the emitters would fill {periods:.3e} emission periods (rate per `period` over {frames} frames at fps {}); at most {MAX_PERIODS:.0e} are allowed: lengthen `period` or shorten the run",
+                "the emitters would fill {periods:.3e} emission periods ({frames} frames at fps {:e}); at most {MAX_PERIODS:.0e} are allowed: lengthen `period`, raise `fps` or shorten the run",
                 self.scene.fps.0
             ));
         }
         let peak = live.iter().copied().fold(0.0, f64::max);
-        if !(peak <= MAX_LIVE as f64) {
+        if peak.is_nan() || peak > MAX_LIVE as f64 {
             return Err(format!(
                 "the emitters could keep up to {peak:.3e} particles alive at once; at most {MAX_LIVE} are allowed: lower `rate`, `variance` or `lifetime`"
             ));
         }
         let particle_frames: f64 = live.iter().sum();
         let bytes = particle_frames * BYTES_PER_PARTICLE as f64;
-        if !(bytes <= MAX_SNAPSHOT_BYTES as f64) {
+        if bytes.is_nan() || bytes > MAX_SNAPSHOT_BYTES as f64 {
             return Err(format!(
                 "keeping {frames} frames of up to {peak:.3e} particles would need {:.1} GiB; at most {} MiB of frames are kept: fewer frames or particles",
                 bytes / f64::from(1u32 << 30),

@@ -527,10 +527,10 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
     );
     assert!(!err.contains("  "), "one line, no runs of spaces: {err}");
     assert!(
-        stdout(&o).contains("not trustworthy"),
-        "the table still shows the ladder"
+        stdout(&o).is_empty(),
+        "a command that fails prints nothing on stdout (issue 14)"
     );
-    // JSON says null rather than a wrong order
+    // JSON output fails the same way: no wrong order, nothing on stdout
     let o = run_cli(&[
         "convergence",
         "--scheme",
@@ -540,8 +540,8 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
         "--json",
     ]);
     assert_eq!(o.status.code(), Some(1));
-    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert!(v[0]["observed_order"].is_null());
+    assert!(stdout(&o).is_empty(), "no JSON from a failed command");
+    assert_eq!(stderr(&o).lines().count(), 1, "{}", stderr(&o));
     // a target no scheme reaches
     let o = run_cli(&[
         "cost",

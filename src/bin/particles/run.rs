@@ -1,13 +1,46 @@
-//! The one command: parse, simulate, then write frames and the dump atomically.
+//! The one command: parse, check the budget, simulate, render into a staging folder, then move
+//! the frames and the dump into place together.
 
 use crate::cli::{Cli, Format};
-use std::error::Error;
 use std::io::IsTerminal;
-use std::path::{Path, PathBuf};
+use stepwise::io::Output;
 use stepwise::particles::render::{self, RenderParams};
+use stepwise::particles::scene::{SchemeSpec, check_stem};
 use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
-pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
+/// Why a run stopped: bad input (exit 2) or a simulation that failed (exit 1).
+#[derive(Debug)]
+pub enum Failure {
+    /// The scene, an argument or an output path is unusable.
+    Usage(String),
+    /// The simulation itself failed.
+    Run(String),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Run(_) => 1,
+        }
+    }
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Failure::Usage(m) | Failure::Run(m) => f.write_str(m),
+        }
+    }
+}
+
+impl<E: std::error::Error> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Usage(e.to_string())
+    }
+}
+
+pub fn run(cli: Cli) -> Result<(), Failure> {
     if cli.list_effects {
         for (name, params, what) in EFFECTS {
             println!("{name}");
@@ -18,9 +51,42 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
         }
         return Ok(());
     }
-    let path = cli.scene.as_ref().ok_or("no scene file given")?;
-    let scene = Scene::load(path)?;
+    let path = cli
+        .scene
+        .as_ref()
+        .ok_or_else(|| Failure::Usage("no scene file given".into()))?;
+    let mut scene = Scene::load(path)?;
     let shown = path.display().to_string();
+    let in_scene = |m: String| Failure::Usage(format!("{shown}: {m}"));
+    if let Some(fps) = cli.fps {
+        scene.scene.fps.0 = fps;
+    }
+    if let Some(dt) = cli.dt {
+        scene.scene.dt = dt;
+    }
+    if let Some(t) = &cli.tableau {
+        scene.scene.scheme = SchemeSpec(stepwise::scheme::from_toml_file(t)?);
+    }
+    let name = match &scene.scene.name {
+        Some(n) => n.0.clone(),
+        None => path
+            .file_stem()
+            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned()),
+    };
+    check_stem(&name).map_err(|m| in_scene(format!("output {m}; set `name` in [scene]")))?;
+    let frames = cli.frames.unwrap_or(scene.scene.frames);
+    scene.budget(frames).map_err(in_scene)?;
+    // Refuse unusable output paths before the run, not after it.
+    if let Some(out) = &cli.out {
+        Output::new().path_for(&out.join(format!("{name}.probe")))?;
+    } else {
+        eprintln!(
+            "note: no --out given, so no frames are written; add --out DIR (and --format svg|png|gif) to write them"
+        );
+    }
+    if let Some(dump) = &cli.dump {
+        stepwise::io::check_writable(dump)?;
+    }
     let (mut world, notes) = scene
         .build(cli.seed, cli.scheme.clone())
         .map_err(|source| SceneError::World {
@@ -30,7 +96,13 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     for n in &notes {
         eprintln!("note: {n}");
     }
-    let frames = cli.frames.unwrap_or(scene.scene.frames);
+    let steps = u64::from(frames) * u64::from(world.substeps);
+    if steps > MAX_SUBSTEPS_PER_RUN {
+        return Err(in_scene(format!(
+            "{frames} frames × {} substeps = {steps} substeps; at most {MAX_SUBSTEPS_PER_RUN} per run are allowed",
+            world.substeps
+        )));
+    }
     // A progress bar on stderr, only when a person watches a terminal (never in pipes or tests).
     let bar = (std::io::stdout().is_terminal() && std::io::stderr().is_terminal() && frames >= 24)
         .then(|| indicatif::ProgressBar::new(u64::from(frames)));
@@ -42,58 +114,61 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let sim = sim.map_err(|source| SceneError::World {
-        path: shown.clone(),
-        source: Box::new(source),
+    let sim = sim.map_err(|source| {
+        Failure::Run(
+            SceneError::World {
+                path: shown.clone(),
+                source: Box::new(source),
+            }
+            .to_string(),
+        )
     })?;
-    let name = scene.scene.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
-    });
     let r = &scene.render;
     let params = RenderParams {
-        width: r.width.clamp(1, 8192),
-        height: r.height.clamp(1, 8192),
+        width: r.width,
+        height: r.height,
         view: r.view.map(|v| v.0),
         color: r.color.map(|c| (c.0 * 255.0).round() as u8),
         radius: r.radius.0,
         exposure: r.exposure.0,
         white_temperature: r.white_temperature.0,
     };
+    let mut output = Output::new();
     if let Some(out) = &cli.out {
-        std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+        let at = |dst: &std::path::Path, e: &dyn std::fmt::Display| {
+            Failure::Usage(format!("{}: {e}", dst.display()))
+        };
         match cli.format {
             Format::Svg => {
                 for (k, f) in sim.frames.iter().enumerate() {
-                    let svg = render::svg_frame(f, &world.colliders, &params)?;
-                    write_atomic(
-                        &out.join(format!("{name}_{:04}.svg", k + 1)),
-                        svg.as_bytes(),
-                    )?;
+                    let dst = out.join(format!("{name}_{:04}.svg", k + 1));
+                    let svg = render::svg_frame(f, &world.colliders, &params)
+                        .map_err(|e| at(&dst, &e))?;
+                    output.add(&dst, svg.as_bytes())?;
                 }
             }
             Format::Png => {
                 for (k, f) in sim.frames.iter().enumerate() {
                     let dst = out.join(format!("{name}_{:04}.png", k + 1));
-                    let tmp = tmp_path(&dst);
+                    let tmp = output.path_for(&dst)?;
                     render::png_frame(&tmp, f, &world.colliders, &params)
-                        .map_err(|e| format!("{}: {e}", dst.display()))?;
-                    rename(&tmp, &dst)?;
+                        .map_err(|e| at(&dst, &e))?;
                 }
             }
             Format::Gif => {
                 let dst = out.join(format!("{name}.gif"));
-                let tmp = tmp_path(&dst);
+                let tmp = output.path_for(&dst)?;
                 let delay = (1000.0 / world.fps).round().clamp(10.0, 10_000.0) as u32;
                 render::gif_frames(&tmp, &sim.frames, &world.colliders, &params, delay)
-                    .map_err(|e| format!("{}: {e}", dst.display()))?;
-                rename(&tmp, &dst)?;
+                    .map_err(|e| at(&dst, &e))?;
             }
         }
     }
     if let (Some(dump), Some(csv)) = (&cli.dump, &sim.dump) {
-        write_atomic(dump, csv.as_bytes())?;
+        output.add(dump, csv.as_bytes())?;
     }
+    // Everything rendered: move it into place together (or, on failure, nothing).
+    output.commit()?;
     let s = world.stats;
     println!(
         "{name}: {frames} frames at {} fps, scheme {}, {} substep(s) per frame (Δt = {:.6} s); born {}, died {}, live {}; {} velocity evaluations, {} collisions",
@@ -110,24 +185,5 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     Ok(())
 }
 
-/// `dir/.name.tmp.ext`: same directory (so rename is atomic), same extension (encoders use it).
-fn tmp_path(dst: &Path) -> PathBuf {
-    let name = dst
-        .file_name()
-        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
-    let (stem, ext) = name.rsplit_once('.').unwrap_or((&name, ""));
-    dst.with_file_name(format!(".{stem}.tmp.{ext}"))
-}
-
-fn rename(tmp: &Path, dst: &Path) -> Result<(), String> {
-    std::fs::rename(tmp, dst).map_err(|e| {
-        let _ = std::fs::remove_file(tmp);
-        format!("{}: {e}", dst.display())
-    })
-}
-
-fn write_atomic(dst: &Path, bytes: &[u8]) -> Result<(), String> {
-    let tmp = tmp_path(dst);
-    std::fs::write(&tmp, bytes).map_err(|e| format!("{}: {e}", dst.display()))?;
-    rename(&tmp, dst)
-}
+/// The most substeps (frames × substeps per frame) one run may take.
+const MAX_SUBSTEPS_PER_RUN: u64 = 10_000_000;

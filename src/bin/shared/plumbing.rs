@@ -2,13 +2,25 @@
 //! one-line error messages (clap's included) and the exit codes (2 bad input, 1 failed run).
 //!
 //! Included by `#[path]` from each binary's `main.rs`, which also shadows `println!`/`print!`
-//! with [`push`] so that a command's output reaches stdout only when the whole command
-//! succeeded: a command that fails prints nothing on stdout, only its error on stderr.
+//! with [`push`] and `eprintln!` with [`note`], so that a command's output reaches stdout (and
+//! its notes stderr) only when the whole command succeeded: a command that fails prints nothing
+//! on stdout and only its one error line on stderr.
 
 use std::process::ExitCode;
 use std::sync::Mutex;
 
 static STDOUT: Mutex<String> = Mutex::new(String::new());
+static NOTES: Mutex<String> = Mutex::new(String::new());
+
+/// Append `text` to the held-back stderr notes (warnings of a run that succeeds; a failing run
+/// shows only its one error line).
+#[allow(dead_code)] // not every binary prints notes
+pub fn note(text: &str) {
+    NOTES
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .push_str(text);
+}
 
 /// Append `text` to the held-back stdout.
 pub fn push(text: &str) {
@@ -89,6 +101,14 @@ pub fn clap_message(e: &clap::Error) -> String {
 /// End the process: stdout flushed on success; on failure the error on one line of stderr and
 /// nothing on stdout. `Err((message, code))`.
 pub fn finish(result: Result<(), (String, u8)>) -> ExitCode {
+    let notes = std::mem::take(
+        &mut *NOTES
+            .lock()
+            .unwrap_or_else(std::sync::PoisonError::into_inner),
+    );
+    if result.is_ok() {
+        std::eprint!("{notes}");
+    }
     match result.and_then(|()| flush().map_err(|m| (m, 1))) {
         Ok(()) => ExitCode::SUCCESS,
         Err((message, code)) => {
@@ -96,7 +116,7 @@ pub fn finish(result: Result<(), (String, u8)>) -> ExitCode {
                 .lock()
                 .unwrap_or_else(std::sync::PoisonError::into_inner)
                 .clear();
-            eprintln!("error: {}", one_line(&message));
+            std::eprintln!("error: {}", one_line(&message));
             ExitCode::from(code)
         }
     }
@@ -119,7 +139,7 @@ pub fn parse<P: clap::Parser>() -> Result<P, ExitCode> {
                 let _ = e.print();
                 return Err(ExitCode::from(if e.exit_code() == 0 { 0 } else { 2 }));
             }
-            eprintln!("{}", clap_message(&e));
+            std::eprintln!("{}", clap_message(&e));
             Err(ExitCode::from(2))
         }
     }

@@ -463,7 +463,11 @@ fn parse_count(s: &str) -> Result<usize, String> {
 
 /// A number or a fraction such as `1/24`.
 fn parse_number(s: &str) -> Result<f64, String> {
-    stepwise::numbers::parse_fraction(s).map_err(|e| e.to_string())
+    // Plain floats first (NaN and inf included: each command says why they are refused).
+    s.trim()
+        .parse::<f64>()
+        .or_else(|_| stepwise::numbers::parse_fraction(s))
+        .map_err(|e| e.to_string())
 }
 
 /// `stable`, or a number or fraction normalised to its decimal form (read back exactly).

@@ -4,8 +4,12 @@
 //! back until it succeeds; any failure prints one line on stderr (nothing on stdout) and exits
 //! with status 2 for bad input (clap's usage errors included) or 1 for a run that failed.
 
-/// Commands print through these: into the held-back stdout of [`plumbing`], written only when
-/// the command succeeded (so a failing command prints nothing on stdout).
+#[path = "../shared/plumbing.rs"]
+mod plumbing;
+
+/// Commands print through these: into the held-back stdout and stderr notes of [`plumbing`],
+/// written only when the command succeeded (so a failing command prints nothing on stdout and
+/// only its error line on stderr).
 macro_rules! println {
     () => { $crate::plumbing::push("\n") };
     ($($arg:tt)*) => { $crate::plumbing::push(&format!("{}\n", format_args!($($arg)*))) };
@@ -15,11 +19,14 @@ macro_rules! println {
 macro_rules! print {
     ($($arg:tt)*) => { $crate::plumbing::push(&format!($($arg)*)) };
 }
+/// See [`println`].
+#[allow(unused_macros)]
+macro_rules! eprintln {
+    ($($arg:tt)*) => { $crate::plumbing::note(&format!("{}\n", format_args!($($arg)*))) };
+}
 
 mod cli;
 mod commands;
-#[path = "../shared/plumbing.rs"]
-mod plumbing;
 
 use std::process::ExitCode;
 

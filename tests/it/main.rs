@@ -7,6 +7,7 @@ mod book;
 mod catalogue;
 mod cli;
 mod figures;
+mod hostile;
 mod integrate;
 mod particles;
 mod study;

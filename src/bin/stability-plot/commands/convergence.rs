@@ -81,7 +81,7 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
             .collect();
         let svg = stepwise::plot::study::convergence_figure(&panels)
             .map_err(|e| Failure::Run(e.to_string()))?;
-        stepwise::plot::write_atomic(path, &svg).map_err(|e| Failure::Run(e.to_string()))?;
+        super::write_on_success(path, &svg)?;
     }
     if args.json {
         let out: Vec<StudyJson> = results

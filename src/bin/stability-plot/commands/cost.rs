@@ -87,7 +87,7 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
         let svg = stepwise::plot::study::work_precision_figure(&wp, true)
             .map_err(|e| Failure::Run(e.to_string()))?;
-        stepwise::plot::write_atomic(path, &svg).map_err(|e| Failure::Run(e.to_string()))?;
+        super::write_on_success(path, &svg)?;
     }
     let by = match args.by {
         CostBy::Seconds => CostMeasure::Seconds,

@@ -43,7 +43,35 @@ impl<E: std::error::Error> From<E> for Failure {
     }
 }
 
+/// Files a command writes, moved into place only when the whole command succeeded (see
+/// [`write_on_success`]).
+static PENDING: std::sync::Mutex<Option<stepwise::io::Output>> = std::sync::Mutex::new(None);
+
+/// Stage `contents` for `path`: it is written (all-or-nothing, with every other staged file) only
+/// when the command returns `Ok`, so a study that fails after drawing its figure leaves no file.
+pub fn write_on_success(path: &std::path::Path, contents: &str) -> Result<(), Failure> {
+    let mut pending = PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let out = pending.get_or_insert_with(stepwise::io::Output::new);
+    out.add(path, contents.as_bytes())?;
+    Ok(())
+}
+
+/// Run the command; its staged files are committed only on success, dropped otherwise.
 pub fn run(cli: Cli) -> Result<(), Failure> {
+    let result = dispatch(cli);
+    let pending = PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    match (result, pending) {
+        (Ok(()), Some(out)) => out.commit().map(|_| ()).map_err(Failure::from),
+        (result, _) => result,
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Info(args)) => info::run(args),
         Some(Command::Blowup(args)) => blowup::run(args),

@@ -7,6 +7,7 @@ mod book;
 mod catalogue;
 mod cli;
 mod figures;
+mod fuzz;
 mod hostile;
 mod integrate;
 mod particles;

@@ -362,6 +362,31 @@ pub const BYTES_PER_PARTICLE: u64 = 8 * 12;
 /// The most bytes of particle snapshots (all frames) a run keeps for rendering.
 pub const MAX_SNAPSHOT_BYTES: u64 = 512 << 20;
 
+/// The most particles drawn over a run's frames (Σ over frames of the live count, bounded from
+/// above): drawing costs about 10–100 µs a particle.
+pub const MAX_DRAWN: u64 = 500_000;
+/// The most rows of a `--dump` (one per live particle per frame, about 300 bytes each).
+pub const MAX_DUMP_ROWS: u64 = 1_000_000;
+
+impl Budget {
+    /// Check the outputs asked for: drawing frames (`draw`) and the CSV dump (`dump`).
+    pub fn check_outputs(&self, draw: bool, dump: bool) -> Result<(), String> {
+        if draw && self.particle_frames > MAX_DRAWN {
+            return Err(format!(
+                "drawing up to {} particles over the frames is more than the limit of {MAX_DRAWN}: fewer frames or particles",
+                self.particle_frames
+            ));
+        }
+        if dump && self.particle_frames > MAX_DUMP_ROWS {
+            return Err(format!(
+                "the dump could have up to {} rows, more than the limit of {MAX_DUMP_ROWS}: fewer frames or particles",
+                self.particle_frames
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// Upper bounds of a run's size, from [`Scene::budget`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Budget {

@@ -14,13 +14,15 @@ use std::path::PathBuf;
 ///   particles --list-effects
 ///
 /// Without --out nothing is written (the run is checked and summarised on stdout).
-/// Limits (exit 2 with one line naming the limit): scene and tableau files at most 4 MiB and
-/// regular files only (no FIFO or device); frames 1..=100000; at most 1000000 particles alive
-/// at once and 512 MiB of kept frames (bounded from the emitters before the run); at most 1e7
-/// emission periods; substeps 1..=100000 per frame; images 1..=8192 pixels a side; a scene
-/// `name` is a plain file stem of at most 64 characters. Output is all-or-nothing: frames and the
-/// dump are staged in a private folder and moved into place only when the whole run succeeded.
-/// A run that fails (a non-finite state, Newton giving up) exits 1.
+/// Limits (exit 2 with one line naming the limit, checked before the run from the emitters):
+///   scene and tableau files: at most 4 MiB, regular files only (no FIFO or device);
+///   tableaux: at most 500 stages; frames: 1..=100000; substeps: 1..=100000 per frame and
+///   1e7 per run; emission periods: at most 1e7 per run; particles alive at once: 1000000;
+///   kept frames: 512 MiB; particles drawn over all frames: 500000; dump rows: 1000000;
+///   images: 1..=8192 pixels a side; scene `name`: a plain file stem, at most 64 characters.
+/// Output is all-or-nothing: frames and the dump are staged in a private folder and moved into
+/// place only when the whole run succeeded. A run that fails (a non-finite state, Newton giving
+/// up) exits 1.
 #[derive(Debug, Parser)]
 #[command(name = "particles", version, about, long_about, verbatim_doc_comment)]
 pub struct Cli {

@@ -75,7 +75,10 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     };
     check_stem(&name).map_err(|m| in_scene(format!("output {m}; set `name` in [scene]")))?;
     let frames = cli.frames.unwrap_or(scene.scene.frames);
-    scene.budget(frames).map_err(in_scene)?;
+    scene
+        .budget(frames)
+        .and_then(|b| b.check_outputs(cli.out.is_some(), cli.dump.is_some()))
+        .map_err(in_scene)?;
     // Refuse unusable output paths before the run, not after it.
     if let Some(out) = &cli.out {
         Output::new().path_for(&out.join(format!("{name}.probe")))?;

@@ -483,6 +483,21 @@ fn cases() -> Vec<(Bin, Vec<String>, i32, &'static str)> {
             2,
             "--measured",
         ),
+        (
+            Plot,
+            v(&[
+                "region",
+                "--scheme",
+                "rk4",
+                "--measured",
+                "--resolution",
+                "5000",
+                "-o",
+                "out/x.svg",
+            ]),
+            2,
+            "at most 1000",
+        ),
         // Output paths that cannot be written: refused, nothing changes.
         (
             Plot,

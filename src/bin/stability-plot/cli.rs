@@ -22,7 +22,8 @@ use std::path::PathBuf;
 ///
 /// Limits (bad input exits 2 with one line naming the limit; a failed run exits 1):
 ///   tableau files: at most 4 MiB (regular files only: no FIFO or device) and 500 stages;
-///   region: --resolution 1..=10000, --re/--im finite with a finite width;
+///   region: --resolution 1..=10000 (1..=1000 with --measured), --re/--im finite with a
+///   finite width;
 ///   simulate: --frames 1..=1000000, at most 1e8 steps; blowup: --steps at most 1000000;
 ///   convergence/cost: --levels 6..=20, --repeats 1..=1000.
 /// Every output (-o/--out) is written all-or-nothing: staged in a private folder and moved into
@@ -119,7 +120,7 @@ pub struct RegionArgs {
         verbatim_doc_comment
     )]
     pub im: Option<String>,
-    /// Grid cells along the longer side of the box, 1..=10000.
+    /// Grid cells along the longer side of the box, 1..=10000 (1..=1000 with --measured).
     /// Example: --resolution 400
     #[arg(long, default_value_t = stepwise::analysis::region::DEFAULT_RESOLUTION, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub resolution: usize,

@@ -36,6 +36,9 @@ fn measure_layer(
         .push("measured: one real 2×2 step per grid point".to_string());
 }
 
+/// The finest grid `--measured` steps on (one real step per node: 10⁶ steps).
+pub const MAX_MEASURED_RESOLUTION: usize = 1000;
+
 /// A range whose width `MAX − MIN` overflows (`-1e308,1e308`) cannot be drawn or gridded.
 fn finite_width(what: &str, (lo, hi): (f64, f64)) -> Result<(f64, f64), Failure> {
     if lo.is_finite() && hi.is_finite() && !(hi - lo).is_finite() {
@@ -85,6 +88,11 @@ pub fn run(args: RegionArgs) -> Result<(), Failure> {
             Some(Bounds::new((-w, 0.25 * w), im)?)
         }
     };
+    if args.measured && resolution > MAX_MEASURED_RESOLUTION {
+        return Err(Failure::Usage(format!(
+            "region: --measured takes one real step per grid point; --resolution must be at most {MAX_MEASURED_RESOLUTION} with it, got {resolution}"
+        )));
+    }
     if args.measured && args.monotonicity {
         return Err(Failure::Usage(
             "region: --measured draws stability regions; it does not combine with --monotonicity"

@@ -5,6 +5,7 @@
 //! * [`region`] — stability and monotonicity region figures.
 //! * [`lines`] — the blow-up and oscillation demos.
 //! * [`study`] — convergence and work-precision figures.
+//! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
 //! * [`output`] — SVG to a `String`, atomic writes.
 //!
 //! Text uses plotters' naive font (a `<text>` element with a generic family), so no font file or
@@ -22,6 +23,7 @@ pub mod lines;
 pub mod output;
 pub mod region;
 pub mod study;
+pub mod tvd;
 
 pub use output::{check_writable, render_svg, write_atomic};
 
@@ -398,6 +400,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("stiff-drag.svg".into());
     v.push("convergence.svg".into());
     v.push("work-precision.svg".into());
+    v.push("tvd-burgers.svg".into());
     v
 }
 
@@ -421,6 +424,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "stiff-drag.svg" => region::stiff_drag_figure(),
         "convergence.svg" => study::convergence_default_figure(),
         "work-precision.svg" => study::work_precision_default_figure(),
+        "tvd-burgers.svg" => tvd::tvd_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

@@ -5,3 +5,4 @@
 pub mod convergence;
 pub mod cost;
 pub mod problems;
+pub mod tvd;

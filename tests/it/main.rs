@@ -4,6 +4,8 @@ mod common;
 
 mod analysis;
 mod book;
+mod book_experiments;
+mod book_generated;
 mod catalogue;
 mod cli;
 mod figures;

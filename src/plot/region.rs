@@ -630,7 +630,7 @@ pub fn stiff_drag_figure() -> Result<String, PlotError> {
 pub fn explicit_rk_figure() -> Result<String, PlotError> {
     use crate::scheme::{forward_euler, midpoint, rk3, rk4};
     overlay_figure(
-        "Explicit Runge–Kutta: RK3 and up include part of the imaginary axis",
+        "Explicit Runge–Kutta: RK3 and RK4 include part of the imaginary axis",
         &[forward_euler(), midpoint(), rk3(), rk4()],
         None,
         DEFAULT_RESOLUTION,

@@ -78,12 +78,7 @@ impl System for LimitedBurgers {
         let at = |i: isize| u[i.rem_euclid(n as isize) as usize];
         let slope = |i: isize| mc_limiter(at(i) - at(i - 1), at(i + 1) - at(i));
         // F_{i+½} from the face values on either side
-        let flux = |i: isize| {
-            godunov_flux(
-                at(i) + 0.5 * slope(i),
-                at(i + 1) - 0.5 * slope(i + 1),
-            )
-        };
+        let flux = |i: isize| godunov_flux(at(i) + 0.5 * slope(i), at(i + 1) - 0.5 * slope(i + 1));
         let scale = -1.0 / self.dx();
         let mut left = flux(-1);
         for (i, o) in out.iter_mut().enumerate() {
@@ -293,21 +288,26 @@ pub fn report(exp: &StepExperiment) -> Result<String, StudyError> {
 mod tests {
     use super::*;
 
+    /// Equal to round-off (the crate denies exact float comparison).
+    fn same(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-15 * b.abs().max(1.0)
+    }
+
     #[test]
     fn mc_limiter_is_zero_at_extrema_and_central_on_smooth_data() {
-        assert_eq!(mc_limiter(1.0, -1.0), 0.0);
-        assert_eq!(mc_limiter(0.0, 5.0), 0.0);
-        assert_eq!(mc_limiter(1.0, 1.2), 1.1); // central difference
-        assert_eq!(mc_limiter(0.1, 1.0), 0.2); // twice the smaller slope
-        assert_eq!(mc_limiter(-1.0, -0.1), -0.2);
+        assert!(same(mc_limiter(1.0, -1.0), 0.0));
+        assert!(same(mc_limiter(0.0, 5.0), 0.0));
+        assert!(same(mc_limiter(1.0, 1.2), 1.1)); // central difference
+        assert!(same(mc_limiter(0.1, 1.0), 0.2)); // twice the smaller slope
+        assert!(same(mc_limiter(-1.0, -0.1), -0.2));
     }
 
     #[test]
     fn godunov_flux_is_upwind_and_sonic_aware() {
-        assert_eq!(godunov_flux(2.0, 3.0), 2.0); // both right-moving: the left state
-        assert_eq!(godunov_flux(-3.0, -2.0), 2.0); // both left-moving: the right state
-        assert_eq!(godunov_flux(-1.0, 1.0), 0.0); // transonic rarefaction
-        assert_eq!(godunov_flux(1.0, -2.0), 2.0); // shock: the larger flux
+        assert!(same(godunov_flux(2.0, 3.0), 2.0)); // both right-moving: the left state
+        assert!(same(godunov_flux(-3.0, -2.0), 2.0)); // both left-moving: the right state
+        assert!(same(godunov_flux(-1.0, 1.0), 0.0)); // transonic rarefaction
+        assert!(same(godunov_flux(1.0, -2.0), 2.0)); // shock: the larger flux
     }
 
     #[test]
@@ -315,7 +315,7 @@ mod tests {
         let sys = LimitedBurgers { cells: 7 };
         let mut v = vec![1.0; 7];
         sys.velocity(0.0, &[0.3; 7], &mut v);
-        assert!(v.iter().all(|&x| x == 0.0));
+        assert!(v.iter().all(|&x| x.abs() < 1e-300));
     }
 
     #[test]
@@ -330,7 +330,10 @@ mod tests {
         sys.velocity(0.0, &u, &mut v);
         for (i, vi) in v.iter().enumerate() {
             let exact = -(2.0 + (tau * x(i)).sin()) * tau * (tau * x(i)).cos();
-            assert!((vi - exact).abs() < 0.02 * 3.0 * tau, "cell {i}: {vi} vs {exact}");
+            assert!(
+                (vi - exact).abs() < 0.02 * 3.0 * tau,
+                "cell {i}: {vi} vs {exact}"
+            );
         }
     }
 

@@ -86,10 +86,18 @@ fn rk3_makes_new_extrema_where_forward_euler_and_tvd_rk3_do_not() {
     let rk3 = run(&stepwise::scheme::rk3(), &exp).unwrap();
     let tvd = run(&stepwise::scheme::tvd_rk3(), &exp).unwrap();
     // Forward Euler is TVD at this step: the premise of the SSP guarantee holds here.
-    assert!(fe.max_tv_increase() <= ROUND_OFF, "{}", fe.max_tv_increase());
+    assert!(
+        fe.max_tv_increase() <= ROUND_OFF,
+        "{}",
+        fe.max_tv_increase()
+    );
     assert_eq!(fe.first_new_extremum(ROUND_OFF), None);
     // TVD-RK3 inherits it.
-    assert!(tvd.max_tv_increase() <= ROUND_OFF, "{}", tvd.max_tv_increase());
+    assert!(
+        tvd.max_tv_increase() <= ROUND_OFF,
+        "{}",
+        tvd.max_tv_increase()
+    );
     assert_eq!(tvd.first_new_extremum(ROUND_OFF), None);
     assert!(tvd.overshoot() <= ROUND_OFF);
     // RK3 does not: its TV grows and u leaves [−1, 1], by far more than round-off.
@@ -97,10 +105,7 @@ fn rk3_makes_new_extrema_where_forward_euler_and_tvd_rk3_do_not() {
     assert!(rk3.overshoot() > 5e-5, "{}", rk3.overshoot());
     assert_eq!(rk3.first_new_extremum(ROUND_OFF), Some(3));
     // At a smaller step RK3 is TVD too: the difference is about the step, not a bug in RK3.
-    let small = StepExperiment {
-        cfl: 0.5,
-        ..exp
-    };
+    let small = StepExperiment { cfl: 0.5, ..exp };
     let rk3_small = run(&stepwise::scheme::rk3(), &small).unwrap();
     assert!(rk3_small.max_tv_increase() <= ROUND_OFF);
     // On the linear test equation the two methods are the same map: same R(z).
@@ -149,4 +154,31 @@ fn forward_euler_on_rotation_converges_yet_grows_without_bound() {
     let predicted = (1.0f64 + 1e-4).powf(50_000.0);
     assert!((amp / predicted - 1.0).abs() < 1e-9, "{amp} vs {predicted}");
     assert!((amp - 148.4).abs() < 0.1, "{amp}");
+}
+
+/// Van der Pol (μ = 1000), Backward Euler at Δt = 0.1 to t = 5 as `stability-plot simulate`
+/// runs it (10 frames): with and without the line search both finish, and both reject steps.
+#[test]
+fn van_der_pol_runs_finish_with_rejected_steps_with_and_without_line_search() {
+    use stepwise::integrate::{DtPolicy, StepParams, Stepper};
+    use stepwise::study::problems::Problem;
+    let vdp: Problem = "van-der-pol:mu=1000".parse().unwrap();
+    let mut stats = Vec::new();
+    for line_search in [true, false] {
+        let params = StepParams::default().with_line_search(line_search);
+        let mut s = Stepper::new(&stepwise::scheme::backward_euler(), params).unwrap();
+        let (mut t, mut x) = (0.0, vdp.initial_state());
+        for k in 1..=10 {
+            let t_frame = 0.5 * k as f64;
+            s.advance_to(&vdp, &mut t, &mut x, t_frame, 0.5, DtPolicy::Constant(0.1))
+                .unwrap();
+        }
+        assert!(x.iter().all(|v| v.is_finite()));
+        stats.push(*s.stats());
+    }
+    assert!(stats[0].rejected_steps > 0 && stats[1].rejected_steps > 0);
+    assert!(stats[0].line_search_backtracks > 0);
+    assert_eq!(stats[1].line_search_backtracks, 0);
+    // on this problem the safeguard does not save rejected steps
+    assert!(stats[0].rejected_steps >= stats[1].rejected_steps);
 }

@@ -143,6 +143,36 @@ fn listings() -> Vec<(&'static str, String)> {
     vec![
         ("blowup.txt", sp(&["blowup"])),
         ("info.txt", sp(&["info"])),
+        ("info-rk3.txt", sp(&["info", "--scheme", "rk3"])),
+        ("info-sdirk2.txt", sp(&["info", "--scheme", "sdirk2"])),
+        (
+            "simulate-stiff-decay-trapezoid.txt",
+            sp(&[
+                "simulate",
+                "--scheme",
+                "trapezoid",
+                "--problem",
+                "stiff-decay",
+                "--dt",
+                "1",
+                "--t-end",
+                "10",
+            ]),
+        ),
+        (
+            "simulate-stiff-decay-backward-euler.txt",
+            sp(&[
+                "simulate",
+                "--scheme",
+                "backward-euler",
+                "--problem",
+                "stiff-decay",
+                "--dt",
+                "1",
+                "--t-end",
+                "10",
+            ]),
+        ),
         (
             "info-rk4-damped-spring.txt",
             sp(&[
@@ -178,7 +208,14 @@ fn listings() -> Vec<(&'static str, String)> {
         (
             "simulate-spring-rk4.txt",
             sp(&[
-                "simulate", "--scheme", "rk4", "--problem", "spring", "--dt", "stable", "--frames",
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "spring",
+                "--dt",
+                "stable",
+                "--frames",
                 "24",
             ]),
         ),
@@ -251,6 +288,22 @@ fn listings() -> Vec<(&'static str, String)> {
             ]),
         ),
         ("cost-vortex.txt", cost_ranking()),
+        (
+            "convergence-rk4-rotation-12.txt",
+            sp(&[
+                "convergence",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "rotation",
+                "--levels",
+                "12",
+            ]),
+        ),
+        (
+            "convergence-rk4-stiff-decay.txt",
+            sp(&["convergence", "--scheme", "rk4", "--problem", "stiff-decay"]),
+        ),
         (
             "particles-campfire.txt",
             particles_run(
@@ -329,12 +382,7 @@ fn zero_stability_table() -> String {
     let rows = stepwise::blowup::run(&fe, i, 0.01, 100_000).unwrap();
     for t in [1usize, 10, 100, 1000] {
         let r = &rows[t * 100];
-        text.push_str(&format!(
-            "{:>8} {:>10} {:>14.6}\n",
-            t,
-            r.n,
-            modulus(r.x)
-        ));
+        text.push_str(&format!("{:>8} {:>10} {:>14.6}\n", t, r.n, modulus(r.x)));
     }
     text
 }

@@ -79,10 +79,11 @@ fn figure_names_follow_the_book() {
         "stiff-drag.svg",
         "convergence.svg",
         "work-precision.svg",
+        "tvd-burgers.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 9);
+    assert_eq!(names.len(), 2 * 11 + 10);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

@@ -4,6 +4,7 @@ mod common;
 
 mod analysis;
 mod book;
+mod book_exercises;
 mod book_experiments;
 mod book_generated;
 mod catalogue;

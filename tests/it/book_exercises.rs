@@ -494,3 +494,42 @@ fn which_scheme_1_cloth_substeps() {
     assert_eq!((frame / recommended).ceil(), 67.0);
     assert_eq!(4.0 * (frame / recommended).ceil(), 268.0);
 }
+
+/// The largest |v − wind| in the last frame of a stiff-drag `--dump` CSV (wind (1, 0, 0)).
+fn last_frame_slip(csv: &str) -> f64 {
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (f, vx, vy, vz) = (
+        col("frame"),
+        col("velocity_x"),
+        col("velocity_y"),
+        col("velocity_z"),
+    );
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let last = rows.iter().map(|r| r[f]).fold(0.0, f64::max);
+    rows.iter()
+        .filter(|r| (r[f] - last).abs() < 0.5)
+        .map(|r| ((r[vx] - 1.0).powi(2) + r[vy].powi(2) + r[vz].powi(2)).sqrt())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn particle_scenes_stiff_drag_explodes_with_forward_euler_and_rides_the_wind_with_backward_euler() {
+    let scene = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenes/stiff-drag.toml"
+    ))
+    .unwrap();
+    let fe = last_frame_slip(&particles_dump(&scene, &["--frames", "6"]));
+    let be = last_frame_slip(&particles_dump(
+        &scene,
+        &["--frames", "6", "--scheme", "backward-euler"],
+    ));
+    assert!(fe > 100.0, "Forward Euler's slip grows ×3.17 a frame: {fe}");
+    assert!(be < 2.0, "Backward Euler: {be}");
+    let z = -100.0 / 24.0;
+    assert!(((1.0f64 + z).abs() - 3.17).abs() < 0.005);
+}

@@ -65,7 +65,7 @@ pub enum Command {
     #[command(after_help = COST_EXAMPLES)]
     Cost(CostArgs),
     /// The interactive stability explorer: a self-contained HTML page (or the book's files).
-    Explore(crate::commands::explore::ExploreArgs),
+    Explore(ExploreArgs),
 }
 
 /// Arguments of `figures`.
@@ -493,4 +493,33 @@ mod tests {
         use clap::CommandFactory;
         super::Cli::command().debug_assert();
     }
+}
+
+/// Arguments of `explore`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot explore -o explorer.html        # open it in a browser, offline
+///   stability-plot explore --book book/src/explorer # the book's data, script and snippets
+///   stability-plot explore --json                  # the data: R = P/Q, boundaries, limits
+pub struct ExploreArgs {
+    /// The HTML file to write (data, script and style inline; no network).
+    /// Example: -o explorer.html
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        default_value = "explorer.html",
+        value_name = "FILE.html",
+        verbatim_doc_comment
+    )]
+    pub output: PathBuf,
+    /// Write the book's explorer files (data.js, explorer.js, explorer.css, one snippet per
+    /// chapter) into this folder instead of the page.
+    /// Example: --book book/src/explorer
+    #[arg(long, value_name = "DIR", verbatim_doc_comment)]
+    pub book: Option<PathBuf>,
+    /// Print the explorer's data as JSON instead of writing files.
+    #[arg(long, conflicts_with = "book")]
+    pub json: bool,
 }

@@ -191,7 +191,10 @@
     this.lamRe = el("input", { type: "number", step: "any", class: "sx-num", "aria-label": "Re λ" });
     this.lamIm = el("input", { type: "number", step: "any", class: "sx-num", "aria-label": "Im λ" });
     var onLam = function () {
-      if (self.scene) return; // λ is the scene's
+      if (self.scene) {
+        self.update(); // λ is the scene's: show it again
+        return;
+      }
       var re = Number(self.lamRe.value), im = Number(self.lamIm.value);
       if (self.lamRe.value !== "" && self.lamIm.value !== "" && isFinite(re) && isFinite(im)) {
         self.lambda = [re, im];
@@ -234,7 +237,7 @@
     var tableBox = el("div", { class: "sx-tablebox" });
     this.table = el("table", { class: "sx-table" });
     var head = el("tr");
-    ["scheme", "R(z)", "|R(z)|", "|x" + sub(STEPS) + "|", "real limit", "imag. limit"].forEach(function (h) {
+    ["scheme", "|R(z)|", "R(z)", "|x" + sub(STEPS) + "|", "real limit", "imag. limit"].forEach(function (h) {
       head.appendChild(el("th", { scope: "col" }, h));
     });
     var thead = el("thead");
@@ -393,9 +396,9 @@
       name.appendChild(sw);
       name.appendChild(document.createTextNode(e.family ? e.name + " α=" + self.alphaOut.textContent : e.name));
       tr.appendChild(name);
+      // |R| first: on a narrow screen it stays in view.
+      tr.appendChild(el("td", { class: "sx-abs " + (a <= 1 ? "sx-stable" : "sx-unstable") }, a.toPrecision(12)));
       tr.appendChild(el("td", {}, fmtComplex(r, 6)));
-      var absCell = el("td", { class: "sx-abs " + (a <= 1 ? "sx-stable" : "sx-unstable") }, a.toPrecision(12));
-      tr.appendChild(absCell);
       tr.appendChild(el("td", {}, fmt(Math.pow(a, STEPS), 4)));
       tr.appendChild(el("td", {}, fmtLimit(s.real_stability_limit)));
       tr.appendChild(el("td", {}, fmtLimit(s.imag_stability_limit)));

@@ -1037,7 +1037,57 @@ impl Scene {
                 ),
             });
         }
+        scene.check_values().map_err(|(key, message)| {
+            let at = src.find(key).unwrap_or(0);
+            let (line, column) = line_col(src, at);
+            SceneError::Invalid {
+                path: path.to_string(),
+                line,
+                column,
+                key: key.into(),
+                message,
+            }
+        })?;
         Ok(scene)
+    }
+
+    /// Ranges that involve more than one value or that serde's types cannot state: an error is
+    /// `(key, message)`. Nothing is clamped silently.
+    fn check_values(&self) -> Result<(), (&'static str, String)> {
+        if self.scene.fudge.0 <= 0.0 {
+            return Err((
+                "fudge",
+                format!("must lie in (0, 1], got {}", self.scene.fudge.0),
+            ));
+        }
+        for e in &self.emitter {
+            if let Some(m) = e.mass
+                && !(m.mean.0 > 0.0 && m.spread.0 < m.mean.0)
+            {
+                return Err((
+                    "mass",
+                    format!(
+                        "must stay > 0: need mean > 0 and spread < mean, got mean {} spread {}",
+                        m.mean.0, m.spread.0
+                    ),
+                ));
+            }
+        }
+        for f in &self.field {
+            if let FieldTable::CurlNoise { octaves, modes, .. } = f {
+                if let Some(o) = octaves
+                    && !(1..=8).contains(o)
+                {
+                    return Err(("octaves", format!("must lie in 1..=8, got {o}")));
+                }
+                if let Some(m) = modes
+                    && !(1..=64).contains(m)
+                {
+                    return Err(("modes", format!("must lie in 1..=64, got {m}")));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn parse_tables(src: &str, path: &str) -> Result<Scene, SceneError> {

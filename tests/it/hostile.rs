@@ -123,6 +123,15 @@ fn fixture() -> tempfile::TempDir {
     );
     let scene = |name: &str, body: &str| write(name, &format!("{body}\n{EMIT}"));
     write("quiet.toml", "[scene]\nframes = 2\n");
+    scene("fudge0.toml", "[scene]\nfudge = 0\ndt = \"stable\"");
+    write(
+        "mass-neg.toml",
+        "[[emitter]]\nrate = 1\nmass = { mean = -1 }\nshape = { kind = \"point\", center = [0, 0, 0] }\n",
+    );
+    write(
+        "octaves.toml",
+        "[[field]]\nkind = \"curl-noise\"\nscale = 1\nspeed = 1\noctaves = 9\n",
+    );
     scene("substeps0.toml", "[scene]\nsubsteps = 0");
     scene("substeps-big.toml", "[scene]\nsubsteps = 100001");
     scene("width0.toml", "[render]\nwidth = 0");
@@ -740,6 +749,9 @@ fn cases() -> Vec<(Bin, Vec<String>, i32, &'static str)> {
         (P, v(&["bad-scheme.toml", "--out", "out"]), 2, "rk5"),
         (P, v(&["dt-neg.toml", "--out", "out"]), 2, "dt"),
         (P, v(&["dup-key.toml", "--out", "out"]), 2, "fps"),
+        (P, v(&["fudge0.toml", "--out", "out"]), 2, "fudge"),
+        (P, v(&["mass-neg.toml", "--out", "out"]), 2, "mass"),
+        (P, v(&["octaves.toml", "--out", "out"]), 2, "octaves"),
         // particles: output paths only from --out; names are plain stems.
         (
             P,

@@ -4,8 +4,12 @@ mod common;
 
 mod analysis;
 mod book;
+mod book_exercises;
+mod book_experiments;
+mod book_generated;
 mod catalogue;
 mod cli;
+mod explorer;
 mod figures;
 mod fuzz;
 mod hostile;

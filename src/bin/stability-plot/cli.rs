@@ -65,7 +65,7 @@ pub enum Command {
     #[command(after_help = COST_EXAMPLES)]
     Cost(CostArgs),
     /// The interactive stability explorer: a self-contained HTML page (or the book's files).
-    Explore(crate::commands::explore::ExploreArgs),
+    Explore(ExploreArgs),
 }
 
 /// Arguments of `figures`.
@@ -87,6 +87,35 @@ pub struct FiguresArgs {
         verbatim_doc_comment
     )]
     pub out: PathBuf,
+}
+
+/// Arguments of `explore`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot explore -o explorer.html        # open it in a browser, offline
+///   stability-plot explore --book book/src/explorer # the book's data, script and snippets
+///   stability-plot explore --json                  # the data: R = P/Q, boundaries, limits
+pub struct ExploreArgs {
+    /// The HTML file to write (data, script and style inline; no network).
+    /// Example: -o explorer.html
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        default_value = "explorer.html",
+        value_name = "FILE.html",
+        verbatim_doc_comment
+    )]
+    pub output: PathBuf,
+    /// Write the book's explorer files (data.js, explorer.js, explorer.css, one snippet per
+    /// chapter) into this folder instead of the page.
+    /// Example: --book book/src/explorer
+    #[arg(long, value_name = "DIR", verbatim_doc_comment)]
+    pub book: Option<PathBuf>,
+    /// Print the explorer's data as JSON instead of writing files.
+    #[arg(long, conflicts_with = "book")]
+    pub json: bool,
 }
 
 /// Arguments of `region`.
@@ -474,12 +503,13 @@ fn parse_number(s: &str) -> Result<f64, String> {
         .map_err(|e| e.to_string())
 }
 
-/// `stable`, or a number or fraction normalised to its decimal form (read back exactly).
+/// `stable`, a number as typed, or a fraction turned into its decimal form (read back exactly).
 fn parse_dt(s: &str) -> Result<String, String> {
-    if s.trim() == "stable" {
-        return Ok("stable".into());
+    let t = s.trim();
+    if t == "stable" || t.parse::<f64>().is_ok() {
+        return Ok(t.to_string());
     }
-    parse_number(s).map(|v| format!("{v:?}"))
+    parse_number(t).map(|v| format!("{v:?}"))
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {

@@ -2,7 +2,7 @@
 //! the book's explorer files, or the data as JSON.
 
 use super::{Failure, print_text};
-pub use crate::cli::ExploreArgs;
+use crate::cli::ExploreArgs;
 
 pub fn run(args: ExploreArgs) -> Result<(), Failure> {
     use stepwise::explore::{data_json, explorer_data, page};
@@ -17,22 +17,23 @@ pub fn run(args: ExploreArgs) -> Result<(), Failure> {
                 dir.display()
             )));
         }
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| Failure::Usage(format!("--book {}: {e}", dir.display())))?;
         let files = page::book_files(&explorer_data().map_err(|e| Failure::Run(e.to_string()))?)?;
+        let mut out = stepwise::io::Output::new();
         for (name, contents) in &files {
-            // All files or none, when the command succeeds (the folder is created then).
-            super::write_on_success(&dir.join(name), contents)?;
+            out.add(&dir.join(name), contents.as_bytes())?;
         }
-        println!(
-            "wrote {} explorer files into {}",
+        out.commit()?;
+        return print_text(&format!(
+            "wrote {} explorer files into {}\n",
             files.len(),
             dir.display()
-        );
-        return Ok(());
+        ));
     }
     stepwise::plot::check_writable(&args.output)?;
     let data = explorer_data().map_err(|e| Failure::Run(e.to_string()))?;
     let html = page::standalone_html(&data)?;
     stepwise::plot::write_atomic(&args.output, &html)?;
-    println!("wrote {}", args.output.display());
-    Ok(())
+    print_text(&format!("wrote {}\n", args.output.display()))
 }

@@ -1160,8 +1160,10 @@ impl Scene {
     /// emitters alone (counts per period, periods, lifetimes with an age death), checked against
     /// the limits before anything is allocated. The error says which limit and by how much.
     pub fn budget(&self, frames: u32) -> Result<Budget, String> {
-        if frames > MAX_FRAMES {
-            return Err(format!("{frames} frames: at most {MAX_FRAMES} are allowed"));
+        if frames == 0 || frames > MAX_FRAMES {
+            return Err(format!(
+                "{frames} frames: a run has 1 to {MAX_FRAMES} frames"
+            ));
         }
         let frame_dt = 1.0 / self.scene.fps.0;
         let t_end = f64::from(frames) * frame_dt;

@@ -169,6 +169,7 @@ fn fixture() -> tempfile::TempDir {
     );
     scene("frames-huge.toml", "[scene]\nframes = 4294967295");
     scene("frames-neg.toml", "[scene]\nframes = -1");
+    scene("frames-zero.toml", "[scene]\nframes = 0");
     scene("unknown-key.toml", "[scene]\nfsp = 24");
     scene("bad-scheme.toml", "[scene]\nscheme = \"rk5\"");
     scene("dt-neg.toml", "[scene]\ndt = -1");
@@ -745,6 +746,12 @@ fn cases() -> Vec<(Bin, Vec<String>, i32, &'static str)> {
         (P, v(&["fps-zero.toml", "--out", "out"]), 2, "fps"),
         (P, v(&["fps-nan.toml", "--out", "out"]), 2, "fps"),
         (P, v(&["frames-neg.toml", "--out", "out"]), 2, "frames"),
+        (
+            P,
+            v(&["frames-zero.toml", "--out", "out"]),
+            2,
+            "1 to 100000 frames",
+        ),
         (P, v(&["unknown-key.toml", "--out", "out"]), 2, "fsp"),
         (P, v(&["bad-scheme.toml", "--out", "out"]), 2, "rk5"),
         (P, v(&["dt-neg.toml", "--out", "out"]), 2, "dt"),

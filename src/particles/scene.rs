@@ -1037,7 +1037,57 @@ impl Scene {
                 ),
             });
         }
+        scene.check_values().map_err(|(key, message)| {
+            let at = src.find(key).unwrap_or(0);
+            let (line, column) = line_col(src, at);
+            SceneError::Invalid {
+                path: path.to_string(),
+                line,
+                column,
+                key: key.into(),
+                message,
+            }
+        })?;
         Ok(scene)
+    }
+
+    /// Ranges that involve more than one value or that serde's types cannot state: an error is
+    /// `(key, message)`. Nothing is clamped silently.
+    fn check_values(&self) -> Result<(), (&'static str, String)> {
+        if self.scene.fudge.0 <= 0.0 {
+            return Err((
+                "fudge",
+                format!("must lie in (0, 1], got {}", self.scene.fudge.0),
+            ));
+        }
+        for e in &self.emitter {
+            if let Some(m) = e.mass
+                && !(m.mean.0 > 0.0 && m.spread.0 < m.mean.0)
+            {
+                return Err((
+                    "mass",
+                    format!(
+                        "must stay > 0: need mean > 0 and spread < mean, got mean {} spread {}",
+                        m.mean.0, m.spread.0
+                    ),
+                ));
+            }
+        }
+        for f in &self.field {
+            if let FieldTable::CurlNoise { octaves, modes, .. } = f {
+                if let Some(o) = octaves
+                    && !(1..=8).contains(o)
+                {
+                    return Err(("octaves", format!("must lie in 1..=8, got {o}")));
+                }
+                if let Some(m) = modes
+                    && !(1..=64).contains(m)
+                {
+                    return Err(("modes", format!("must lie in 1..=64, got {m}")));
+                }
+            }
+        }
+        Ok(())
     }
 
     fn parse_tables(src: &str, path: &str) -> Result<Scene, SceneError> {
@@ -1110,8 +1160,10 @@ impl Scene {
     /// emitters alone (counts per period, periods, lifetimes with an age death), checked against
     /// the limits before anything is allocated. The error says which limit and by how much.
     pub fn budget(&self, frames: u32) -> Result<Budget, String> {
-        if frames > MAX_FRAMES {
-            return Err(format!("{frames} frames: at most {MAX_FRAMES} are allowed"));
+        if frames == 0 || frames > MAX_FRAMES {
+            return Err(format!(
+                "{frames} frames: a run has 1 to {MAX_FRAMES} frames"
+            ));
         }
         let frame_dt = 1.0 / self.scene.fps.0;
         let t_end = f64::from(frames) * frame_dt;

@@ -6,6 +6,7 @@
 //! * [`lines`] — the blow-up and oscillation demos.
 //! * [`study`] — convergence and work-precision figures.
 //! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
+//! * [`zero_stability`] — Forward Euler on a rotation: unstable at fixed Δt, yet convergent.
 //! * [`output`] — SVG to a `String`, atomic writes.
 //!
 //! Text uses plotters' naive font (a `<text>` element with a generic family), so no font file or
@@ -24,6 +25,7 @@ pub mod output;
 pub mod region;
 pub mod study;
 pub mod tvd;
+pub mod zero_stability;
 
 pub use output::{check_writable, render_svg, write_atomic};
 
@@ -401,6 +403,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("convergence.svg".into());
     v.push("work-precision.svg".into());
     v.push("tvd-burgers.svg".into());
+    v.push("zero-stability.svg".into());
     v
 }
 
@@ -425,6 +428,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "convergence.svg" => study::convergence_default_figure(),
         "work-precision.svg" => study::work_precision_default_figure(),
         "tvd-burgers.svg" => tvd::tvd_figure(),
+        "zero-stability.svg" => zero_stability::zero_stability_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

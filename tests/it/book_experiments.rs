@@ -182,3 +182,23 @@ fn van_der_pol_runs_finish_with_rejected_steps_with_and_without_line_search() {
     // on this problem the safeguard does not save rejected steps
     assert!(stats[0].rejected_steps >= stats[1].rejected_steps);
 }
+
+#[test]
+fn zero_stability_figure_data_is_the_closed_form() {
+    use stepwise::plot::zero_stability::{FIXED_DTS, T_LONG, convergence_data, long_run_data};
+    for (dt, pts) in long_run_data().unwrap() {
+        assert!(FIXED_DTS.contains(&dt));
+        let &(t, ln_amp) = pts.last().unwrap();
+        assert!((t - T_LONG).abs() <= dt);
+        // |1 + iΔt|^n = (1 + Δt²)^(n/2)
+        let n = (t / dt).round();
+        assert!(
+            (ln_amp - 0.5 * n * (1.0 + dt * dt).ln()).abs() < 1e-9,
+            "{dt}"
+        );
+    }
+    let conv = convergence_data().unwrap();
+    for w in conv.windows(2) {
+        assert!((w[0].1 / w[1].1 - 2.0).abs() < 0.05, "first order: {w:?}");
+    }
+}

@@ -80,10 +80,11 @@ fn figure_names_follow_the_book() {
         "convergence.svg",
         "work-precision.svg",
         "tvd-burgers.svg",
+        "zero-stability.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 10);
+    assert_eq!(names.len(), 2 * 11 + 11);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

@@ -3,6 +3,7 @@
 mod blowup;
 mod convergence;
 mod cost;
+pub mod explore;
 mod figures;
 mod info;
 mod region;
@@ -43,7 +44,35 @@ impl<E: std::error::Error> From<E> for Failure {
     }
 }
 
+/// Files a command writes, moved into place only when the whole command succeeded (see
+/// [`write_on_success`]).
+static PENDING: std::sync::Mutex<Option<stepwise::io::Output>> = std::sync::Mutex::new(None);
+
+/// Stage `contents` for `path`: it is written (all-or-nothing, with every other staged file) only
+/// when the command returns `Ok`, so a study that fails after drawing its figure leaves no file.
+pub fn write_on_success(path: &std::path::Path, contents: &str) -> Result<(), Failure> {
+    let mut pending = PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner);
+    let out = pending.get_or_insert_with(stepwise::io::Output::new);
+    out.add(path, contents.as_bytes())?;
+    Ok(())
+}
+
+/// Run the command; its staged files are committed only on success, dropped otherwise.
 pub fn run(cli: Cli) -> Result<(), Failure> {
+    let result = dispatch(cli);
+    let pending = PENDING
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+        .take();
+    match (result, pending) {
+        (Ok(()), Some(out)) => out.commit().map(|_| ()).map_err(Failure::from),
+        (result, _) => result,
+    }
+}
+
+fn dispatch(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Info(args)) => info::run(args),
         Some(Command::Blowup(args)) => blowup::run(args),
@@ -52,6 +81,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Simulate(args)) => simulate::run(args),
         Some(Command::Convergence(args)) => convergence::run(args),
         Some(Command::Cost(args)) => cost::run(args),
+        Some(Command::Explore(args)) => explore::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),
@@ -109,16 +139,11 @@ pub fn print_json<T: serde::Serialize>(value: &T) -> Result<(), Failure> {
     print_text(&format!("{s}\n"))
 }
 
-/// Write text to stdout; a closed pipe is not an error (nothing more can be shown anyway).
+/// Text for stdout, held back until the command succeeded (see `plumbing`); a closed pipe is
+/// not an error.
 pub fn print_text(text: &str) -> Result<(), Failure> {
-    use std::io::Write;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(Failure::Run(format!("writing to stdout: {e}")))
-        }
-        _ => Ok(()),
-    }
+    crate::plumbing::push(text);
+    Ok(())
 }
 
 /// A study error: bad input exits 2, a study without a trustworthy answer exits 1.

@@ -411,6 +411,11 @@ fn monotonicity_1_cooling_at_50() {
 
 #[test]
 fn tableaux_1_gauss_two_stage_from_decimals() {
+    // The exercise says the parser does not read `sqrt(3)`: when it learns to, this fails and the
+    // exercise can use exact entries.
+    let exact = "a = [[\"1/4\", \"1/4 - sqrt(3)/6\"], [\"1/4 + sqrt(3)/6\", \"1/4\"]]\n\
+                 b = [\"1/2\", \"1/2\"]\n";
+    assert!(stepwise::scheme::from_toml_str(exact, "gauss2").is_err());
     let text = "a = [[\"1/4\", -0.038675134594812866], [0.5386751345948129, \"1/4\"]]\n\
                 b = [\"1/2\", \"1/2\"]\n";
     let s = stepwise::scheme::from_toml_str(text, "gauss2").unwrap();

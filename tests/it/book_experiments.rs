@@ -157,13 +157,14 @@ fn forward_euler_on_rotation_converges_yet_grows_without_bound() {
 }
 
 /// Van der Pol (μ = 1000), Backward Euler at Δt = 0.1 to t = 5 as `stability-plot simulate`
-/// runs it (10 frames): with and without the line search both finish, and both reject steps.
+/// runs it (10 frames): with and without the line search both finish, both reject steps, and
+/// their final states disagree (Newton finds different roots of the step equations).
 #[test]
-fn van_der_pol_runs_finish_with_rejected_steps_with_and_without_line_search() {
+fn van_der_pol_runs_finish_with_rejected_steps_and_disagree_with_and_without_line_search() {
     use stepwise::integrate::{DtPolicy, StepParams, Stepper};
     use stepwise::study::problems::Problem;
     let vdp: Problem = "van-der-pol:mu=1000".parse().unwrap();
-    let mut stats = Vec::new();
+    let mut runs = Vec::new();
     for line_search in [true, false] {
         let params = StepParams::default().with_line_search(line_search);
         let mut s = Stepper::new(&stepwise::scheme::backward_euler(), params).unwrap();
@@ -174,13 +175,16 @@ fn van_der_pol_runs_finish_with_rejected_steps_with_and_without_line_search() {
                 .unwrap();
         }
         assert!(x.iter().all(|v| v.is_finite()));
-        stats.push(*s.stats());
+        runs.push((*s.stats(), x));
     }
-    assert!(stats[0].rejected_steps > 0 && stats[1].rejected_steps > 0);
-    assert!(stats[0].line_search_backtracks > 0);
-    assert_eq!(stats[1].line_search_backtracks, 0);
-    // on this problem the safeguard does not save rejected steps
-    assert!(stats[0].rejected_steps >= stats[1].rejected_steps);
+    let ((with, x_with), (without, x_without)) = (&runs[0], &runs[1]);
+    assert!(with.rejected_steps > 0 && without.rejected_steps > 0);
+    assert!(with.line_search_backtracks > 0);
+    assert_eq!(without.line_search_backtracks, 0);
+    assert!(
+        (x_with[0] - x_without[0]).abs() > 0.1,
+        "{x_with:?} vs {x_without:?}"
+    );
 }
 
 #[test]

@@ -315,6 +315,8 @@ pub struct SceneTable {
     pub fallback: SchemeSpec,
 }
 
+// ---------- [render]: the picture (keys read by `particles::render`) ----------
+
 fn default_size() -> u32 {
     480
 }
@@ -324,6 +326,12 @@ fn default_view() -> [Finite; 4] {
 fn default_color() -> [Unit; 3] {
     [Unit(1.0), Unit(1.0), Unit(1.0)]
 }
+fn default_background() -> [Unit; 3] {
+    [Unit(0.0), Unit(0.0), Unit(0.0)]
+}
+fn default_collider_color() -> [Unit; 3] {
+    [Unit(0.42), Unit(0.45), Unit(0.52)]
+}
 fn default_radius() -> Positive {
     Positive(0.01)
 }
@@ -332,6 +340,66 @@ fn default_exposure() -> Positive {
 }
 fn default_white() -> Positive {
     Positive(2000.0)
+}
+fn default_over_life() -> OverLife {
+    OverLife(vec![1.0])
+}
+fn default_shutter() -> Unit {
+    Unit(0.5)
+}
+fn default_luminance_exponent() -> UnitPositive {
+    UnitPositive(1.0)
+}
+/// A number in (0, 1].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UnitPositive(pub f64);
+impl<'de> Deserialize<'de> for UnitPositive {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = f64::deserialize(d)?;
+        if v > 0.0 && v <= 1.0 {
+            Ok(UnitPositive(v))
+        } else {
+            Err(D::Error::custom(format!("must lie in (0, 1], got {v}")))
+        }
+    }
+}
+fn default_glow_radius() -> Positive {
+    Positive(4.0)
+}
+
+/// Keys over life: 1 to 64 numbers ≥ 0 at evenly spaced fractions of life (`age / lifetime`),
+/// interpolated linearly.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OverLife(pub Vec<f64>);
+impl<'de> Deserialize<'de> for OverLife {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<NonNeg>::deserialize(d)?;
+        if v.is_empty() || v.len() > 64 {
+            return Err(D::Error::custom(format!(
+                "must list 1 to 64 values, got {}",
+                v.len()
+            )));
+        }
+        Ok(OverLife(v.into_iter().map(|x| x.0).collect()))
+    }
+}
+
+/// Colour keys over life: 1 to 64 sRGB colours, components in [0, 1].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColorsOverLife(pub Vec<[f64; 3]>);
+impl<'de> Deserialize<'de> for ColorsOverLife {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = Vec::<[Unit; 3]>::deserialize(d)?;
+        if v.is_empty() || v.len() > 64 {
+            return Err(D::Error::custom(format!(
+                "must list 1 to 64 colours, got {}",
+                v.len()
+            )));
+        }
+        Ok(ColorsOverLife(
+            v.into_iter().map(|c| c.map(|u| u.0)).collect(),
+        ))
+    }
 }
 
 /// `[render]`: an orthographic view of the x–y plane (y up).
@@ -350,15 +418,42 @@ pub struct RenderTable {
     /// sRGB colour of particles without temperature, components in [0, 1] (default white).
     #[serde(default = "default_color")]
     pub color: [Unit; 3],
-    /// Drawing radius (m) of particles without a radius attribute (default 0.01).
+    /// sRGB background colour (default black).
+    #[serde(default = "default_background")]
+    pub background: [Unit; 3],
+    /// Sprite radius (m) of particles without a radius attribute (default 0.01).
     #[serde(default = "default_radius")]
     pub radius: Positive,
-    /// Exposure multiplying the blackbody luminance before tone mapping (default 1).
+    /// Exposure multiplying all particle light before tone mapping (default 1).
     #[serde(default = "default_exposure")]
     pub exposure: Positive,
-    /// Temperature (K) whose blackbody luminance maps to mid-grey brightness (default 2000).
+    /// Temperature (K) whose blackbody luminance maps to `exposure` (default 2000).
     #[serde(default = "default_white")]
     pub white_temperature: Positive,
+    /// Power applied to blackbody luminance, in (0, 1] (default 1: physical; smaller compresses
+    /// the brightness range of cooling sparks).
+    #[serde(default = "default_luminance_exponent")]
+    pub luminance_exponent: UnitPositive,
+    /// Size multiplier over life (default `[1]`).
+    #[serde(default = "default_over_life")]
+    pub size_over_life: OverLife,
+    /// Light (alpha) multiplier over life (default `[1]`).
+    #[serde(default = "default_over_life")]
+    pub alpha_over_life: OverLife,
+    /// sRGB colours over life of particles without temperature (default: `color` throughout).
+    pub color_over_life: Option<ColorsOverLife>,
+    /// Fraction of the frame the shutter is open, in [0, 1]: streak length (default 0.5).
+    #[serde(default = "default_shutter")]
+    pub shutter: Unit,
+    /// Light of the wide halo around each sprite relative to its core (default 0).
+    #[serde(default = "zero")]
+    pub glow: NonNeg,
+    /// Width of the halo in sprite σ (default 4).
+    #[serde(default = "default_glow_radius")]
+    pub glow_radius: Positive,
+    /// sRGB colour of colliders (default `[0.42, 0.45, 0.52]`).
+    #[serde(default = "default_collider_color")]
+    pub collider_color: [Unit; 3],
 }
 
 impl Default for RenderTable {
@@ -368,12 +463,53 @@ impl Default for RenderTable {
             height: default_size(),
             view: default_view(),
             color: default_color(),
+            background: default_background(),
             radius: default_radius(),
             exposure: default_exposure(),
             white_temperature: default_white(),
+            luminance_exponent: default_luminance_exponent(),
+            size_over_life: default_over_life(),
+            alpha_over_life: default_over_life(),
+            color_over_life: None,
+            shutter: default_shutter(),
+            glow: zero(),
+            glow_radius: default_glow_radius(),
+            collider_color: default_collider_color(),
         }
     }
 }
+
+impl RenderTable {
+    /// The render parameters, for frames `frame_dt` seconds apart (image sizes capped to
+    /// 1..=8192 px).
+    pub fn params(&self, frame_dt: f64) -> super::render::RenderParams {
+        let rgb = |c: [Unit; 3]| c.map(|u| u.0);
+        super::render::RenderParams {
+            width: self.width.clamp(1, 8192),
+            height: self.height.clamp(1, 8192),
+            view: self.view.map(|v| v.0),
+            color: rgb(self.color),
+            background: rgb(self.background),
+            radius: self.radius.0,
+            exposure: self.exposure.0,
+            white_temperature: self.white_temperature.0,
+            luminance_exponent: self.luminance_exponent.0,
+            size_over_life: self.size_over_life.0.clone(),
+            alpha_over_life: self.alpha_over_life.0.clone(),
+            color_over_life: self
+                .color_over_life
+                .as_ref()
+                .map_or_else(Vec::new, |c| c.0.clone()),
+            shutter: self.shutter.0,
+            glow: self.glow.0,
+            glow_radius: self.glow_radius.0,
+            collider_color: rgb(self.collider_color),
+            frame_dt,
+        }
+    }
+}
+
+// ---------- emitters ----------
 
 fn default_period() -> Positive {
     Positive(1.0 / 24.0)
@@ -604,8 +740,8 @@ pub const EFFECTS: &[(&str, &str, &str)] = &[
     ),
     (
         "[render]",
-        "width, height, view, color, radius, exposure, white_temperature",
-        "orthographic x–y view [x_min, x_max, y_min, y_max] (m); colour of particles without temperature; dot radius (m); blackbody exposure and the temperature mapped to mid brightness (K)",
+        "width, height, view, color, background, radius, exposure, white_temperature, luminance_exponent, size_over_life, alpha_over_life, color_over_life, shutter, glow, glow_radius, collider_color",
+        "orthographic x–y view [x_min, x_max, y_min, y_max] (m), 480×480 px; sRGB colours in [0, 1]: color of particles without temperature (white), background (black), collider_color (grey-blue); radius (0.01 m) of the Gaussian sprite (σ = radius/2), added in linear light then tone mapped; exposure (1) multiplies all light; white_temperature (2000 K): the K whose blackbody luminance maps to exposure; luminance_exponent (1, in (0, 1]): blackbody luminance raised to it, hue kept (below 1 compresses a cooling spark's brightness range); size_over_life, alpha_over_life ([1]): multipliers at evenly spaced fractions of age/lifetime, color_over_life: sRGB colours likewise; shutter (0.5): streak along that fraction of the path since the last frame; glow (0): light of a halo glow_radius (4) σ wide; off-view particles are culled",
     ),
     (
         "[[emitter]]",

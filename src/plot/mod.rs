@@ -478,5 +478,11 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
         write_atomic(&path, &svg)?;
         out.push(path);
     }
+    // The hero image of every shipped particle scene (PNG).
+    for (name, png) in crate::particles::render::hero_images().map_err(PlotError::Input)? {
+        let path = dir.join(&name);
+        write_atomic(&path, &png)?;
+        out.push(path);
+    }
     Ok(out)
 }

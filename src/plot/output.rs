@@ -46,7 +46,7 @@ pub fn check_writable(path: &Path) -> Result<(), PlotError> {
 
 /// Write `contents` to `path` atomically: a temporary file in the same directory, then a rename,
 /// so an existing file is never left half-written.
-pub fn write_atomic(path: &Path, contents: &str) -> Result<(), PlotError> {
+pub fn write_atomic(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), PlotError> {
     let io = |e: std::io::Error| PlotError::Io {
         path: path.display().to_string(),
         message: e.to_string(),

@@ -35,7 +35,10 @@ fn committed_figures_are_fresh() {
     let committed = Path::new(env!("CARGO_MANIFEST_DIR")).join("figures");
     let tmp = tempfile::tempdir().unwrap();
     let written = stepwise::plot::write_all(tmp.path()).unwrap();
-    assert_eq!(written.len(), stepwise::plot::figure_names().len());
+    assert_eq!(
+        written.len(),
+        stepwise::plot::figure_names().len() + stepwise::particles::render::HERO_SCENES.len()
+    );
     for path in &written {
         let name = path.file_name().unwrap();
         let fresh = std::fs::read(path).unwrap();
@@ -394,7 +397,7 @@ fn figures_command_writes_the_set_and_rejects_bad_folders() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(
         std::fs::read_dir(&out).unwrap().count(),
-        stepwise::plot::figure_names().len()
+        stepwise::plot::figure_names().len() + stepwise::particles::render::HERO_SCENES.len()
     );
     let file = dir.path().join("plain-file");
     std::fs::write(&file, "x").unwrap();

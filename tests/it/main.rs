@@ -9,4 +9,5 @@ mod cli;
 mod figures;
 mod integrate;
 mod particles;
+mod render;
 mod study;

@@ -4,7 +4,7 @@ use crate::cli::{Cli, Format};
 use std::error::Error;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use stepwise::particles::render::{self, RenderParams};
+use stepwise::particles::render;
 use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
 pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
@@ -50,22 +50,14 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
         path.file_stem()
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
     });
-    let r = &scene.render;
-    let params = RenderParams {
-        width: r.width.clamp(1, 8192),
-        height: r.height.clamp(1, 8192),
-        view: r.view.map(|v| v.0),
-        color: r.color.map(|c| (c.0 * 255.0).round() as u8),
-        radius: r.radius.0,
-        exposure: r.exposure.0,
-        white_temperature: r.white_temperature.0,
-    };
+    let params = scene.render.params(world.frame_dt());
     if let Some(out) = &cli.out {
         std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
         match cli.format {
             Format::Svg => {
                 for (k, f) in sim.frames.iter().enumerate() {
-                    let svg = render::svg_frame(f, &world.colliders, &params)?;
+                    let prev = k.checked_sub(1).map(|j| &sim.frames[j]);
+                    let svg = render::svg_frame(f, prev, &world.colliders, &params)?;
                     write_atomic(
                         &out.join(format!("{name}_{:04}.svg", k + 1)),
                         svg.as_bytes(),
@@ -75,19 +67,18 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
             Format::Png => {
                 for (k, f) in sim.frames.iter().enumerate() {
                     let dst = out.join(format!("{name}_{:04}.png", k + 1));
-                    let tmp = tmp_path(&dst);
-                    render::png_frame(&tmp, f, &world.colliders, &params)
+                    let prev = k.checked_sub(1).map(|j| &sim.frames[j]);
+                    let png = render::png_frame(f, prev, &world.colliders, &params)
                         .map_err(|e| format!("{}: {e}", dst.display()))?;
-                    rename(&tmp, &dst)?;
+                    write_atomic(&dst, &png)?;
                 }
             }
             Format::Gif => {
                 let dst = out.join(format!("{name}.gif"));
-                let tmp = tmp_path(&dst);
                 let delay = (1000.0 / world.fps).round().clamp(10.0, 10_000.0) as u32;
-                render::gif_frames(&tmp, &sim.frames, &world.colliders, &params, delay)
+                let gif = render::gif_bytes(&sim.frames, &world.colliders, &params, delay)
                     .map_err(|e| format!("{}: {e}", dst.display()))?;
-                rename(&tmp, &dst)?;
+                write_atomic(&dst, &gif)?;
             }
         }
     }

@@ -6,6 +6,7 @@ mod analysis;
 mod book;
 mod catalogue;
 mod cli;
+mod examples;
 mod figures;
 mod integrate;
 mod particles;

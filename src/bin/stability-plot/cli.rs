@@ -82,7 +82,7 @@ pub struct FiguresArgs {
 ///   stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3
 ///   stability-plot region --scheme all --per-evaluation -o per-eval.svg
 ///   stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg
-///   stability-plot region --tableau ralston.toml --json
+///   stability-plot region --tableau examples/tableaux/gauss-legendre2.toml --json
 ///   stability-plot region --scheme trapezoid --measured -o measured.svg
 pub struct RegionArgs {
     /// Schemes to overlay (at least one --scheme or --tableau).
@@ -150,7 +150,7 @@ pub struct SchemeArgs {
     pub schemes: Vec<String>,
     /// A Butcher tableau in a TOML file (keys a, b, optional c, name, order; entries may be
     /// fractions written as strings, "1/6"); repeat for several.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(long = "tableau", value_name = "FILE", verbatim_doc_comment)]
     pub tableaux: Vec<PathBuf>,
 }
@@ -161,7 +161,7 @@ pub struct SchemeArgs {
 /// Examples:
 ///   stability-plot info --scheme rk4
 ///   stability-plot info --scheme all --json
-///   stability-plot info --tableau ralston.toml --eigenvalue -3+4i --fudge 0.5
+///   stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5
 pub struct InfoArgs {
     /// Schemes to analyse (default: the whole catalogue).
     #[command(flatten)]
@@ -199,7 +199,7 @@ pub struct BlowupArgs {
     )]
     pub scheme: String,
     /// A tableau file to use instead of --scheme.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(
         long,
         value_name = "FILE",
@@ -237,7 +237,7 @@ Examples:
   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 1
   stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
   stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 0.01
-  stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
+  stability-plot simulate --tableau examples/tableaux/ralston2.toml --problem decay --dt 0.01
 
 Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
 van-der-pol[:mu=M], robertson, time-dependent, logistic, vortex.
@@ -257,7 +257,7 @@ pub struct SimulateArgs {
     )]
     pub scheme: Option<String>,
     /// A tableau file to use instead of --scheme.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(
         long,
         value_name = "FILE",
@@ -312,7 +312,7 @@ const CONVERGENCE_EXAMPLES: &str = "\
 Examples:
   stability-plot convergence                          # every scheme on every smooth problem
   stability-plot convergence --scheme rk4 --problem van-der-pol:mu=1 --levels 10
-  stability-plot convergence --tableau ralston.toml --problem logistic --json
+  stability-plot convergence --tableau examples/tableaux/three-eighths.toml --problem logistic --json
   stability-plot convergence --problem vortex -o vortex-convergence.svg
 
 Smooth problems (the default set): decay, rotation, time-dependent (x' = cos(t) x),

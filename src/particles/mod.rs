@@ -27,6 +27,7 @@ pub mod collide;
 pub mod emit;
 pub mod field;
 pub mod force;
+pub mod health;
 pub mod render;
 pub mod scene;
 
@@ -852,6 +853,8 @@ pub struct Simulation {
     pub frames: Vec<Particles>,
     /// The CSV dump (header + one row per live particle per frame), when requested.
     pub dump: Option<String>,
+    /// Particles removed because their state was not finite ([`health::remove_non_finite`]).
+    pub removed_non_finite: u64,
 }
 
 /// Run `frames` frames of `world`, keeping snapshots (and the dump when `dump`); nothing is
@@ -873,8 +876,10 @@ pub fn simulate_with_progress(
 ) -> Result<Simulation, ParticleError> {
     let mut out = Vec::with_capacity(frames as usize);
     let mut csv = dump.then(|| world.dump_header());
+    let mut removed = health::remove_non_finite(&mut world.particles) as u64;
     for k in 0..frames {
         world.step_frame()?;
+        removed += health::remove_non_finite(&mut world.particles) as u64;
         if let Some(csv) = csv.as_mut() {
             world.dump_rows(csv);
         }
@@ -884,5 +889,6 @@ pub fn simulate_with_progress(
     Ok(Simulation {
         frames: out,
         dump: csv,
+        removed_non_finite: removed,
     })
 }

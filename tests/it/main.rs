@@ -8,6 +8,7 @@ mod catalogue;
 mod cli;
 mod examples;
 mod figures;
+mod health;
 mod integrate;
 mod particles;
 mod render;

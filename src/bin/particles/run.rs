@@ -51,6 +51,13 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
             .map_or_else(|| "scene".into(), |s| s.to_string_lossy().into_owned())
     });
     let params = scene.render.params(world.frame_dt());
+    let health = stepwise::particles::health::diagnose(&sim, params.view);
+    for w in health.warnings(
+        world.scheme.id(),
+        world.frame_dt() / f64::from(world.substeps),
+    ) {
+        eprintln!("warning: {w}");
+    }
     if let Some(out) = &cli.out {
         std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
         match cli.format {

@@ -553,14 +553,24 @@ fn previous_positions(now: &Particles, prev: Option<&Particles>) -> Vec<Option<[
     out
 }
 
-/// Encode 8-bit sRGB pixels as a PNG (deterministic bytes).
+/// Encode 8-bit sRGB pixels as a PNG (deterministic bytes), compressed hard (for committed
+/// figures).
 pub fn png_bytes(width: u32, height: u32, srgb8: &[u8]) -> Result<Vec<u8>, String> {
+    encode_png(width, height, srgb8, png::Compression::Best)
+}
+
+fn encode_png(
+    width: u32,
+    height: u32,
+    srgb8: &[u8],
+    compression: png::Compression,
+) -> Result<Vec<u8>, String> {
     let mut buf = Vec::new();
     {
         let mut enc = png::Encoder::new(&mut buf, width, height);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Best);
+        enc.set_compression(compression);
         let mut w = enc.write_header().map_err(|e| e.to_string())?;
         w.write_image_data(srgb8).map_err(|e| e.to_string())?;
     }
@@ -586,7 +596,7 @@ fn base64(bytes: &[u8]) -> String {
     s
 }
 
-/// One frame as PNG bytes (see [`render`]).
+/// One frame as PNG bytes (see [`render`]; default compression, for speed).
 pub fn png_frame(
     now: &Particles,
     prev: Option<&Particles>,
@@ -594,7 +604,12 @@ pub fn png_frame(
     p: &RenderParams,
 ) -> Result<Vec<u8>, String> {
     let (img, _) = render(now, prev, colliders, p);
-    png_bytes(img.width, img.height, &img.to_srgb8())
+    encode_png(
+        img.width,
+        img.height,
+        &img.to_srgb8(),
+        png::Compression::Default,
+    )
 }
 
 /// One frame as an SVG document holding the rendered PNG (SVG itself cannot add light in linear

@@ -4,11 +4,17 @@ mod common;
 
 mod analysis;
 mod book;
+mod book_exercises;
+mod book_experiments;
+mod book_generated;
 mod catalogue;
 mod cli;
 mod examples;
+mod explorer;
 mod figures;
+mod fuzz;
 mod health;
+mod hostile;
 mod integrate;
 mod particles;
 mod render;

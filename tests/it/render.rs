@@ -503,6 +503,10 @@ fn render_keys_are_read_checked_and_listed() {
         ("luminance_exponent", "0"),
         ("glow", "-1"),
         ("background", "[0, 0]"),
+        ("background", "[0, 0, 0, 0]"),
+        ("collider_color", "[0.5, 0.5]"),
+        ("color_over_life", "[[1, 0]]"),
+        ("color_over_life", "[[1, 0, 0, 1]]"),
     ] {
         let e = Scene::parse(&format!("[scene]\n[render]\n{k} = {v}\n"), "s.toml").unwrap_err();
         assert!(e.to_string().contains(k), "{k} = {v}: {e}");

@@ -489,6 +489,10 @@ pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
     for (name, svg) in &figures {
         out.add(&dir.join(name), svg.as_bytes()).map_err(io_err)?;
     }
+    // The hero image of every shipped particle scene (PNG).
+    for (name, png) in crate::particles::render::hero_images().map_err(PlotError::Input)? {
+        out.add(&dir.join(name), &png).map_err(io_err)?;
+    }
     out.commit().map_err(io_err)
 }
 

@@ -4,8 +4,9 @@
 //! and mutated scenes into the `particles` binary itself. Each input must give `Ok` or a typed
 //! error — never a panic — within the hang guard, and every error must read as one line.
 //!
-//! `cargo fuzz` needs a nightly toolchain (`-Z sanitizer`), which this project's stable-only CI
-//! does not install; these proptests run in `cargo test` instead.
+//! `cargo fuzz` targets for the two parsers live in `fuzz/` (`cargo +nightly fuzz run scene`);
+//! they need a nightly toolchain and cargo-fuzz, which the stable-only CI does not install, so
+//! these proptests are what `cargo test` runs.
 
 use proptest::prelude::*;
 use std::sync::mpsc;

@@ -34,6 +34,6 @@ pub fn check_writable(path: &Path) -> Result<(), PlotError> {
 /// Write `contents` to `path` all-or-nothing ([`crate::io::write_file`]): a uniquely named
 /// temporary file, then a rename, so an existing file is never left half-written and concurrent
 /// writers never collide.
-pub fn write_atomic(path: &Path, contents: &str) -> Result<(), PlotError> {
-    crate::io::write_file(path, contents.as_bytes()).map_err(super::io_err)
+pub fn write_atomic(path: &Path, contents: impl AsRef<[u8]>) -> Result<(), PlotError> {
+    crate::io::write_file(path, contents.as_ref()).map_err(super::io_err)
 }

@@ -4,7 +4,7 @@
 use crate::cli::{Cli, Format};
 use std::io::IsTerminal;
 use stepwise::io::Output;
-use stepwise::particles::render::{self, RenderParams};
+use stepwise::particles::render;
 use stepwise::particles::scene::{SchemeSpec, check_stem};
 use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
@@ -126,16 +126,14 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             .to_string(),
         )
     })?;
-    let r = &scene.render;
-    let params = RenderParams {
-        width: r.width,
-        height: r.height,
-        view: r.view.map(|v| v.0),
-        color: r.color.map(|c| (c.0 * 255.0).round() as u8),
-        radius: r.radius.0,
-        exposure: r.exposure.0,
-        white_temperature: r.white_temperature.0,
-    };
+    let params = scene.render.params(world.frame_dt());
+    let health = stepwise::particles::health::diagnose(&sim, params.view);
+    for w in health.warnings(
+        world.scheme.id(),
+        world.frame_dt() / f64::from(world.substeps),
+    ) {
+        eprintln!("warning: {w}");
+    }
     let mut output = Output::new();
     if let Some(out) = &cli.out {
         let at = |dst: &std::path::Path, e: &dyn std::fmt::Display| {
@@ -145,7 +143,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             Format::Svg => {
                 for (k, f) in sim.frames.iter().enumerate() {
                     let dst = out.join(format!("{name}_{:04}.svg", k + 1));
-                    let svg = render::svg_frame(f, &world.colliders, &params)
+                    let prev = k.checked_sub(1).map(|j| &sim.frames[j]);
+                    let svg = render::svg_frame(f, prev, &world.colliders, &params)
                         .map_err(|e| at(&dst, &e))?;
                     output.add(&dst, svg.as_bytes())?;
                 }
@@ -153,17 +152,18 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             Format::Png => {
                 for (k, f) in sim.frames.iter().enumerate() {
                     let dst = out.join(format!("{name}_{:04}.png", k + 1));
-                    let tmp = output.path_for(&dst)?;
-                    render::png_frame(&tmp, f, &world.colliders, &params)
+                    let prev = k.checked_sub(1).map(|j| &sim.frames[j]);
+                    let png = render::png_frame(f, prev, &world.colliders, &params)
                         .map_err(|e| at(&dst, &e))?;
+                    output.add(&dst, &png)?;
                 }
             }
             Format::Gif => {
                 let dst = out.join(format!("{name}.gif"));
-                let tmp = output.path_for(&dst)?;
                 let delay = (1000.0 / world.fps).round().clamp(10.0, 10_000.0) as u32;
-                render::gif_frames(&tmp, &sim.frames, &world.colliders, &params, delay)
+                let gif = render::gif_bytes(&sim.frames, &world.colliders, &params, delay)
                     .map_err(|e| at(&dst, &e))?;
+                output.add(&dst, &gif)?;
             }
         }
     }

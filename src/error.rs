@@ -130,15 +130,35 @@ pub enum StepError {
     },
     /// The scheme has no stable Δt for the bounded spectrum of the Jacobian.
     #[error(
-        "{scheme} has no stable Δt for eigenvalue {eigenvalue} of the Jacobian; use a scheme that has one, e.g. {suggestion}"
+        "at t = {t}: {scheme} has no stable Δt for eigenvalue {eigenvalue} of the Jacobian; use a scheme that has one, e.g. {suggestion}"
     )]
     NoStableDt {
+        /// The time at which the spectrum was bounded.
+        t: f64,
         /// The scheme's id.
         scheme: String,
         /// The (estimated) eigenvalue whose ray leaves the stability region at once.
         eigenvalue: num_complex::Complex64,
         /// Schemes that do have a stable Δt for the same spectrum, comma separated.
         suggestion: String,
+    },
+    /// The run would take more steps than `StepParams::max_steps` at the current Δt.
+    #[error(
+        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {steps:.3e} steps; at most {limit:e} are allowed (the step cap)"
+    )]
+    TooManySteps {
+        /// The time at which the projection was made.
+        t: f64,
+        /// The Δt in force.
+        dt: f64,
+        /// Why that Δt (`fixed`, `stability-based`, …).
+        why: &'static str,
+        /// The run's end time.
+        end: f64,
+        /// The projected number of steps.
+        steps: f64,
+        /// The cap.
+        limit: u64,
     },
     /// Δt must be positive and finite.
     #[error("time step Δt must be positive and finite, got {dt}")]

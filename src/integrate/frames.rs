@@ -1,18 +1,41 @@
-//! Time stepping to frame times: the lecture's "Example Time Stepping Algorithm".
+//! Time stepping to frame times: the lecture's "Example Time Stepping Algorithm", run by the
+//! one controller ([`Stepper::advance_to`]) for every Δt policy.
 //!
 //! ```text
 //! done = false
 //! while not done:
-//!     find good Δt                               (a DtPolicy)
+//!     find good Δt                               (a DtPolicy, capped after a Newton failure)
 //!     if t + Δt ≥ t_frame:       Δt = t_frame − t, done = true
 //!     else if t + 1.5Δt ≥ t_frame: Δt = 0.5 (t_frame − t)
 //!     process time step; t = t + Δt
 //! write out frame data, continue to the next frame
 //! ```
 //! The landing step sets `t = t_frame` exactly (bit for bit), and the half-remainder rule
-//! avoids a sliver step: with a constant good Δt no step is shorter than half the one before it,
-//! except the landing on a frame.
+//! avoids a sliver step: no step is shorter than half the one before it, except the landing
+//! on a frame when the remainder is that short.
+//!
+//! **Round-off.** Written literally, the test `t + Δt ≥ t_frame` misses: after nine steps of
+//! 0.1, `t = 0.8999999999999999`, so `t + 0.1 < 1` by one ulp and the half-remainder rule
+//! splits the last step in two (11 steps instead of 10). The controller therefore (1) computes
+//! the end of each step of a run of equal Δt from the run's start, `t_n = t_a + n Δt` (one
+//! product and one sum, not n accumulated sums), and (2) treats an end within
+//! `4 ε (|t_frame| + |t_frame − t_start|)` of the frame as the frame. The first bounds the
+//! round-off of `t_n` by a few ulps of t plus n times the rounding of Δt (at most ε·frame); the
+//! second absorbs exactly that. So Δt = frame/k takes exactly k steps on every frame, at any
+//! frame rate and frame count (tested for k up to 64 over 1000 frames at six frame rates).
+//!
+//! **Failures.** When an implicit step's Newton iteration fails, the controller retries at half
+//! the Δt and then lets Δt grow back by at most 2× per accepted step toward the requested one
+//! (up to [`StepParams::max_halvings`] halvings deep), instead of returning to the full Δt at
+//! once and failing on the same fast transition again.
+//!
+//! **Budget.** Before every step the controller projects the steps still needed to the run's
+//! end at the current Δt; more than [`StepParams::max_steps`] stops the run at once with
+//! [`StepError::TooManySteps`] naming the time, the Δt and why it was chosen — for every policy,
+//! so a stability-based Δt of 10⁻¹⁰ fails in microseconds instead of running for hours.
 
+#[allow(unused_imports)]
+use super::StepParams;
 use super::{Stepper, System};
 use crate::analysis::StableDt;
 use crate::error::StepError;
@@ -97,32 +120,65 @@ fn check_frames(frame_dt: f64, frames: usize) -> Result<(), StepError> {
     Ok(())
 }
 
+/// Called by the controller around every accepted step (the particles' collisions). Both
+/// methods default to doing nothing; `()` is the hook that does nothing.
+pub trait StepHook {
+    /// Before the attempt of a step from state `x`.
+    fn before_step(&mut self, _x: &[f64]) {}
+    /// After an accepted step to time `t`; may change `x` (then return `true`, so that a method
+    /// with first-same-as-last data forgets it).
+    fn after_step(&mut self, _t: f64, _x: &mut [f64]) -> bool {
+        false
+    }
+}
+
+impl StepHook for () {}
+
+/// Why the controller took the Δt it took (for messages).
+fn reason(policy: DtPolicy, recovering: bool) -> &'static str {
+    if recovering {
+        return "halved after a failed Newton solve";
+    }
+    match policy {
+        DtPolicy::Constant(_) => "fixed",
+        DtPolicy::FrameFraction(_) => "a fraction of the frame",
+        DtPolicy::Stable => "stability-based",
+    }
+}
+
+/// The step budget of one run: at most `max_steps` accepted steps from `start_steps` on, to
+/// the run's end time `horizon`.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Budget {
+    pub horizon: f64,
+    pub start_steps: u64,
+}
+
 impl Stepper {
-    /// The "good Δt" of `policy` at `(t, x)` for a frame of length `frame_dt` (the remainder to
-    /// the frame when every Δt is stable).
-    pub fn good_dt<S: System + ?Sized>(
+    /// The "good Δt" of `policy` at `(t, x)` for a frame of length `frame_dt` (`+∞` when every
+    /// Δt is stable), before the Newton recovery cap and the landing clamp.
+    fn policy_dt(
         &mut self,
-        sys: &S,
+        sys: &dyn System,
         t: f64,
         x: &[f64],
-        t_frame: f64,
         frame_dt: f64,
         policy: DtPolicy,
     ) -> Result<f64, StepError> {
-        policy.validate()?;
         Ok(match policy {
             DtPolicy::Constant(dt) => dt,
             DtPolicy::FrameFraction(f) => f * frame_dt,
-            DtPolicy::Stable => match self.stable_dt(sys, t, x)? {
+            DtPolicy::Stable => match self.stable_dt_dyn(sys, t, x)? {
                 StableDt::Finite { recommended, .. } => recommended,
-                _ => t_frame - t,
+                _ => f64::INFINITY,
             },
         })
     }
 
     /// Advance `(t, x)` to `t_frame` by the lecture's algorithm; returns the number of steps.
     /// On return `t == t_frame` exactly. `frame_dt` is the frame length used by
-    /// [`DtPolicy::FrameFraction`].
+    /// [`DtPolicy::FrameFraction`]. The step budget ([`StepParams::max_steps`]) counts from
+    /// this call to `t_frame`.
     pub fn advance_to<S: System + ?Sized>(
         &mut self,
         sys: &S,
@@ -132,34 +188,128 @@ impl Stepper {
         frame_dt: f64,
         policy: DtPolicy,
     ) -> Result<u64, StepError> {
+        self.advance_to_with(sys, t, x, t_frame, frame_dt, policy, &mut ())
+    }
+
+    /// [`advance_to`](Self::advance_to) with a [`StepHook`] called around every accepted step.
+    #[allow(clippy::too_many_arguments)]
+    pub fn advance_to_with<S: System + ?Sized>(
+        &mut self,
+        sys: &S,
+        t: &mut f64,
+        x: &mut [f64],
+        t_frame: f64,
+        frame_dt: f64,
+        policy: DtPolicy,
+        hook: &mut dyn StepHook,
+    ) -> Result<u64, StepError> {
+        let budget = Budget {
+            horizon: t_frame,
+            start_steps: self.stats.steps,
+        };
+        super::stepper::with_dyn(sys, |sys| {
+            self.advance(sys, t, x, t_frame, frame_dt, policy, hook, budget)
+        })
+    }
+
+    /// The controller: every loop over time in the crate is this one.
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn advance(
+        &mut self,
+        sys: &dyn System,
+        t: &mut f64,
+        x: &mut [f64],
+        t_frame: f64,
+        frame_dt: f64,
+        policy: DtPolicy,
+        hook: &mut dyn StepHook,
+        budget: Budget,
+    ) -> Result<u64, StepError> {
+        policy.validate()?;
         if !t_frame.is_finite() {
             return Err(StepError::BadFrames {
                 what: "frame time",
                 value: t_frame,
             });
         }
+        let start = *t;
+        // Round-off allowed between the frame time and the end of the step that should land on
+        // it: each step's end is `anchor + n Δt` (one product and one sum from the frame's
+        // start, not n accumulated sums), so it is within a few ulps of the frame time plus
+        // the rounding of Δt itself times n (≤ ε·frame). Four ulps of both is ample, and far
+        // below any Δt the controller would otherwise take.
+        let slack = 4.0 * f64::EPSILON * (t_frame.abs() + (t_frame - start).abs());
         let mut steps = 0;
-        let mut done = *t >= t_frame;
-        while !done {
-            let good = self.good_dt(sys, *t, x, t_frame, frame_dt, policy)?;
-            let (dt, lands) = landing_dt(*t, t_frame, good);
-            if *t + dt <= *t || dt.is_nan() {
+        // the run of equal Δt the current step belongs to: its start, its Δt, steps so far
+        let (mut anchor, mut run_dt, mut run_n) = (start, f64::NAN, 0.0);
+        while *t < t_frame {
+            let mut good = self.policy_dt(sys, *t, x, frame_dt, policy)?;
+            let recovering = self.recovery.is_some_and(|(cap, _)| cap < good);
+            if let Some((cap, _)) = self.recovery {
+                good = good.min(cap);
+            }
+            if good != run_dt {
+                (anchor, run_dt, run_n) = (*t, good, 0.0);
+            }
+            let next = anchor + (run_n + 1.0) * good;
+            let (end, lands) = if next >= t_frame - slack {
+                (t_frame, true)
+            } else if *t + 1.5 * good >= t_frame {
+                // the lecture's half-remainder rule: two equal steps instead of a sliver
+                run_dt = f64::NAN;
+                (*t + 0.5 * (t_frame - *t), false)
+            } else {
+                (next, false)
+            };
+            let dt = end - *t;
+            if !(dt > 0.0) || end <= *t {
                 // Δt below the resolution of t: would loop forever
                 return Err(StepError::BadDt { dt });
             }
-            self.step(sys, t, x, dt)?;
-            if lands {
-                *t = t_frame;
-                done = true;
+            let taken = (self.stats.steps - budget.start_steps) as f64;
+            let needed = taken + ((budget.horizon - *t) / good.min(budget.horizon - *t)).ceil();
+            if needed > self.params.max_steps as f64 {
+                return Err(StepError::TooManySteps {
+                    t: *t,
+                    dt: good,
+                    why: reason(policy, recovering),
+                    end: budget.horizon,
+                    steps: needed,
+                    limit: self.params.max_steps,
+                });
             }
-            steps += 1;
+            hook.before_step(x);
+            if self.attempt(sys, *t, x, dt)? {
+                *t = if lands { t_frame } else { end };
+                run_n += 1.0;
+                steps += 1;
+                if let Some((cap, depth)) = self.recovery {
+                    // grow back by at most 2× per accepted step toward the requested Δt
+                    self.recovery = (depth > 1).then_some((2.0 * cap, depth - 1));
+                }
+                if hook.after_step(*t, x) {
+                    self.state_changed();
+                }
+            } else {
+                self.stats.rejected_steps += 1;
+                let depth = self.recovery.map_or(0, |(_, d)| d);
+                if depth >= self.params.max_halvings {
+                    return Err(StepError::NewtonDiverged {
+                        t: *t,
+                        dt,
+                        halvings: depth,
+                    });
+                }
+                self.stats.halvings += 1;
+                self.recovery = Some((0.5 * dt, depth + 1));
+            }
         }
         Ok(steps)
     }
 
     /// Step from `t0` through `frames` frames of length `frame_dt`, calling `on_frame(index, t,
     /// x)` at `t0` and at every frame time `t0 + k · frame_dt`. On error `x` holds the last good
-    /// state.
+    /// state. The step budget ([`StepParams::max_steps`]) covers the whole run.
     #[allow(clippy::too_many_arguments)]
     pub fn run_frames<S: System + ?Sized>(
         &mut self,
@@ -173,14 +323,20 @@ impl Stepper {
     ) -> Result<(), StepError> {
         check_frames(frame_dt, frames)?;
         policy.validate()?;
-        let mut t = t0;
-        on_frame(0, t, x);
-        for k in 1..=frames {
-            let t_frame = t0 + k as f64 * frame_dt;
-            self.advance_to(sys, &mut t, x, t_frame, frame_dt, policy)?;
-            on_frame(k, t, x);
-        }
-        Ok(())
+        let budget = Budget {
+            horizon: t0 + frames as f64 * frame_dt,
+            start_steps: self.stats.steps,
+        };
+        super::stepper::with_dyn(sys, |sys| {
+            let mut t = t0;
+            on_frame(0, t, x);
+            for k in 1..=frames {
+                let t_frame = t0 + k as f64 * frame_dt;
+                self.advance(sys, &mut t, x, t_frame, frame_dt, policy, &mut (), budget)?;
+                on_frame(k, t, x);
+            }
+            Ok(())
+        })
     }
 
     /// The frames as an iterator (frame 0, the initial state, first). After an error the
@@ -197,6 +353,10 @@ impl Stepper {
         let error = check_frames(frame_dt, frames)
             .and_then(|()| policy.validate())
             .err();
+        let budget = Budget {
+            horizon: t0 + frames as f64 * frame_dt,
+            start_steps: self.stats.steps,
+        };
         Frames {
             stepper: self,
             sys,
@@ -209,6 +369,7 @@ impl Stepper {
             policy,
             error,
             finished: false,
+            budget,
         }
     }
 }
@@ -226,6 +387,7 @@ pub struct Frames<'a, S: System + ?Sized> {
     policy: DtPolicy,
     error: Option<StepError>,
     finished: bool,
+    budget: Budget,
 }
 
 impl<S: System + ?Sized> Frames<'_, S> {
@@ -253,14 +415,12 @@ impl<S: System + ?Sized> Iterator for Frames<'_, S> {
         let k = self.next;
         if k > 0 {
             let t_frame = self.t0 + k as f64 * self.frame_dt;
-            if let Err(e) = self.stepper.advance_to(
-                self.sys,
-                &mut self.t,
-                &mut self.x,
-                t_frame,
-                self.frame_dt,
-                self.policy,
-            ) {
+            let (stepper, t, x) = (&mut *self.stepper, &mut self.t, &mut self.x);
+            let (frame_dt, policy, budget) = (self.frame_dt, self.policy, self.budget);
+            let r = super::stepper::with_dyn(self.sys, |sys| {
+                stepper.advance(sys, t, x, t_frame, frame_dt, policy, &mut (), budget)
+            });
+            if let Err(e) = r {
                 self.finished = true;
                 return Some(Err(e));
             }

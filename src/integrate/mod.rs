@@ -5,10 +5,13 @@
 //! * Explicit tableaux run stage by stage from the Butcher tableau; schemes defined in Shu–Osher
 //!   form (TVD-RK3) run in that form, as the lecture writes them.
 //! * Diagonally implicit tableaux (Backward Euler, trapezoid, implicit midpoint, SDIRK2, any DIRK)
-//!   solve each stage `Y = base + h v(Y)` by Newton's method with the lecture's line search, and
-//!   halve Δt when Newton fails. [`ImplicitSolve::Linearised`] is the lecture's semi-implicit
-//!   variant (one linearised step per stage). Fully implicit tableaux (Gauss–Legendre) solve
-//!   all stages at once by Newton on the `s·n` coupled unknowns (dense systems only).
+//!   solve each stage `Y = base + h v(Y)` by Newton's method, damped by Deuflhard's natural
+//!   monotonicity test, and the controller halves Δt when Newton fails (then grows it back by at
+//!   most 2× per step). [`ImplicitSolve::Linearised`] is the lecture's semi-implicit variant
+//!   (one linearised step per stage). Fully implicit tableaux (Gauss–Legendre, Radau IIA) solve
+//!   all stages at once by the same Newton on the `s·n` coupled unknowns (dense systems only).
+//! * Every method implements the open [`Method`] trait ([`method`]); the [`Stepper`]'s one
+//!   controller ([`frames`]) owns time: Δt policy, frame landing, retries, the step budget.
 //! * Linear solves are dense LU (nalgebra) or per-block LU for systems whose Jacobian is
 //!   block-diagonal ([`System::jacobian_block_size`]), which never forms an N × N matrix.
 //!
@@ -32,9 +35,15 @@ mod explicit;
 pub mod frames;
 mod implicit;
 pub mod linear;
+pub mod method;
+mod newton;
 mod stepper;
 
-pub use frames::{DtPolicy, Frame, Frames, landing_dt};
+pub use frames::{DtPolicy, Frame, Frames, StepHook, landing_dt};
+pub use method::{
+    DiagonallyImplicitRk, ExplicitRk, FullyImplicitRk, Method, Partition, ShuOsherRk, StepContext,
+    StepFailure, StepReport, method_for,
+};
 pub use stepper::{Stepper, measured_amplification};
 
 use crate::error::StepError;
@@ -72,6 +81,13 @@ pub trait System {
     fn block_jacobian(&self, _t: f64, _x: &[f64], _blocks: &mut [f64]) -> bool {
         false
     }
+
+    /// Where positions and velocities sit, for a second-order system `x' = v, v' = a`
+    /// (partitioned methods such as symplectic Euler or velocity Verlet need it). Default
+    /// `None`: a plain first-order system.
+    fn partition(&self) -> Option<Partition> {
+        None
+    }
 }
 
 /// How an implicit stage equation `Y = base + h v(Y)` is solved.
@@ -90,21 +106,29 @@ pub enum ImplicitSolve {
 /// Parameters of a step (rapier's `IntegrationParameters`): a plain `Copy` struct with defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepParams {
-    /// Newton stops when the stage residual `‖base + h v(Y) − Y‖∞` is at most
-    /// `newton_tol · (‖base‖∞ + |h| ‖v(Y)‖∞ + ‖Y‖∞)`, relative to the size of its own terms.
-    /// Unitless, default `1e-10`.
+    /// Relative tolerance of Newton: it stops when every component of the correction satisfies
+    /// `|ΔYₑ| ≤ newton_tol · max(|baseₑ|, |Yₑ|) + newton_atol`. Unitless, default `1e-10`.
     pub newton_tol: f64,
+    /// Absolute part of Newton's tolerance (state units), default `f64::MIN_POSITIVE`
+    /// (≈ 2.2·10⁻³⁰⁸): a state that decays into the subnormal range converges instead of
+    /// failing, and anything larger is solved to `newton_tol` relative accuracy.
+    pub newton_atol: f64,
     /// Newton iterations allowed per stage before the step counts as failed. Default 50.
     pub max_newton_iters: u32,
-    /// Choose `0 < α ≤ 1` (halving from 1) that reduces the residual norm, as the lecture's
-    /// "include line-search for more robustness". Default `true`.
+    /// Damp Newton (the lecture's "include line-search for more robustness"): choose
+    /// `0 < λ ≤ 1` (halving from 1) by Deuflhard's natural monotonicity test, which never
+    /// refuses a full step that makes the (simplified) Newton correction shrink. Default `true`.
     pub line_search: bool,
-    /// Backtracks (halvings of α) allowed per Newton iteration before the step counts as
-    /// failed (and Δt is halved). Default 30 (α ≥ 2⁻³⁰ ≈ 10⁻⁹).
+    /// Backtracks (halvings of λ) allowed per Newton iteration before the step counts as
+    /// failed (and Δt is halved). Default 30 (λ ≥ 2⁻³⁰ ≈ 10⁻⁹).
     pub max_backtracks: u32,
-    /// How often a failed step may be retried with Δt halved (the lecture's remedy), nested:
-    /// `k` allows substeps down to `Δt / 2^k`. Default 10.
+    /// How deep the controller may halve Δt after failed steps (the lecture's remedy): `k`
+    /// allows steps down to `Δt / 2^k`. Δt then grows back by at most 2× per accepted step.
+    /// Default 10.
     pub max_halvings: u32,
+    /// The most steps one run may take (projected before every step from the current Δt and
+    /// the time left, for every Δt policy). Default 10⁸.
+    pub max_steps: u64,
     /// Fudge factor in (0, 1] scaling the stability-based Δt. Default 0.9.
     pub fudge: f64,
     /// Newton to convergence, or the semi-implicit single linearised solve. Default Newton.
@@ -115,10 +139,12 @@ impl Default for StepParams {
     fn default() -> Self {
         Self {
             newton_tol: 1e-10,
+            newton_atol: f64::MIN_POSITIVE,
             max_newton_iters: 50,
             line_search: true,
             max_backtracks: 30,
             max_halvings: 10,
+            max_steps: 100_000_000,
             fudge: crate::analysis::DEFAULT_FUDGE,
             implicit: ImplicitSolve::Newton,
         }
@@ -129,6 +155,16 @@ impl StepParams {
     /// Set [`newton_tol`](Self::newton_tol).
     pub fn with_newton_tol(mut self, tol: f64) -> Self {
         self.newton_tol = tol;
+        self
+    }
+    /// Set [`newton_atol`](Self::newton_atol).
+    pub fn with_newton_atol(mut self, atol: f64) -> Self {
+        self.newton_atol = atol;
+        self
+    }
+    /// Set [`max_steps`](Self::max_steps).
+    pub fn with_max_steps(mut self, n: u64) -> Self {
+        self.max_steps = n;
         self
     }
     /// Set [`max_newton_iters`](Self::max_newton_iters).
@@ -174,6 +210,12 @@ impl StepParams {
         if !(self.newton_tol > 0.0 && self.newton_tol.is_finite()) {
             return bad("newton_tol", self.newton_tol, "positive and finite");
         }
+        if !(self.newton_atol > 0.0 && self.newton_atol.is_finite()) {
+            return bad("newton_atol", self.newton_atol, "positive and finite");
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", 0.0, "at least 1");
+        }
         if self.max_newton_iters == 0 {
             return bad("max_newton_iters", 0.0, "at least 1");
         }
@@ -200,10 +242,14 @@ pub struct Stats {
     pub linear_solves: u64,
     /// Newton iterations over all implicit stages.
     pub newton_iterations: u64,
-    /// Halvings of the line-search α.
+    /// Halvings of the damping factor λ of Newton's method.
     pub line_search_backtracks: u64,
-    /// Steps (or substeps) rejected because Newton failed.
+    /// Steps rejected (Newton failed; with an error-based Δt also steps whose error was too
+    /// large) and retried.
     pub rejected_steps: u64,
-    /// Times Δt was halved for a retry (equal to `rejected_steps`: each rejection halves once).
+    /// Times the controller halved Δt for a retry (equal to `rejected_steps` today: each
+    /// rejection halves once). After a halving Δt grows back by at most 2× per accepted step
+    /// toward the requested Δt, so one failure costs a few extra steps, not a halving again at
+    /// the next full-size attempt.
     pub halvings: u64,
 }

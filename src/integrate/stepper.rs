@@ -1,25 +1,19 @@
-//! [`Stepper`]: built from a [`Scheme`], holds only scratch space and counters; the state is
+//! [`Stepper`]: one [`Method`] and the one controller that owns every loop over time (see
+//! [`frames`](super::frames) for the landing rule). It holds only scratch space, counters and
+//! the controller's memory (the Newton recovery cap, the cached stability limits); the state is
 //! borrowed per call (diffsol's and rapier's shape).
 
-use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
-use super::implicit::{CoupledWork, Failure, NewtonWork, coupled_stages, dirk_stages};
 use super::linear::JacobianWork;
+use super::method::{Method, StepContext, StepFailure, method_for};
 use super::{Stats, StepParams, System};
-use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
+use crate::analysis::{Limit, StabilityFunction, StableDt, max_stable_dt, ray_stability_limit};
 use crate::error::StepError;
 use crate::scheme::Scheme;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
+use std::collections::HashMap;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Engine {
-    Explicit,
-    ShuOsher,
-    Dirk,
-    Coupled,
-}
-
-/// Advances a [`System`] with one scheme. Stage buffers are allocated when the dimension
+/// Advances a [`System`] with one [`Method`]. Stage buffers are allocated when the dimension
 /// changes, never per step.
 ///
 /// ```
@@ -36,69 +30,100 @@ enum Engine {
 /// ```
 #[derive(Debug, Clone)]
 pub struct Stepper {
-    scheme: Scheme,
-    engine: Engine,
-    params: StepParams,
-    stats: Stats,
-    r: StabilityFunction,
+    method: Box<dyn Method>,
+    pub(super) params: StepParams,
+    pub(super) stats: Stats,
     n: usize,
-    k: Vec<Vec<f64>>,
-    ys: Vec<Vec<f64>>,
-    y: Vec<f64>,
-    newton: NewtonWork,
-    coupled: CoupledWork,
     pub(super) jac: JacobianWork,
     pub(super) v0: Vec<f64>,
-    step_index: u64,
+    pub(super) step_index: u64,
     jac_needed: bool,
+    /// After a failed step: the largest Δt allowed next, and how many halvings deep it is.
+    pub(super) recovery: Option<(f64, u32)>,
+    /// `ray_stability_limit(R, d)` per unit direction `d` (bits of re, im).
+    limits: HashMap<(u64, u64), Limit>,
+}
+
+/// Entries of the stability-limit cache before it is cleared (a system whose spectrum wanders
+/// through many directions costs root finding, never unbounded memory).
+const LIMIT_CACHE: usize = 4096;
+
+/// A [`System`] behind a reference, as a sized type (so any `S: ?Sized` becomes `&dyn System`).
+struct AsDyn<'a, S: ?Sized>(&'a S);
+
+impl<S: System + ?Sized> System for AsDyn<'_, S> {
+    fn dim(&self) -> usize {
+        self.0.dim()
+    }
+    #[inline]
+    fn velocity(&self, t: f64, x: &[f64], out: &mut [f64]) {
+        self.0.velocity(t, x, out)
+    }
+    fn jacobian(&self, t: f64, x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+        self.0.jacobian(t, x, jac)
+    }
+    fn jacobian_block_size(&self) -> Option<usize> {
+        self.0.jacobian_block_size()
+    }
+    fn block_jacobian(&self, t: f64, x: &[f64], blocks: &mut [f64]) -> bool {
+        self.0.block_jacobian(t, x, blocks)
+    }
+    fn partition(&self) -> Option<super::Partition> {
+        self.0.partition()
+    }
+}
+
+/// Call `f` with `sys` as `&dyn System`.
+pub(super) fn with_dyn<S: System + ?Sized, R>(sys: &S, f: impl FnOnce(&dyn System) -> R) -> R {
+    f(&AsDyn(sys))
 }
 
 impl Stepper {
-    /// A stepper for `scheme`. Explicit tableaux run stage by stage (Shu–Osher forms in that
-    /// form); lower-triangular (DIRK) tableaux by Newton per stage; fully implicit tableaux (A
-    /// with entries above the diagonal, e.g. 2-stage Gauss) by Newton on all `s·n` stage
-    /// unknowns at once with a dense `(s·n)²` matrix. That last path refuses systems that declare
-    /// a block-diagonal Jacobian ([`StepError::Unsupported`] at the first step): for many
-    /// particles use a diagonally implicit scheme.
+    /// A stepper for a catalogue or user `scheme` ([`method_for`]): explicit tableaux stage by
+    /// stage (Shu–Osher forms in that form), lower-triangular (DIRK) tableaux by Newton per
+    /// stage, fully implicit tableaux (2-stage Gauss, Radau IIA) by Newton on all `s·n` stage
+    /// unknowns at once with a dense `(s·n)²` matrix. That last path refuses systems that
+    /// declare a block-diagonal Jacobian ([`StepError::Unsupported`] at the first step): for
+    /// many particles use a diagonally implicit scheme.
     pub fn new(scheme: &Scheme, params: StepParams) -> Result<Self, StepError> {
+        Self::with_method(method_for(scheme), params)
+    }
+
+    /// A stepper for any [`Method`], e.g. one defined outside this crate.
+    pub fn with_method(method: Box<dyn Method>, params: StepParams) -> Result<Self, StepError> {
         params.validate()?;
-        let tab = scheme.tableau();
-        let engine = if scheme.shu_osher().is_some() {
-            Engine::ShuOsher
-        } else if tab.is_explicit() {
-            Engine::Explicit
-        } else if tab.is_diagonally_implicit() {
-            Engine::Dirk
-        } else {
-            Engine::Coupled
-        };
         Ok(Self {
-            r: StabilityFunction::from_tableau(tab),
-            scheme: scheme.clone(),
-            engine,
+            method,
             params,
             stats: Stats::default(),
             n: usize::MAX,
-            k: Vec::new(),
-            ys: Vec::new(),
-            y: Vec::new(),
-            newton: NewtonWork::default(),
-            coupled: CoupledWork::default(),
             jac: JacobianWork::default(),
             v0: Vec::new(),
             step_index: 0,
             jac_needed: false,
+            recovery: None,
+            limits: HashMap::new(),
         })
     }
 
-    /// The scheme being stepped.
-    pub fn scheme(&self) -> &Scheme {
-        &self.scheme
+    /// The method being stepped.
+    pub fn method(&self) -> &dyn Method {
+        &*self.method
     }
 
-    /// The scheme's stability function `R(z)`, used by the stability-based Δt.
-    pub fn stability_function(&self) -> &StabilityFunction {
-        &self.r
+    /// The catalogue scheme being stepped (`None` for a user [`Method`] without one).
+    pub fn scheme(&self) -> Option<&Scheme> {
+        self.method.scheme()
+    }
+
+    /// The method's id (`rk4`, or a user method's).
+    pub fn id(&self) -> &str {
+        self.method.id()
+    }
+
+    /// The method's stability function `R(z)`, used by the stability-based Δt.
+    pub fn stability_function(&self) -> Option<&StabilityFunction> {
+        self.method.stability_function()
     }
 
     /// The step parameters.
@@ -123,16 +148,24 @@ impl Stepper {
         self.stats = Stats::default();
     }
 
-    /// True when the scheme has implicit stages (needs Jacobians and linear solves).
+    /// True when the method has implicit stages (needs Jacobians and linear solves).
     pub fn is_implicit(&self) -> bool {
-        matches!(self.engine, Engine::Dirk | Engine::Coupled)
+        self.method.is_implicit()
     }
 
-    pub(super) fn ensure<S: System + ?Sized>(
-        &mut self,
-        sys: &S,
-        len: usize,
-    ) -> Result<(), StepError> {
+    /// The largest Δt the controller allows after failed Newton solves (`None`: no failure is
+    /// being recovered from). It halves on each failure and doubles on each accepted step until
+    /// it reaches the requested Δt.
+    pub fn recovery_dt(&self) -> Option<f64> {
+        self.recovery.map(|(dt, _)| dt)
+    }
+
+    /// Tell the method that the state was changed between steps (FSAL data is dropped).
+    pub fn state_changed(&mut self) {
+        self.method.reset();
+    }
+
+    pub(super) fn ensure(&mut self, sys: &dyn System, len: usize) -> Result<(), StepError> {
         let n = sys.dim();
         if len != n {
             return Err(StepError::DimensionMismatch {
@@ -140,46 +173,60 @@ impl Stepper {
                 got: len,
             });
         }
-        if self.engine == Engine::Coupled && sys.jacobian_block_size().is_some() {
-            return Err(StepError::Unsupported {
-                scheme: self.scheme.id().to_string(),
-                reason: "a fully implicit tableau couples its stages into one dense (s·n)² Newton \
-                         matrix, and this system declares a block-diagonal Jacobian; use a \
-                         diagonally implicit scheme (backward-euler, sdirk2, …)"
-                    .to_string(),
-            });
-        }
         if self.is_implicit() || self.jac_needed {
             self.jac.prepare(sys)?;
         }
-        if n == self.n {
-            return Ok(());
+        if n != self.n {
+            self.method.resize(n);
+            self.method.reset();
+            self.v0 = vec![0.0; n];
+            self.n = n;
         }
-        let s = self.scheme.stages();
-        self.k = vec![vec![0.0; n]; s];
-        self.ys = if self.engine == Engine::ShuOsher {
-            vec![vec![0.0; n]; s.saturating_sub(1)]
-        } else {
-            Vec::new()
-        };
-        self.y = vec![0.0; n];
-        self.v0 = vec![0.0; n];
-        if self.engine == Engine::Dirk {
-            self.newton.resize(n);
-        }
-        if self.engine == Engine::Coupled {
-            self.coupled.resize(s * n);
-        }
-        self.n = n;
         Ok(())
     }
 
-    /// One step of size `dt` from `(t, x)`: on success `x` is the new state and `t = t + dt`.
+    /// One attempt of the method (no retry): `Ok(true)` accepted, `Ok(false)` retry at a
+    /// smaller Δt, `Err` stop. On anything but `Ok(true)` `x` is unchanged.
+    pub(super) fn attempt(
+        &mut self,
+        sys: &dyn System,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+    ) -> Result<bool, StepError> {
+        self.ensure(sys, x.len())?;
+        let mut ctx = StepContext {
+            params: &self.params,
+            stats: &mut self.stats,
+            jac: &mut self.jac,
+        };
+        match self.method.try_step(sys, &mut ctx, t, x, dt) {
+            Ok(_) => {
+                self.stats.steps += 1;
+                self.step_index += 1;
+                Ok(true)
+            }
+            Err(StepFailure::Retry) => {
+                self.method.reset();
+                Ok(false)
+            }
+            Err(StepFailure::NonFinite) => Err(StepError::NonFiniteState {
+                step: self.step_index,
+                t,
+            }),
+            Err(StepFailure::Error(e)) => Err(e),
+        }
+    }
+
+    /// One step of size `dt` from `(t, x)`: on success `x` is the new state and `t = t + dt`
+    /// exactly as `t + dt` rounds.
     ///
-    /// An implicit step whose Newton iteration fails is retried as two steps of `dt / 2` (nested
-    /// up to [`StepParams::max_halvings`] times; [`Stats::halvings`] counts them). A state or v
-    /// that becomes NaN or infinite stops with [`StepError::NonFiniteState`]; on every error `x`
-    /// and `t` keep the last good values.
+    /// This is the controller on the interval `[t, t + dt]`: an implicit step whose Newton
+    /// iteration fails is retried at half the size, and the following substeps grow back by
+    /// at most 2× per accepted substep toward `dt` (up to [`StepParams::max_halvings`] halvings
+    /// deep; [`Stats::halvings`] counts them). The recovery carries over to the next call. A
+    /// state or v that becomes NaN or infinite stops with [`StepError::NonFiniteState`]; on
+    /// every error `x` and `t` keep the last good values.
     pub fn step<S: System + ?Sized>(
         &mut self,
         sys: &S,
@@ -190,8 +237,6 @@ impl Stepper {
         if !(dt > 0.0 && dt.is_finite()) {
             return Err(StepError::BadDt { dt });
         }
-        self.ensure(sys, x.len())?;
-        // (a non-finite x is caught by the result check, without a pass over x here)
         if !t.is_finite() {
             return Err(StepError::NonFiniteState {
                 step: self.step_index,
@@ -199,183 +244,42 @@ impl Stepper {
             });
         }
         let t_end = *t + dt;
-        self.advance(sys, *t, x, dt, 0)?;
-        *t = t_end;
-        Ok(())
-    }
-
-    fn advance<S: System + ?Sized>(
-        &mut self,
-        sys: &S,
-        t: f64,
-        x: &mut [f64],
-        dt: f64,
-        depth: u32,
-    ) -> Result<(), StepError> {
-        match self.attempt(sys, t, x, dt) {
-            Ok(()) => {
-                if !self.finish(x, dt) {
-                    x.copy_from_slice(&self.y); // undo exactly: the last good state
-                    if self.is_implicit() && depth < self.params.max_halvings {
-                        self.stats.rejected_steps += 1;
-                        return self.halve(sys, t, x, dt, depth);
-                    }
-                    return Err(StepError::NonFiniteState {
-                        step: self.step_index,
-                        t,
-                    });
-                }
-                self.stats.steps += 1;
-                self.step_index += 1;
-                Ok(())
-            }
-            Err(Failure::Error(e)) => Err(e),
-            Err(Failure::NonFinite) => Err(StepError::NonFiniteState {
-                step: self.step_index,
-                t,
-            }),
-            Err(Failure::Newton) => {
-                self.stats.rejected_steps += 1;
-                if depth >= self.params.max_halvings {
-                    return Err(StepError::NewtonDiverged {
-                        t,
-                        dt,
-                        halvings: depth,
-                    });
-                }
-                self.halve(sys, t, x, dt, depth)
-            }
-        }
-    }
-
-    fn halve<S: System + ?Sized>(
-        &mut self,
-        sys: &S,
-        t: f64,
-        x: &mut [f64],
-        dt: f64,
-        depth: u32,
-    ) -> Result<(), StepError> {
-        self.stats.halvings += 1;
-        let half = 0.5 * dt;
-        self.advance(sys, t, x, half, depth + 1)?;
-        self.advance(sys, t + half, x, dt - half, depth + 1)
-    }
-
-    fn attempt<S: System + ?Sized>(
-        &mut self,
-        sys: &S,
-        t: f64,
-        x: &[f64],
-        dt: f64,
-    ) -> Result<(), Failure> {
-        let tab = self.scheme.tableau();
-        match self.engine {
-            Engine::Explicit => {
-                butcher_stages(
-                    sys,
-                    tab,
-                    t,
-                    x,
-                    dt,
-                    &mut self.k,
-                    &mut self.y,
-                    &mut self.stats,
-                );
-                Ok(())
-            }
-            Engine::ShuOsher => {
-                let form = self
-                    .scheme
-                    .shu_osher()
-                    .expect("engine chosen from the form");
-                shu_osher_stages(
-                    sys,
-                    form,
-                    tab.c(),
-                    t,
-                    x,
-                    dt,
-                    &mut self.k,
-                    &mut self.ys,
-                    &mut self.stats,
-                );
-                Ok(())
-            }
-            Engine::Dirk => dirk_stages(
-                sys,
-                tab,
-                &self.params,
-                t,
-                x,
-                dt,
-                &mut self.k,
-                &mut self.y,
-                &mut self.newton,
-                &mut self.jac,
-                &mut self.stats,
-            ),
-            Engine::Coupled => coupled_stages(
-                sys,
-                tab,
-                &self.params,
-                t,
-                x,
-                dt,
-                &mut self.k,
-                &mut self.coupled,
-                &mut self.jac,
-                &mut self.stats,
-            ),
-        }
-    }
-
-    /// The final update of a step, in place, with the old state saved in `self.y`: Butcher
-    /// `x ← x + Δt Σ b_i K_i`, Shu–Osher `x ← α_s0 x + Σ_{j≥1} α_sj y_j + Δt Σ β_sj v(y_j)`.
-    /// Returns whether the new state is finite.
-    fn finish(&mut self, x: &mut [f64], dt: f64) -> bool {
-        let tab = self.scheme.tableau();
-        match self.scheme.shu_osher() {
-            Some(form) => {
-                let s = form.stages();
-                let (alpha, beta) = (&form.alpha()[s - 1], &form.beta()[s - 1]);
-                let ys = &self.ys;
-                let terms = (1..s)
-                    .filter(|&j| alpha[j] != 0.0)
-                    .map(|j| (alpha[j], ys[j - 1].as_slice()))
-                    .chain(
-                        (0..s)
-                            .filter(|&j| beta[j] != 0.0)
-                            .map(|j| (dt * beta[j], self.k[j].as_slice())),
-                    );
-                update_in_place(x, alpha[0], &mut self.y, terms)
-            }
-            None => {
-                let terms = tab
-                    .b()
-                    .iter()
-                    .zip(&self.k)
-                    .filter(|(bi, _)| **bi != 0.0)
-                    .map(|(&bi, ki)| (dt * bi, ki.as_slice()));
-                update_in_place(x, 1.0, &mut self.y, terms)
-            }
-        }
+        self.advance_to(sys, t, x, t_end, dt, super::DtPolicy::Constant(dt))
+            .map(|_| ())
     }
 
     /// The stability-based Δt at `(t, x)`: the Jacobian's spectrum bounded by balanced
-    /// Gershgorin discs (see [`linear`](super::linear)), then [`max_stable_dt`] of this scheme
-    /// along those rays with the fudge factor. Costs one v-evaluation and one Jacobian.
+    /// Gershgorin discs (see [`linear`](super::linear)), then the method's largest stable Δt
+    /// along those rays with the fudge factor. The limit along each direction is root-found
+    /// once and cached (a real negative spectrum needs one root finding for the whole run).
+    /// Costs one v-evaluation and one Jacobian.
     pub fn stable_dt<S: System + ?Sized>(
         &mut self,
         sys: &S,
         t: f64,
         x: &[f64],
     ) -> Result<StableDt, StepError> {
+        with_dyn(sys, |sys| self.stable_dt_dyn(sys, t, x))
+    }
+
+    pub(super) fn stable_dt_dyn(
+        &mut self,
+        sys: &dyn System,
+        t: f64,
+        x: &[f64],
+    ) -> Result<StableDt, StepError> {
+        if self.method.stability_function().is_none() {
+            return Err(StepError::Unsupported {
+                scheme: self.id().to_string(),
+                reason: "it has no stability function R(z), so no stability-based Δt; give a Δt"
+                    .to_string(),
+            });
+        }
         self.jac_needed = true;
         self.ensure(sys, x.len())?;
         sys.velocity(t, x, &mut self.v0);
         self.stats.v_evaluations += 1;
-        if !all_finite(&self.v0) {
+        if !super::explicit::all_finite(&self.v0) {
             return Err(StepError::NonFiniteState {
                 step: self.step_index,
                 t,
@@ -383,13 +287,7 @@ impl Stepper {
         }
         self.jac.evaluate(sys, t, x, &self.v0, &mut self.stats)?;
         let candidates = self.jac.spectrum_candidates();
-        let res = max_stable_dt(&self.r, &candidates, self.params.fudge).map_err(|_| {
-            StepError::BadParameter {
-                name: "fudge",
-                value: self.params.fudge,
-                expected: "in (0, 1]",
-            }
-        })?;
+        let res = self.cached_stable_dt(&candidates)?;
         if let StableDt::NoneStable { eigenvalue } = res {
             let suggestion = crate::scheme::catalogue()
                 .iter()
@@ -404,20 +302,69 @@ impl Stepper {
                 .collect::<Vec<_>>()
                 .join(", ");
             return Err(StepError::NoStableDt {
-                scheme: self.scheme.id().to_string(),
+                scheme: self.id().to_string(),
                 eigenvalue,
                 suggestion,
+                t,
             });
         }
         Ok(res)
+    }
+
+    /// [`max_stable_dt`] with the per-direction limits from the cache.
+    fn cached_stable_dt(&mut self, eigenvalues: &[Complex64]) -> Result<StableDt, StepError> {
+        let r = self.method.stability_function().expect("checked by caller");
+        if self.limits.len() > LIMIT_CACHE {
+            self.limits.clear();
+        }
+        let mut best: Option<(f64, Complex64)> = None;
+        for &lambda in eigenvalues {
+            let size = lambda.norm();
+            if !(size.is_finite() && lambda.re.is_finite() && lambda.im.is_finite()) {
+                return Err(StepError::BadParameter {
+                    name: "eigenvalue estimate",
+                    value: size,
+                    expected: "finite (the Jacobian has non-finite entries)",
+                });
+            }
+            if size == 0.0 {
+                continue;
+            }
+            let unit = lambda / size;
+            let key = (unit.re.to_bits(), unit.im.to_bits());
+            let limit = *self
+                .limits
+                .entry(key)
+                .or_insert_with(|| ray_stability_limit(r, unit));
+            match limit {
+                Limit::Unbounded => {}
+                Limit::Finite(tau) if tau <= 0.0 => {
+                    return Ok(StableDt::NoneStable { eigenvalue: lambda });
+                }
+                Limit::Finite(tau) => {
+                    let dt = tau / size;
+                    if best.is_none_or(|(b, _)| dt < b) {
+                        best = Some((dt, lambda));
+                    }
+                }
+            }
+        }
+        Ok(match best {
+            None => StableDt::Unbounded,
+            Some((dt, limiting)) => StableDt::Finite {
+                dt,
+                recommended: self.params.fudge * dt,
+                limiting,
+            },
+        })
     }
 }
 
 /// `dx/dt = λx` for complex `λ = a + ib`, written as the real 2 × 2 system
 /// `(u, w)' = (a u − b w, b u + a w)` with its analytic Jacobian.
 #[derive(Debug, Clone, Copy)]
-struct ComplexLinear {
-    lambda: Complex64,
+pub(crate) struct ComplexLinear {
+    pub lambda: Complex64,
 }
 
 impl System for ComplexLinear {

@@ -140,13 +140,14 @@ fn counters_match_stages_times_steps() {
     assert_eq!(rk4.stats().steps, 40);
     assert_eq!(rk4.stats().jacobian_evaluations, 0);
     // Backward Euler on a linear problem: one Newton iteration per step (v at the guess, one
-    // Jacobian, one solve, v at the update, which is then converged).
+    // Jacobian, one solve, v at the update, and the simplified correction there — a second
+    // solve with the same factorisation — which shows convergence).
     let mut be = stepper(&scheme::backward_euler());
     run_steps(&mut be, &p, &mut p.initial_state(), 0.1, 10);
     let s = be.stats();
     assert_eq!(
         (s.v_evaluations, s.jacobian_evaluations, s.linear_solves),
-        (20, 10, 10)
+        (20, 10, 20)
     );
     assert_eq!((s.newton_iterations, s.line_search_backtracks), (10, 0));
 }

@@ -301,10 +301,11 @@ fn work_precision_counts_and_ranks() {
         assert_eq!(r.v_evaluations, stages * steps, "{} at Δt = {}", r.id, r.dt);
     }
     // implicit on a linear problem: v at the start, one Newton iteration (one v) per step,
-    // one Jacobian and one linear solve per step
+    // one Jacobian and two linear solves per step (the correction, and the simplified
+    // correction of the monotonicity test that shows convergence)
     for r in wp.rows.iter().filter(|r| r.id == "backward-euler") {
         assert_eq!(r.stats.newton_iterations, r.stats.steps);
-        assert_eq!(r.stats.linear_solves, r.stats.steps);
+        assert_eq!(r.stats.linear_solves, 2 * r.stats.steps);
         assert_eq!(r.v_evaluations, 2 * r.stats.steps);
     }
     // The cheapest for 1e-6: Forward Euler's error ≈ Δt e⁻¹/2·(max over frames) never gets

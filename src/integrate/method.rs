@@ -1,0 +1,306 @@
+//! The open [`Method`] trait: one step of a time-stepping method, dispatched by the
+//! [`Stepper`](super::Stepper)'s controller. Every catalogue scheme runs through it
+//! ([`method_for`]): explicit tableaux ([`ExplicitRk`]), Shu–Osher forms ([`ShuOsherRk`]),
+//! diagonally implicit tableaux ([`DiagonallyImplicitRk`]) and fully implicit ones
+//! ([`FullyImplicitRk`]); a user adds a method in their own crate by implementing it and handing
+//! it to [`Stepper::with_method`](super::Stepper::with_method).
+//!
+//! A method only *attempts* a step of the size it is given; the controller owns time: it picks
+//! Δt from the policy, lands on frames, halves after a [`StepFailure::Retry`] and grows back,
+//! counts steps, and enforces the step budget.
+//!
+//! # How the next methods plug in (design notes)
+//! * **Error estimates (embedded pairs, adaptive Δt).** [`Method::try_step`] returns a
+//!   [`StepReport`] whose [`error`](StepReport::error) is the method's local error estimate in
+//!   the weighted norm `maxₑ |errₑ| / (atol + rtol·max(|xₑ|, |x̂ₑ|))` (≤ 1 means "within
+//!   tolerance"), `None` for methods without one. An embedded pair (Heun–Euler,
+//!   Bogacki–Shampine, Dormand–Prince) writes the higher-order solution into `x` and the
+//!   estimate into the report; an error-based Δt policy in the controller then rejects a step
+//!   with `error > 1` by restoring the saved state (the controller already keeps it for
+//!   non-finite results), counts it in [`Stats::rejected_steps`](super::Stats::rejected_steps),
+//!   and proposes `Δt·min(5, max(0.2, 0.9·err^{−1/(p+1)}))` (PI control adds the previous
+//!   error's exponent). Landing on frames is unchanged: the landing clamp only shortens the
+//!   proposal, and the controller keeps its own unclamped proposal to resume from after the
+//!   frame (the same way it keeps the Newton recovery cap today).
+//! * **FSAL.** A method may keep state between steps (Bogacki–Shampine reuses its last stage's
+//!   v as the next first stage). The controller calls [`Method::reset`] whenever the state was
+//!   changed from outside between steps (a collision, births, a new dimension, a rejected step),
+//!   so a cached slope is never used for a different state; [`StepContext::velocity`] counts
+//!   the evaluations actually made, so the saved evaluation shows in
+//!   [`Stats::v_evaluations`](super::Stats::v_evaluations).
+//! * **Partitioned and second-order methods** (symplectic Euler, velocity Verlet) need to know
+//!   which components are positions and which velocities: [`System::partition`] describes that
+//!   layout (particles report `[x, v, …]` blocks), and such a method refuses a system without
+//!   one by returning [`StepFailure::Error`] with [`StepError::Unsupported`](crate::error::StepError::Unsupported).
+//! * **Stability-based Δt** reads [`Method::stability_function`]; a method without one (a
+//!   symplectic method, whose linear stability is not a rational `R(z)` of the tableau) gets
+//!   [`StepError::Unsupported`](crate::error::StepError::Unsupported) for `DtPolicy::Stable` and can use every other policy.
+
+use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
+use super::linear::JacobianWork;
+pub use super::newton::StepFailure;
+use super::{Stats, StepParams, System};
+use crate::analysis::StabilityFunction;
+use crate::scheme::{ButcherTableau, Scheme};
+
+/// What a successful attempt reports.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepReport {
+    /// The local error estimate in the weighted norm (≤ 1: within tolerance), for methods that
+    /// have one (embedded pairs); `None` otherwise.
+    pub error: Option<f64>,
+}
+
+/// Where the positions and velocities of a second-order system sit in its state: the state is
+/// `n / block` blocks of `block` floats, each with positions at `position..position + width`
+/// and velocities at `velocity..velocity + width` (other entries, e.g. a temperature, are first
+/// order).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Partition {
+    /// Floats per block.
+    pub block: usize,
+    /// Offset of the positions in a block.
+    pub position: usize,
+    /// Offset of the velocities in a block.
+    pub velocity: usize,
+    /// Number of position (and velocity) components per block.
+    pub width: usize,
+}
+
+/// What a method may use during an attempt: the step parameters, the counters, and the shared
+/// Jacobian storage (sized for the system before the attempt when the method
+/// [`is_implicit`](Method::is_implicit)).
+#[derive(Debug)]
+pub struct StepContext<'a> {
+    /// The step parameters.
+    pub params: &'a StepParams,
+    /// The counters: a method counts its own Newton iterations, Jacobians and linear solves;
+    /// [`velocity`](Self::velocity) counts evaluations.
+    pub stats: &'a mut Stats,
+    pub(super) jac: &'a mut JacobianWork,
+}
+
+impl StepContext<'_> {
+    /// `out = v(t, x)`, counted in [`Stats::v_evaluations`]. Returns whether `out` is finite.
+    pub fn velocity(&mut self, sys: &dyn System, t: f64, x: &[f64], out: &mut [f64]) -> bool {
+        sys.velocity(t, x, out);
+        self.stats.v_evaluations += 1;
+        all_finite(out)
+    }
+}
+
+/// One step of a time-stepping method (see the module docs). Implementations hold their own
+/// scratch space; the state is borrowed per call.
+pub trait Method: std::fmt::Debug + Send + Sync {
+    /// A short id for messages (`rk4`, `heun-euler`).
+    fn id(&self) -> &str;
+    /// A boxed copy (a [`Stepper`](super::Stepper) is `Clone`; particles copy it per chunk).
+    fn clone_box(&self) -> Box<dyn Method>;
+    /// True when the method solves implicit equations: the controller then sizes the Jacobian
+    /// storage in [`StepContext`] for the system before each attempt.
+    fn is_implicit(&self) -> bool {
+        false
+    }
+    /// The linear stability function `R(z)`, when the method has one: the stability-based Δt.
+    fn stability_function(&self) -> Option<&StabilityFunction> {
+        None
+    }
+    /// The catalogue scheme this method steps, if any.
+    fn scheme(&self) -> Option<&Scheme> {
+        None
+    }
+    /// Size the scratch space for dimension `n` (called when the dimension changes, before the
+    /// first attempt at it).
+    fn resize(&mut self, n: usize);
+    /// Forget anything carried from the previous step (FSAL slopes): the state was changed
+    /// from outside. The default does nothing.
+    fn reset(&mut self) {}
+    /// Attempt one step of size `dt` from `(t, x)`. On `Ok`, `x` is the new state (finite);
+    /// on `Err`, `x` must be exactly the state it was called with.
+    fn try_step(
+        &mut self,
+        sys: &dyn System,
+        ctx: &mut StepContext<'_>,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+    ) -> Result<StepReport, StepFailure>;
+}
+
+impl Clone for Box<dyn Method> {
+    fn clone(&self) -> Self {
+        self.clone_box()
+    }
+}
+
+/// The method that steps `scheme`: Shu–Osher form when it has one, else explicit,
+/// diagonally implicit or fully implicit by its tableau.
+pub fn method_for(scheme: &Scheme) -> Box<dyn Method> {
+    let tab = scheme.tableau();
+    if scheme.shu_osher().is_some() {
+        Box::new(ShuOsherRk::new(scheme))
+    } else if tab.is_explicit() {
+        Box::new(ExplicitRk::new(scheme))
+    } else if tab.is_diagonally_implicit() {
+        Box::new(super::implicit::DiagonallyImplicitRk::new(scheme))
+    } else {
+        Box::new(super::implicit::FullyImplicitRk::new(scheme))
+    }
+}
+
+pub use super::implicit::{DiagonallyImplicitRk, FullyImplicitRk};
+
+/// `x ← x + Δt Σ bᵢ Kᵢ` in place, saving the old state in `save`; false if not finite (then
+/// `x` is restored).
+pub(super) fn butcher_update(
+    tab: &ButcherTableau,
+    k: &[Vec<f64>],
+    x: &mut [f64],
+    save: &mut [f64],
+    dt: f64,
+) -> bool {
+    let terms = tab
+        .b()
+        .iter()
+        .zip(k)
+        .filter(|(bi, _)| **bi != 0.0)
+        .map(|(&bi, ki)| (dt * bi, ki.as_slice()));
+    if update_in_place(x, 1.0, save, terms) {
+        true
+    } else {
+        x.copy_from_slice(&save[..x.len()]);
+        false
+    }
+}
+
+/// An explicit Runge–Kutta tableau, stage by stage.
+#[derive(Debug, Clone)]
+pub struct ExplicitRk {
+    scheme: Scheme,
+    r: StabilityFunction,
+    k: Vec<Vec<f64>>,
+    y: Vec<f64>,
+}
+
+impl ExplicitRk {
+    /// The method for an explicit `scheme` (its Butcher tableau).
+    pub fn new(scheme: &Scheme) -> Self {
+        Self {
+            r: StabilityFunction::from_tableau(scheme.tableau()),
+            scheme: scheme.clone(),
+            k: Vec::new(),
+            y: Vec::new(),
+        }
+    }
+}
+
+impl Method for ExplicitRk {
+    fn id(&self) -> &str {
+        self.scheme.id()
+    }
+    fn clone_box(&self) -> Box<dyn Method> {
+        Box::new(self.clone())
+    }
+    fn stability_function(&self) -> Option<&StabilityFunction> {
+        Some(&self.r)
+    }
+    fn scheme(&self) -> Option<&Scheme> {
+        Some(&self.scheme)
+    }
+    fn resize(&mut self, n: usize) {
+        self.k = vec![vec![0.0; n]; self.scheme.stages()];
+        self.y = vec![0.0; n];
+    }
+    fn try_step(
+        &mut self,
+        sys: &dyn System,
+        ctx: &mut StepContext<'_>,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+    ) -> Result<StepReport, StepFailure> {
+        let tab = self.scheme.tableau();
+        butcher_stages(sys, tab, t, x, dt, &mut self.k, &mut self.y, ctx.stats);
+        if !butcher_update(tab, &self.k, x, &mut self.y, dt) {
+            return Err(StepFailure::NonFinite);
+        }
+        Ok(StepReport::default())
+    }
+}
+
+/// A scheme in Shu–Osher form (TVD-RK3), run in that form.
+#[derive(Debug, Clone)]
+pub struct ShuOsherRk {
+    scheme: Scheme,
+    r: StabilityFunction,
+    f: Vec<Vec<f64>>,
+    ys: Vec<Vec<f64>>,
+    y: Vec<f64>,
+}
+
+impl ShuOsherRk {
+    /// The method for `scheme`'s Shu–Osher form (panics if it has none; see [`method_for`]).
+    pub fn new(scheme: &Scheme) -> Self {
+        assert!(
+            scheme.shu_osher().is_some(),
+            "ShuOsherRk needs a Shu–Osher form"
+        );
+        Self {
+            r: StabilityFunction::from_tableau(scheme.tableau()),
+            scheme: scheme.clone(),
+            f: Vec::new(),
+            ys: Vec::new(),
+            y: Vec::new(),
+        }
+    }
+}
+
+impl Method for ShuOsherRk {
+    fn id(&self) -> &str {
+        self.scheme.id()
+    }
+    fn clone_box(&self) -> Box<dyn Method> {
+        Box::new(self.clone())
+    }
+    fn stability_function(&self) -> Option<&StabilityFunction> {
+        Some(&self.r)
+    }
+    fn scheme(&self) -> Option<&Scheme> {
+        Some(&self.scheme)
+    }
+    fn resize(&mut self, n: usize) {
+        let s = self.scheme.stages();
+        self.f = vec![vec![0.0; n]; s];
+        self.ys = vec![vec![0.0; n]; s.saturating_sub(1)];
+        self.y = vec![0.0; n];
+    }
+    fn try_step(
+        &mut self,
+        sys: &dyn System,
+        ctx: &mut StepContext<'_>,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+    ) -> Result<StepReport, StepFailure> {
+        let form = self.scheme.shu_osher().expect("checked in new");
+        let c = self.scheme.tableau().c();
+        shu_osher_stages(sys, form, c, t, x, dt, &mut self.f, &mut self.ys, ctx.stats);
+        // x ← α_s0 x + Σ_{j≥1} α_sj y_j + Δt Σ β_sj v(y_j)
+        let s = form.stages();
+        let (alpha, beta) = (&form.alpha()[s - 1], &form.beta()[s - 1]);
+        let ys = &self.ys;
+        let terms = (1..s)
+            .filter(|&j| alpha[j] != 0.0)
+            .map(|j| (alpha[j], ys[j - 1].as_slice()))
+            .chain(
+                (0..s)
+                    .filter(|&j| beta[j] != 0.0)
+                    .map(|j| (dt * beta[j], self.f[j].as_slice())),
+            );
+        if !update_in_place(x, alpha[0], &mut self.y, terms) {
+            x.copy_from_slice(&self.y);
+            return Err(StepFailure::NonFinite);
+        }
+        Ok(StepReport::default())
+    }
+}

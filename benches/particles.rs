@@ -34,20 +34,11 @@ fn world(n: usize, gravity_only: bool) -> ParticleWorld {
     } else {
         fields.push(Box::new(noise()));
     }
-    let mut w = ParticleWorld::new(
-        vec![],
-        fields,
-        forces,
-        None,
-        vec![],
-        vec![],
-        rk4(),
-        24.0,
-        Defaults {
-            temperature: 300.0,
-            radius: 0.01,
-        },
-    );
+    let mut w = ParticleWorld::builder(rk4(), 24.0)
+        .fields(fields)
+        .forces(forces)
+        .build()
+        .unwrap();
     w.resolve_substeps(DtPolicy::Substeps(1), 1, &backward_euler())
         .unwrap();
     let p = positions(n);

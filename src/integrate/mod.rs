@@ -253,3 +253,31 @@ pub struct Stats {
     /// the next full-size attempt.
     pub halvings: u64,
 }
+
+impl Stats {
+    /// The counts since `earlier` (field by field `self − earlier`).
+    pub fn minus(&self, earlier: &Stats) -> Stats {
+        Stats {
+            steps: self.steps - earlier.steps,
+            v_evaluations: self.v_evaluations - earlier.v_evaluations,
+            jacobian_evaluations: self.jacobian_evaluations - earlier.jacobian_evaluations,
+            linear_solves: self.linear_solves - earlier.linear_solves,
+            newton_iterations: self.newton_iterations - earlier.newton_iterations,
+            line_search_backtracks: self.line_search_backtracks - earlier.line_search_backtracks,
+            rejected_steps: self.rejected_steps - earlier.rejected_steps,
+            halvings: self.halvings - earlier.halvings,
+        }
+    }
+
+    /// Add `other`'s counts field by field.
+    pub fn add(&mut self, other: &Stats) {
+        self.steps += other.steps;
+        self.v_evaluations += other.v_evaluations;
+        self.jacobian_evaluations += other.jacobian_evaluations;
+        self.linear_solves += other.linear_solves;
+        self.newton_iterations += other.newton_iterations;
+        self.line_search_backtracks += other.line_search_backtracks;
+        self.rejected_steps += other.rejected_steps;
+        self.halvings += other.halvings;
+    }
+}

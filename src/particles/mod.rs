@@ -133,23 +133,25 @@ pub enum ParticleError {
     },
 }
 
-/// Counters of a run.
+/// Counters of a run: the particle events, and the integration counters of the one
+/// controller ([`integrate::Stats`](crate::integrate::Stats), the same type every stepper
+/// reports).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Stats {
     /// Frames computed.
     pub frames: u64,
-    /// Substeps taken.
-    pub substeps: u64,
     /// Particle-substeps (Σ over substeps of the live count).
     pub particle_steps: u64,
-    /// Velocity evaluations of the whole batch.
-    pub evaluations: u64,
     /// Particles born.
     pub born: u64,
     /// Particles removed.
     pub died: u64,
     /// Collisions resolved.
     pub collisions: u64,
+    /// The controller's counters for the whole batch: `steps` are substeps (one per substep of
+    /// a frame, whatever the number of parallel chunks), `v_evaluations` are evaluations of the
+    /// whole batch's v, Newton iterations, rejected steps and halvings as for any stepper.
+    pub integration: crate::integrate::Stats,
 }
 
 /// A particle world: rapier's `PhysicsWorld` shape, with `pub` parts and [`step_frame`](Self::step_frame).
@@ -171,8 +173,8 @@ pub struct ParticleWorld {
     pub colliders: Vec<Collider>,
     /// First or second order motion.
     pub motion: Motion,
-    /// The integration scheme.
-    pub scheme: Scheme,
+    scheme: Scheme,
+    params: StepParams,
     /// Substeps per frame, resolved from the Δt policy by [`resolve_substeps`](Self::resolve_substeps).
     pub substeps: u32,
     /// Values for attributes emitters do not set.
@@ -187,70 +189,50 @@ pub struct ParticleWorld {
 }
 
 impl ParticleWorld {
-    /// A world with the given parts; storage columns are exactly the attributes the parts declare.
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        emitters: Vec<Emitter>,
-        fields: Vec<Box<dyn Field>>,
-        forces: Vec<Box<dyn Force>>,
-        cooling: Option<Cooling>,
-        deaths: Vec<Death>,
-        colliders: Vec<Collider>,
-        scheme: Scheme,
-        fps: f64,
-        defaults: Defaults,
-    ) -> Self {
-        let motion = if forces.is_empty() {
-            Motion::Advect
-        } else {
-            Motion::Dynamic
-        };
-        let mut set = AttributeSet::new().with(Attribute::Position);
-        if motion == Motion::Dynamic {
-            set.insert(Attribute::Velocity);
-        }
-        for f in &fields {
-            set.extend(f.reads());
-        }
-        for f in &forces {
-            set.extend(f.reads());
-        }
-        if cooling.is_some() {
-            set.insert(Attribute::Temperature);
-        }
-        for d in &deaths {
-            set.extend(d.reads());
-        }
-        for e in &emitters {
-            for a in e.writes().iter() {
-                // Emitters only fill columns someone uses; velocity without forces is unused, but
-                // radius and mass are read by rendering and forces respectively.
-                if a != Attribute::Velocity || motion == Motion::Dynamic {
-                    set.insert(a);
-                }
-            }
-        }
-        if set.contains(Attribute::Lifetime) || set.contains(Attribute::Age) {
-            set.insert(Attribute::Age);
-            set.insert(Attribute::Lifetime);
-        }
-        ParticleWorld {
-            particles: Particles::new(set),
-            emitters,
-            fields,
-            forces,
-            cooling,
-            deaths,
-            colliders,
-            motion,
+    /// A builder for a world stepping `scheme` at `fps` frames per second, with no effects, the
+    /// documented [`WorldBuilder`] defaults, and storage columns exactly for the attributes its
+    /// parts declare.
+    pub fn builder(scheme: Scheme, fps: f64) -> WorldBuilder {
+        WorldBuilder {
             scheme,
-            substeps: 1,
-            defaults,
             fps,
-            frame: 0,
-            stats: Stats::default(),
-            stepper: None,
+            emitters: Vec::new(),
+            fields: Vec::new(),
+            forces: Vec::new(),
+            cooling: None,
+            deaths: Vec::new(),
+            colliders: Vec::new(),
+            defaults: Defaults {
+                temperature: 300.0,
+                radius: 0.01,
+            },
+            params: StepParams::default().with_newton_tol(NEWTON_TOL),
         }
+    }
+
+    /// The integration scheme.
+    pub fn scheme(&self) -> &Scheme {
+        &self.scheme
+    }
+
+    /// Switch the integration scheme; it takes effect from the next frame (the stepper is
+    /// rebuilt).
+    pub fn set_scheme(&mut self, scheme: Scheme) {
+        self.scheme = scheme;
+        self.stepper = None;
+    }
+
+    /// The step parameters of the stepper (Newton tolerance, damping, halvings, step cap).
+    pub fn params(&self) -> &StepParams {
+        &self.params
+    }
+
+    /// Replace the step parameters; they take effect from the next frame.
+    pub fn set_params(&mut self, params: StepParams) -> Result<(), StepError> {
+        params.validate()?;
+        self.params = params;
+        self.stepper = None;
+        Ok(())
     }
 
     /// The current time `frame / fps` (s).
@@ -436,7 +418,7 @@ impl ParticleWorld {
 
         // 3. Integrate in s ∈ [0, 1] with collisions after each substep.
         if self.stepper.is_none() {
-            let params = StepParams::default().with_newton_tol(NEWTON_TOL);
+            let params = self.params;
             self.stepper =
                 Some(
                     Stepper::new(&self.scheme, params).map_err(|source| ParticleError::Step {
@@ -468,12 +450,12 @@ impl ParticleWorld {
             tau: &tau[first..first + count],
             mass: mass.map(|m| &m[first..first + count]),
         };
-        let (evaluations, collisions) = if stepper.is_implicit() || n <= CHUNK {
-            let before = stepper.stats().v_evaluations;
+        let (counts, collisions) = if stepper.is_implicit() || n <= CHUNK {
+            let before = *stepper.stats();
             let collisions = run
                 .integrate(stepper, &ode(0, n), &mut x)
                 .map_err(|(_, e)| e)?;
-            (stepper.stats().v_evaluations - before, collisions)
+            (stepper.stats().minus(&before), collisions)
         } else {
             // Explicit stages are elementwise and particles independent, so each chunk of
             // particles can take the whole frame on its own stepper while its state stays in
@@ -487,15 +469,16 @@ impl ParticleWorld {
                 .map_init(
                     || template.clone(),
                     |st, (c, xc)| {
-                        let before = st.stats().v_evaluations;
+                        let before = *st.stats();
                         let r = run.integrate(st, &ode(c * CHUNK, xc.len() / d), xc);
-                        r.map(|col| (st.stats().v_evaluations - before, col))
+                        r.map(|col| (st.stats().minus(&before), col))
                     },
                 )
                 .collect();
             // The error of the earliest substep (then the first chunk), as the global loop
-            // would have met it.
-            let mut evaluations = 0;
+            // would have met it. Every chunk takes the same steps with the same evaluations of
+            // its part of v: the batch's counts are one chunk's.
+            let mut evaluations = crate::integrate::Stats::default();
             let mut collisions = 0;
             let mut first_err: Option<(u32, ParticleError)> = None;
             for r in results {
@@ -516,9 +499,9 @@ impl ParticleWorld {
             }
             (evaluations, collisions)
         };
-        self.stats.evaluations += evaluations;
-        self.stats.substeps += u64::from(m);
-        self.stats.particle_steps += u64::from(m) * n as u64;
+        let _ = m;
+        self.stats.particle_steps += counts.steps * n as u64;
+        self.stats.integration.add(&counts);
         self.stats.collisions += collisions;
 
         // 4. Scatter back, age, kill.
@@ -599,6 +582,152 @@ impl ParticleWorld {
     }
 }
 
+/// Builds a [`ParticleWorld`] (rapier's `IntegrationParameters` shape: every part optional,
+/// documented defaults). Defaults: no emitters, fields, forces, cooling, deaths or colliders;
+/// [`Defaults`] of 300 K and radius 0.01; [`StepParams::default`] with a Newton tolerance of
+/// 10⁻¹² (tight, so implicit schemes reproduce exactly integrable motion, a projectile, to near
+/// round-off); one substep per frame until [`ParticleWorld::resolve_substeps`] is called.
+#[derive(Debug)]
+pub struct WorldBuilder {
+    scheme: Scheme,
+    fps: f64,
+    emitters: Vec<Emitter>,
+    fields: Vec<Box<dyn Field>>,
+    forces: Vec<Box<dyn Force>>,
+    cooling: Option<Cooling>,
+    deaths: Vec<Death>,
+    colliders: Vec<Collider>,
+    defaults: Defaults,
+    params: StepParams,
+}
+
+impl WorldBuilder {
+    /// Add an emitter.
+    pub fn emitter(mut self, e: Emitter) -> Self {
+        self.emitters.push(e);
+        self
+    }
+    /// Add emitters.
+    pub fn emitters(mut self, e: impl IntoIterator<Item = Emitter>) -> Self {
+        self.emitters.extend(e);
+        self
+    }
+    /// Add a velocity field (fields are summed).
+    pub fn field(mut self, f: Box<dyn Field>) -> Self {
+        self.fields.push(f);
+        self
+    }
+    /// Add velocity fields.
+    pub fn fields(mut self, f: impl IntoIterator<Item = Box<dyn Field>>) -> Self {
+        self.fields.extend(f);
+        self
+    }
+    /// Add a force (any force makes the motion second order).
+    pub fn force(mut self, f: Box<dyn Force>) -> Self {
+        self.forces.push(f);
+        self
+    }
+    /// Add forces.
+    pub fn forces(mut self, f: impl IntoIterator<Item = Box<dyn Force>>) -> Self {
+        self.forces.extend(f);
+        self
+    }
+    /// Set the temperature cooling.
+    pub fn cooling(mut self, c: Option<Cooling>) -> Self {
+        self.cooling = c;
+        self
+    }
+    /// Add death rules.
+    pub fn deaths(mut self, d: impl IntoIterator<Item = Death>) -> Self {
+        self.deaths.extend(d);
+        self
+    }
+    /// Add colliders.
+    pub fn colliders(mut self, c: impl IntoIterator<Item = Collider>) -> Self {
+        self.colliders.extend(c);
+        self
+    }
+    /// Values for attributes emitters do not set.
+    pub fn defaults(mut self, d: Defaults) -> Self {
+        self.defaults = d;
+        self
+    }
+    /// The step parameters (validated by [`build`](Self::build)).
+    pub fn params(mut self, p: StepParams) -> Self {
+        self.params = p;
+        self
+    }
+
+    /// The world; an error when the step parameters are out of range.
+    pub fn build(self) -> Result<ParticleWorld, StepError> {
+        self.params.validate()?;
+        let WorldBuilder {
+            scheme,
+            fps,
+            emitters,
+            fields,
+            forces,
+            cooling,
+            deaths,
+            colliders,
+            defaults,
+            params,
+        } = self;
+        let motion = if forces.is_empty() {
+            Motion::Advect
+        } else {
+            Motion::Dynamic
+        };
+        let mut set = AttributeSet::new().with(Attribute::Position);
+        if motion == Motion::Dynamic {
+            set.insert(Attribute::Velocity);
+        }
+        for f in &fields {
+            set.extend(f.reads());
+        }
+        for f in &forces {
+            set.extend(f.reads());
+        }
+        if cooling.is_some() {
+            set.insert(Attribute::Temperature);
+        }
+        for d in &deaths {
+            set.extend(d.reads());
+        }
+        for e in &emitters {
+            for a in e.writes().iter() {
+                // Emitters only fill columns someone uses; velocity without forces is unused, but
+                // radius and mass are read by rendering and forces respectively.
+                if a != Attribute::Velocity || motion == Motion::Dynamic {
+                    set.insert(a);
+                }
+            }
+        }
+        if set.contains(Attribute::Lifetime) || set.contains(Attribute::Age) {
+            set.insert(Attribute::Age);
+            set.insert(Attribute::Lifetime);
+        }
+        Ok(ParticleWorld {
+            particles: Particles::new(set),
+            emitters,
+            fields,
+            forces,
+            cooling,
+            deaths,
+            colliders,
+            motion,
+            scheme,
+            params,
+            substeps: 1,
+            defaults,
+            fps,
+            frame: 0,
+            stats: Stats::default(),
+            stepper: None,
+        })
+    }
+}
+
 /// Where each part of a particle's ODE state sits in its block.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Layout {
@@ -620,7 +749,8 @@ struct Substeps<'a> {
 
 impl Substeps<'_> {
     /// Integrate `x` (the blocks of `ode`'s particles) over s ∈ [0, 1] with collisions after
-    /// each substep; returns the collision count, or the failing substep and its error.
+    /// each substep, through the one controller (`m` equal substeps, each ending at exactly
+    /// `k/m`); returns the collision count, or the failing substep and its error.
     fn integrate(
         &self,
         stepper: &mut Stepper,
@@ -630,65 +760,85 @@ impl Substeps<'_> {
         let d = self.layout.block;
         let n = x.len() / d;
         let m = self.substeps;
-        let ds = 1.0 / f64::from(m);
-        let mut prev = if self.colliders.is_empty() {
-            Vec::new()
-        } else {
-            vec![0.0; 3 * n]
+        let mut hook = Collide {
+            colliders: self.colliders,
+            layout: self.layout,
+            prev: if self.colliders.is_empty() {
+                Vec::new()
+            } else {
+                vec![0.0; 3 * n]
+            },
+            collisions: 0,
+            steps: 0,
         };
-        let mut collisions = 0;
-        for k in 0..m {
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    prev[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
-                }
-            }
-            // Land every substep exactly on k/m: s accumulates no round-off across substeps.
-            let mut s = f64::from(k) * ds;
-            let h = f64::from(k + 1) * ds - s;
-            stepper.step(ode, &mut s, x, h).map_err(|source| {
-                let e = match source {
-                    StepError::NonFiniteState { .. } => ParticleError::NonFinite {
-                        frame: self.frame,
-                        t: self.t0,
-                        scheme: self.scheme.to_string(),
-                        dt: h / self.fps,
-                    },
-                    source => ParticleError::Step {
-                        frame: self.frame,
-                        t: self.t0,
-                        scheme: self.scheme.to_string(),
-                        source,
-                    },
-                };
-                (k, e)
-            })?;
-            if !x.iter().all(|v| v.is_finite()) {
-                return Err((
-                    k,
-                    ParticleError::NonFinite {
-                        frame: self.frame,
-                        t: self.t0,
-                        scheme: self.scheme.to_string(),
-                        dt: (1.0 / self.fps) * ds,
-                    },
-                ));
-            }
-            if !self.colliders.is_empty() {
-                for i in 0..n {
-                    let blk = &mut x[i * d..(i + 1) * d];
-                    let p = [prev[3 * i], prev[3 * i + 1], prev[3 * i + 2]];
-                    let (pos, rest) = blk.split_at_mut(3);
-                    let mut vel = self.layout.vel.map(|_| &mut rest[..3]);
-                    for c in self.colliders {
-                        if c.resolve(p, pos, vel.as_deref_mut()) {
-                            collisions += 1;
-                        }
-                    }
+        let mut s = 0.0;
+        let policy = crate::integrate::DtPolicy::FrameFraction(1.0 / f64::from(m));
+        let res = stepper.advance_to_with(ode, &mut s, x, 1.0, 1.0, policy, &mut hook);
+        let k = hook.steps;
+        let ds = 1.0 / f64::from(m);
+        match res {
+            Ok(_) => Ok(hook.collisions),
+            Err(StepError::NonFiniteState { .. }) => Err((
+                k,
+                ParticleError::NonFinite {
+                    frame: self.frame,
+                    t: self.t0,
+                    scheme: self.scheme.to_string(),
+                    dt: ds / self.fps,
+                },
+            )),
+            Err(source) => Err((
+                k,
+                ParticleError::Step {
+                    frame: self.frame,
+                    t: self.t0,
+                    scheme: self.scheme.to_string(),
+                    source,
+                },
+            )),
+        }
+    }
+}
+
+/// The collisions after every substep, as a [`StepHook`](crate::integrate::StepHook): segment
+/// tests from the positions before the step to those after.
+struct Collide<'a> {
+    colliders: &'a [Collider],
+    layout: Layout,
+    prev: Vec<f64>,
+    collisions: u64,
+    steps: u32,
+}
+
+impl crate::integrate::StepHook for Collide<'_> {
+    fn before_step(&mut self, x: &[f64]) {
+        if self.colliders.is_empty() {
+            return;
+        }
+        let d = self.layout.block;
+        for (p, blk) in self.prev.chunks_exact_mut(3).zip(x.chunks_exact(d)) {
+            p.copy_from_slice(&blk[..3]);
+        }
+    }
+
+    fn after_step(&mut self, _t: f64, x: &mut [f64]) -> bool {
+        self.steps += 1;
+        if self.colliders.is_empty() {
+            return false;
+        }
+        let d = self.layout.block;
+        let before = self.collisions;
+        for (blk, p) in x.chunks_exact_mut(d).zip(self.prev.chunks_exact(3)) {
+            let p = [p[0], p[1], p[2]];
+            let (pos, rest) = blk.split_at_mut(3);
+            let mut vel = self.layout.vel.map(|_| &mut rest[..3]);
+            for c in self.colliders {
+                if c.resolve(p, pos, vel.as_deref_mut()) {
+                    self.collisions += 1;
                 }
             }
         }
-        Ok(collisions)
+        self.collisions > before
     }
 }
 
@@ -722,6 +872,16 @@ impl System for ParticleOde<'_> {
     /// only those blocks and finite differences need `block` evaluations, not `n`.
     fn jacobian_block_size(&self) -> Option<usize> {
         Some(self.layout.block)
+    }
+
+    /// Second-order motion: `[x (3), v (3), …]` blocks.
+    fn partition(&self) -> Option<crate::integrate::Partition> {
+        self.layout.vel.map(|velocity| crate::integrate::Partition {
+            block: self.layout.block,
+            position: 0,
+            velocity,
+            width: 3,
+        })
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {

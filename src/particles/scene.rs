@@ -923,7 +923,7 @@ impl Scene {
     ) -> Result<(ParticleWorld, Vec<String>), ParticleError> {
         let seed = seed.unwrap_or(self.scene.seed);
         let ambient = self.cooling.and_then(|c| c.ambient).map_or(300.0, |a| a.0);
-        let emitters = self
+        let emitters: Vec<Emitter> = self
             .emitter
             .iter()
             .enumerate()
@@ -1000,7 +1000,7 @@ impl Scene {
             rate: c.rate.0,
             ambient,
         });
-        let deaths = self
+        let deaths: Vec<Death> = self
             .death
             .iter()
             .map(|d| match *d {
@@ -1014,7 +1014,7 @@ impl Scene {
                 },
             })
             .collect();
-        let colliders = self
+        let colliders: Vec<Collider> = self
             .collider
             .iter()
             .map(|c| match *c {
@@ -1041,20 +1041,24 @@ impl Scene {
             })
             .collect();
         let scheme = scheme.unwrap_or_else(|| self.scene.scheme.0.clone());
-        let mut world = ParticleWorld::new(
-            emitters,
-            fields,
-            forces,
-            cooling,
-            deaths,
-            colliders,
-            scheme,
-            self.scene.fps.0,
-            Defaults {
+        let mut world = ParticleWorld::builder(scheme, self.scene.fps.0)
+            .emitters(emitters)
+            .fields(fields)
+            .forces(forces)
+            .cooling(cooling)
+            .deaths(deaths)
+            .colliders(colliders)
+            .defaults(Defaults {
                 temperature: ambient,
                 radius: self.render.radius.0,
-            },
-        );
+            })
+            .build()
+            .map_err(|source| ParticleError::Step {
+                frame: 0,
+                t: 0.0,
+                scheme: self.scene.scheme.0.id().to_string(),
+                source,
+            })?;
         let notes = world.resolve_substeps(
             self.dt_policy(),
             self.scene.max_substeps.max(1),

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use stepwise::particles::field::divergence;
 use stepwise::particles::{
-    Attribute, CurlNoise, Defaults, DtPolicy, Field, Gravity, ParticleWorld, Scene, simulate,
+    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, simulate,
 };
 use stepwise::scheme::by_spec;
 
@@ -48,22 +48,12 @@ fn columns_exist_only_for_declared_attributes() {
 }
 
 fn projectile_world(scheme: &str, fps: f64, substeps: u32) -> ParticleWorld {
-    let mut w = ParticleWorld::new(
-        vec![],
-        vec![],
-        vec![Box::new(Gravity {
+    let mut w = ParticleWorld::builder(by_spec(scheme).unwrap(), fps)
+        .force(Box::new(Gravity {
             g: [0.0, -9.81, 0.0],
-        })],
-        None,
-        vec![],
-        vec![],
-        by_spec(scheme).unwrap(),
-        fps,
-        Defaults {
-            temperature: 300.0,
-            radius: 0.01,
-        },
-    );
+        }))
+        .build()
+        .unwrap();
     w.resolve_substeps(
         DtPolicy::Substeps(substeps),
         1000,
@@ -282,7 +272,7 @@ fn stiff_drag_explodes_with_forward_euler_and_not_with_backward_euler() {
         .unwrap()
         .build(None, None)
         .unwrap();
-    assert_eq!(w.scheme.id(), "backward-euler");
+    assert_eq!(w.scheme().id(), "backward-euler");
     assert!(
         notes
             .iter()

@@ -98,13 +98,13 @@ pub fn run(cli: Cli) -> Result<(), Box<dyn Error>> {
     println!(
         "{name}: {frames} frames at {} fps, scheme {}, {} substep(s) per frame (Δt = {:.6} s); born {}, died {}, live {}; {} velocity evaluations, {} collisions",
         world.fps,
-        world.scheme.id(),
+        world.scheme().id(),
         world.substeps,
         world.frame_dt() / f64::from(world.substeps),
         s.born,
         s.died,
         world.particles.len(),
-        s.evaluations,
+        s.integration.v_evaluations,
         s.collisions
     );
     Ok(())

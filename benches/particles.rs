@@ -9,7 +9,7 @@ use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, 
 use rayon::prelude::*;
 use std::hint::black_box;
 use stepwise::particles::{
-    Attribute, CurlNoise, Defaults, DtPolicy, Field, Gravity, ParticleWorld, Scene, SceneRng,
+    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, SceneRng,
 };
 use stepwise::scheme::{backward_euler, rk4};
 

@@ -146,6 +146,30 @@ fn reason(policy: DtPolicy, recovering: bool) -> &'static str {
     }
 }
 
+/// The step cap checked before a run with a fixed Δt: the same error (and message) the
+/// controller gives when it projects the cap during a run.
+///
+/// ```
+/// # use stepwise::integrate::frames::check_step_budget;
+/// assert!(check_step_budget(0.0, 1.0, 1e-3, 1000).is_ok());
+/// let e = check_step_budget(0.0, 1.0, 1e-3, 999).unwrap_err();
+/// assert!(e.to_string().contains("1.000e3 steps; at most 9.99e2 are allowed"));
+/// ```
+pub fn check_step_budget(t0: f64, end: f64, dt: f64, max_steps: u64) -> Result<(), StepError> {
+    let steps = ((end - t0) / dt).ceil();
+    if steps > max_steps as f64 {
+        return Err(StepError::TooManySteps {
+            t: t0,
+            dt,
+            why: "fixed",
+            end,
+            steps,
+            limit: max_steps,
+        });
+    }
+    Ok(())
+}
+
 /// The step budget of one run: at most `max_steps` accepted steps from `start_steps` on, to
 /// the run's end time `horizon`.
 #[derive(Debug, Clone, Copy)]
@@ -248,7 +272,7 @@ impl Stepper {
             if let Some((cap, _)) = self.recovery {
                 good = good.min(cap);
             }
-            if good != run_dt {
+            if good.to_bits() != run_dt.to_bits() {
                 (anchor, run_dt, run_n) = (*t, good, 0.0);
             }
             let next = anchor + (run_n + 1.0) * good;
@@ -262,7 +286,7 @@ impl Stepper {
                 (next, false)
             };
             let dt = end - *t;
-            if !(dt > 0.0) || end <= *t {
+            if dt.is_nan() || dt <= 0.0 || end <= *t {
                 // Δt below the resolution of t: would loop forever
                 return Err(StepError::BadDt { dt });
             }

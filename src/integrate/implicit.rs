@@ -67,6 +67,7 @@ pub struct DiagonallyImplicitRk {
     v: Vec<f64>,
     save: Vec<f64>,
     work: NewtonWork,
+    stiffly_accurate: bool,
 }
 
 impl DiagonallyImplicitRk {
@@ -81,6 +82,11 @@ impl DiagonallyImplicitRk {
             v: Vec::new(),
             save: Vec::new(),
             work: NewtonWork::default(),
+            stiffly_accurate: {
+                let tab = scheme.tableau();
+                let s = tab.stages();
+                tab.a()[s - 1] == tab.b() && tab.a()[s - 1][s - 1] != 0.0
+            },
         }
     }
 }
@@ -170,6 +176,12 @@ impl Method for DiagonallyImplicitRk {
             for ((k, yv), b) in ki.iter_mut().zip(&self.y).zip(&self.base) {
                 *k = (yv - b) / h;
             }
+        }
+        if self.stiffly_accurate {
+            // x_{n+1} = Y_s exactly (the trapezoid, SDIRK2, Backward Euler): no cancellation
+            // between a huge explicit stage and its implicit correction
+            x.copy_from_slice(&self.y);
+            return Ok(StepReport::default());
         }
         if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
             return Err(StepFailure::Retry);

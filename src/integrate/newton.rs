@@ -136,7 +136,7 @@ pub(super) fn solve<E: StageEquations>(
             return Err(StepFailure::Retry);
         }
         let mut lambda = 1.0;
-        let mut backtracks = 0;
+        let mut backtracks = 0u32;
         loop {
             for ((tr, zv), d) in w.trial.iter_mut().zip(z.iter()).zip(&w.dz) {
                 *tr = zv + lambda * d;
@@ -152,7 +152,7 @@ pub(super) fn solve<E: StageEquations>(
                 // the simplified correction Δ̄ = M⁻¹ F(Z + λΔ): the monotonicity test
                 // natural monotonicity: a full step only has to shrink the correction; a damped
                 // one must shrink it in proportion (Deuflhard's restricted test)
-                let bound = if lambda == 1.0 {
+                let bound = if backtracks == 0 {
                     1.0
                 } else {
                     1.0 - 0.25 * lambda
@@ -173,7 +173,7 @@ pub(super) fn solve<E: StageEquations>(
         }
         z.copy_from_slice(&w.trial);
         v.copy_from_slice(&w.v_trial);
-        if damped && lambda == 1.0 && weighted(&w.bar, &w.w) <= 1.0 {
+        if damped && backtracks == 0 && weighted(&w.bar, &w.w) <= 1.0 {
             for (zv, d) in z.iter_mut().zip(&w.bar) {
                 *zv += d;
             }

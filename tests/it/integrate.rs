@@ -1197,3 +1197,565 @@ proptest::proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------- issue 10: one controller
+
+/// Records the end time of every accepted step.
+struct Times(Vec<f64>);
+
+impl stepwise::integrate::StepHook for Times {
+    fn after_step(&mut self, t: f64, _x: &mut [f64]) -> bool {
+        self.0.push(t);
+        false
+    }
+}
+
+/// `dx/dt = −x`, one unknown: cheap enough for a million steps.
+struct Unit;
+
+impl System for Unit {
+    fn dim(&self) -> usize {
+        1
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        out[0] = -x[0];
+    }
+}
+
+#[test]
+fn frame_fractions_take_exactly_k_steps_on_every_frame_and_hit_frame_times_to_the_bit() {
+    let fe = scheme::forward_euler();
+    for fps in [24.0, 25.0, 30.0, 48.0, 60.0, 120.0] {
+        let frame = 1.0 / fps;
+        for k in [1u64, 2, 3, 4, 5, 7, 8, 10, 16, 64] {
+            for policy in [
+                DtPolicy::FrameFraction(1.0 / k as f64),
+                DtPolicy::Constant(frame / k as f64),
+            ] {
+                let mut st = stepper(&fe);
+                let (mut t, mut x) = (0.0, vec![1.0]);
+                for f in 1..=1000u32 {
+                    let t_frame = f64::from(f) * frame;
+                    let steps = st
+                        .advance_to(&Unit, &mut t, &mut x, t_frame, frame, policy)
+                        .unwrap();
+                    assert_eq!(steps, k, "{fps} fps, k = {k}, frame {f}, {policy:?}");
+                    assert_eq!(t.to_bits(), t_frame.to_bits());
+                }
+                assert_eq!(st.stats().steps, 1000 * k);
+                assert_eq!(st.stats().v_evaluations, 1000 * k);
+            }
+        }
+    }
+}
+
+#[test]
+fn a_dt_that_does_not_divide_the_frame_never_leaves_a_sliver() {
+    let fe = scheme::forward_euler();
+    for fps in [24.0, 30.0, 60.0] {
+        let frame = 1.0 / fps;
+        for ratio in [0.3, 0.45, 0.7, 0.99, 1.01, 0.123] {
+            let dt = ratio * frame;
+            let mut st = stepper(&fe);
+            let (mut t, mut x) = (0.0, vec![1.0]);
+            let mut times = Times(vec![0.0]);
+            for f in 1..=200u32 {
+                let t_frame = f64::from(f) * frame;
+                let start = times.0.len();
+                st.advance_to_with(
+                    &Unit,
+                    &mut t,
+                    &mut x,
+                    t_frame,
+                    frame,
+                    DtPolicy::Constant(dt),
+                    &mut times,
+                )
+                .unwrap();
+                assert_eq!(t.to_bits(), t_frame.to_bits());
+                let ts = &times.0;
+                for i in start..ts.len() {
+                    let h = ts[i] - ts[i - 1];
+                    let first_of_frame = i == start;
+                    let last_of_frame = i + 1 == ts.len();
+                    if !first_of_frame {
+                        let before = ts[i - 1] - ts[i - 2];
+                        // below half the step before only at the landing, and only when the
+                        // exact remainder is that short
+                        if h < 0.5 * before * (1.0 - 1e-9) {
+                            assert!(last_of_frame, "sliver inside a frame: {h} after {before}");
+                            let exact = frame - ((ts[i - 1] - f64::from(f - 1) * frame) % frame);
+                            assert!(exact < 0.5 * before * (1.0 + 1e-9));
+                        }
+                    }
+                    assert!(
+                        h <= 1.5 * dt * (1.0 + 1e-12) || last_of_frame,
+                        "{h} > 1.5 Δt"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn rk4_on_decay_to_one_in_steps_of_a_tenth_takes_ten_steps() {
+    let p = Problem::by_name("decay").unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        1.0,
+        1,
+        DtPolicy::Constant(0.1),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!((st.stats().steps, st.stats().v_evaluations), (10, 40));
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "decay",
+        "--dt",
+        "0.1",
+        "--t-end",
+        "1",
+        "--frames",
+        "1",
+        "--json",
+    ]);
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(j["stats"]["steps"], 10);
+    assert_eq!(j["stats"]["v_evaluations"], 40);
+    // Δt = one frame at 24 fps for 200 frames: 200 steps
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "decay",
+        "--dt",
+        "0.041666666666666664",
+        "--t-end",
+        "8.333333333333334",
+        "--frames",
+        "200",
+        "--json",
+    ]);
+    let j: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(j["stats"]["steps"], 200);
+}
+
+#[test]
+fn forward_euler_on_rotation_grows_by_exactly_ten_factors_of_one_plus_a_tenth_i() {
+    let p = Problem::by_name("rotation").unwrap();
+    let mut st = stepper(&scheme::forward_euler());
+    let mut x = p.initial_state();
+    let r0 = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        1.0,
+        1,
+        DtPolicy::Constant(0.1),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_eq!(st.stats().steps, 10);
+    let r = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let want = Complex64::new(1.0, 0.1).norm().powi(10);
+    assert!((r / r0 - want).abs() < 1e-12, "{} vs {want}", r / r0);
+}
+
+fn radau_iia2() -> Scheme {
+    scheme::from_toml_str(
+        "a = [[\"5/12\", \"-1/12\"], [\"3/4\", \"1/4\"]]\nb = [\"3/4\", \"1/4\"]\n",
+        "radau-iia-2",
+    )
+    .unwrap()
+}
+
+fn lobatto_iiic2() -> Scheme {
+    scheme::from_toml_str(
+        "a = [[\"1/2\", \"-1/2\"], [\"1/2\", \"1/2\"]]\nb = [\"1/2\", \"1/2\"]\n",
+        "lobatto-iiic-2",
+    )
+    .unwrap()
+}
+
+#[test]
+fn every_step_of_every_scheme_reproduces_r_of_z_even_at_extreme_stiffness() {
+    let zs = [
+        Complex64::new(-1.0, 0.0),
+        Complex64::new(-1e3, 0.0),
+        Complex64::new(-1e6, 0.0),
+        Complex64::new(-1e12, 0.0),
+        Complex64::new(0.0, 10.0),
+        Complex64::new(-1.0, 10.0),
+    ];
+    let mut schemes = scheme::catalogue();
+    schemes.extend([gauss2(), radau_iia2(), lobatto_iiic2(), user_dirk()]);
+    for s in &schemes {
+        let r = StabilityFunction::from_tableau(s.tableau());
+        for &z in &zs {
+            let want = r.amplification(z);
+            if want.norm().is_nan() || want.norm() > 1.0 {
+                continue; // an unstable step grows past f64 after a few steps
+            }
+            // five steps from (1, 0): each must multiply by R(z)
+            let sys = ComplexDecay(z);
+            let params = StepParams::default().with_max_halvings(0);
+            let mut st = Stepper::new(s, params).unwrap();
+            let (mut t, mut x) = (0.0, vec![1.0, 0.0]);
+            for n in 0..5 {
+                let before = Complex64::new(x[0], x[1]);
+                st.step(&sys, &mut t, &mut x, 1.0).unwrap();
+                let got = Complex64::new(x[0], x[1]);
+                let expect = before * want;
+                let tol = 1e-12 * want.norm().max(1e-3) * before.norm();
+                assert!(
+                    (got - expect).norm() <= tol,
+                    "{} at z = {z}, step {n}: {got} vs {expect}",
+                    s.id()
+                );
+            }
+        }
+    }
+}
+
+/// `dx/dt = λx` as a real 2 × 2 system with its Jacobian.
+struct ComplexDecay(Complex64);
+
+impl System for ComplexDecay {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn velocity(&self, _t: f64, x: &[f64], out: &mut [f64]) {
+        let (a, b) = (self.0.re, self.0.im);
+        out[0] = a * x[0] - b * x[1];
+        out[1] = b * x[0] + a * x[1];
+    }
+    fn jacobian(&self, _t: f64, _x: &[f64], jac: &mut DMatrix<f64>) -> bool {
+        let (a, b) = (self.0.re, self.0.im);
+        jac[(0, 0)] = a;
+        jac[(0, 1)] = -b;
+        jac[(1, 0)] = b;
+        jac[(1, 1)] = a;
+        true
+    }
+}
+
+#[test]
+fn radau_iia_on_robertson_is_solved_tightly() {
+    let p = Problem::by_name("robertson").unwrap();
+    let run = |params: StepParams| {
+        let mut st = Stepper::new(&radau_iia2(), params).unwrap();
+        let mut x = p.initial_state();
+        st.run_frames(
+            &p,
+            0.0,
+            &mut x,
+            40.0,
+            1,
+            DtPolicy::Constant(0.03),
+            |_, _, _| {},
+        )
+        .unwrap();
+        x
+    };
+    let x = run(StepParams::default());
+    // the same steps with Newton converged to round-off
+    let tight = run(StepParams::default().with_newton_tol(1e-15));
+    for (a, b) in x.iter().zip(&tight) {
+        assert!((a - b).abs() < 1e-8, "{x:?} vs {tight:?}");
+    }
+    assert!(
+        (x[1] - tight[1]).abs() < 1e-8 * 1e-2,
+        "y₂ {} vs {}",
+        x[1],
+        tight[1]
+    );
+}
+
+#[test]
+fn stiff_decay_into_the_subnormal_range_never_fails() {
+    for id in ["backward-euler", "sdirk2"] {
+        let p = Problem::by_name("stiff-decay").unwrap();
+        let mut st = stepper(&scheme::by_spec(id).unwrap());
+        let mut x = p.initial_state();
+        st.run_frames(
+            &p,
+            0.0,
+            &mut x,
+            100.0,
+            10,
+            DtPolicy::Constant(1.0),
+            |_, _, _| {},
+        )
+        .unwrap_or_else(|e| panic!("{id}: {e}"));
+        assert!(x[0].abs() < 1e-300, "{id}: {x:?}");
+        assert_eq!(st.stats().rejected_steps, 0, "{id}");
+    }
+    let p = Problem::by_name("decay:lambda=-1e6").unwrap();
+    let mut st = stepper(&scheme::backward_euler());
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        1.0,
+        5,
+        DtPolicy::Constant(0.01),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert!(x[0].abs() < 1e-300 && x[0] >= 0.0);
+}
+
+#[test]
+fn van_der_pol_at_dt_one_to_3000_succeeds_with_the_damping_on() {
+    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
+    let mut st = stepper(&scheme::backward_euler());
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        300.0,
+        10,
+        DtPolicy::Constant(1.0),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert!(x.iter().all(|v| v.is_finite()) && x[0].abs() <= 2.0 + 1e-9);
+}
+
+#[test]
+fn after_a_newton_failure_dt_halves_and_grows_back_by_at_most_two_per_step() {
+    // x' = −atan x from 10 with Δt = 100, plain Newton: the full step fails, Δt = 50 … until
+    // one succeeds; then each next step at most doubles.
+    let params = StepParams::default().with_line_search(false);
+    let mut st = Stepper::new(&scheme::backward_euler(), params).unwrap();
+    let (mut t, mut x) = (0.0, vec![10.0]);
+    let mut times = Times(vec![0.0]);
+    st.advance_to_with(
+        &Atan,
+        &mut t,
+        &mut x,
+        400.0,
+        400.0,
+        DtPolicy::Constant(100.0),
+        &mut times,
+    )
+    .unwrap();
+    let s = *st.stats();
+    assert!(s.halvings > 0 && s.rejected_steps == s.halvings, "{s:?}");
+    let h: Vec<f64> = times.0.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(h[0] < 100.0, "{h:?}");
+    for w in h.windows(2) {
+        assert!(
+            w[1] <= 2.0 * w[0] * (1.0 + 1e-12),
+            "grew by more than 2×: {h:?}"
+        );
+    }
+    assert_eq!(*h.last().unwrap(), 100.0, "back to the requested Δt: {h:?}");
+}
+
+#[test]
+fn the_stable_dt_limit_is_root_found_once_per_direction() {
+    // rotation: the Jacobian is constant, so every step asks for the same directions; the
+    // cached limits give exactly the analysis' Δt on every step
+    let p = Problem::by_name("rotation").unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let x = p.initial_state();
+    let a = st.stable_dt(&p, 0.0, &x).unwrap();
+    let b = st.stable_dt(&p, 1.0, &x).unwrap();
+    assert_eq!(a, b);
+    let r = StabilityFunction::from_tableau(scheme::rk4().tableau());
+    let stepwise::analysis::StableDt::Finite { dt, .. } = a else {
+        panic!("{a:?}")
+    };
+    // the uncached analysis on the same spectrum bound
+    let mut bound = stepwise::integrate::linear::SpectrumBound::new();
+    bound.add_matrix(&mut [0.0, 1.0, -1.0, 0.0], 2);
+    let stepwise::analysis::StableDt::Finite { dt: want, .. } =
+        stepwise::analysis::max_stable_dt(&r, &bound.candidates(), 0.9).unwrap()
+    else {
+        panic!()
+    };
+    assert!((dt - want).abs() < 1e-12 * want, "{dt} vs {want}");
+}
+
+#[test]
+fn every_dt_policy_has_the_step_cap() {
+    let p = Problem::by_name("decay:lambda=-1e9").unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let mut x = p.initial_state();
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 1.0, 2, DtPolicy::Stable, |_, _, _| {})
+        .unwrap_err();
+    assert!(matches!(e, StepError::TooManySteps { .. }), "{e}");
+    assert_eq!(st.stats().steps, 0, "refused before stepping");
+    let e = e.to_string();
+    assert!(e.contains("stability-based") && e.contains("at most 1e8") && e.contains("t = 0"));
+    let small = StepParams::default().with_max_steps(5);
+    let mut st = Stepper::new(&scheme::rk4(), small).unwrap();
+    let mut x = vec![1.0];
+    let e = st
+        .run_frames(
+            &Unit,
+            0.0,
+            &mut x,
+            1.0,
+            2,
+            DtPolicy::FrameFraction(0.25),
+            |_, _, _| {},
+        )
+        .unwrap_err();
+    assert!(matches!(e, StepError::TooManySteps { limit: 5, .. }), "{e}");
+    // the cap does not hurt a run within it
+    let mut st = Stepper::new(&scheme::rk4(), StepParams::default().with_max_steps(8)).unwrap();
+    st.run_frames(
+        &Unit,
+        0.0,
+        &mut x,
+        1.0,
+        2,
+        DtPolicy::FrameFraction(0.25),
+        |_, _, _| {},
+    )
+    .unwrap();
+}
+
+#[test]
+fn unbounded_reproducers_end_at_once_with_the_cap_named() {
+    let cases: &[&[&str]] = &[
+        &[
+            "--scheme",
+            "rk4",
+            "--problem",
+            "decay:lambda=-1e9",
+            "--frames",
+            "2",
+        ],
+        &["--scheme", "rk4", "--problem", "decay", "--fudge", "1e-300"],
+        &["--scheme", "rk4", "--problem", "decay", "--t-end", "1e12"],
+        &["--scheme", "rk4", "--problem", "spring:k=1e300"],
+    ];
+    for args in cases {
+        let mut a = vec!["simulate"];
+        a.extend_from_slice(args);
+        let o = run_cli(&a);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.contains("step cap") && e.contains("at t = "),
+            "{args:?}: {e}"
+        );
+        assert_eq!(e.trim().lines().count(), 1, "{e}");
+    }
+    // a fixed Δt over the cap is known up front: exit 2, the same message
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "decay",
+        "--dt",
+        "1e-12",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("step cap"), "{}", stderr(&o));
+}
+
+// ---------------------------------------------------------------- a method from outside src/
+
+/// Heun–Euler written by hand, outside the crate, through the public `Method` trait.
+#[derive(Debug, Clone, Default)]
+struct HeunEuler {
+    k1: Vec<f64>,
+    k2: Vec<f64>,
+    y: Vec<f64>,
+}
+
+impl stepwise::integrate::Method for HeunEuler {
+    fn id(&self) -> &str {
+        "heun-euler"
+    }
+    fn clone_box(&self) -> Box<dyn stepwise::integrate::Method> {
+        Box::new(self.clone())
+    }
+    fn resize(&mut self, n: usize) {
+        self.k1 = vec![0.0; n];
+        self.k2 = vec![0.0; n];
+        self.y = vec![0.0; n];
+    }
+    fn try_step(
+        &mut self,
+        sys: &dyn System,
+        ctx: &mut stepwise::integrate::StepContext<'_>,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+    ) -> Result<stepwise::integrate::StepReport, stepwise::integrate::StepFailure> {
+        if !ctx.velocity(sys, t, x, &mut self.k1) {
+            return Err(stepwise::integrate::StepFailure::NonFinite);
+        }
+        for ((y, x), k) in self.y.iter_mut().zip(x.iter()).zip(&self.k1) {
+            *y = x + dt * k;
+        }
+        ctx.velocity(sys, t + dt, &self.y, &mut self.k2);
+        let mut err = 0.0f64;
+        for ((x, a), b) in x.iter_mut().zip(&self.k1).zip(&self.k2) {
+            let new = *x + 0.5 * dt * (a + b);
+            err = err.max((0.5 * dt * (b - a)).abs());
+            *x = new;
+        }
+        Ok(stepwise::integrate::StepReport { error: Some(err) })
+    }
+}
+
+#[test]
+fn a_method_defined_outside_the_crate_steps_to_frame_times() {
+    let p = Problem::by_name("decay").unwrap();
+    let mut st =
+        Stepper::with_method(Box::new(HeunEuler::default()), StepParams::default()).unwrap();
+    let mut x = p.initial_state();
+    let mut ts = Vec::new();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        0.25,
+        4,
+        DtPolicy::FrameFraction(0.25),
+        |_, t, _| ts.push(t),
+    )
+    .unwrap();
+    assert_eq!(ts, [0.0, 0.25, 0.5, 0.75, 1.0]);
+    assert_eq!((st.stats().steps, st.stats().v_evaluations), (16, 32));
+    // the catalogue's Heun (the same tableau, summed in another order)
+    let mut heun = stepper(&scheme::by_spec("heun").unwrap());
+    let mut y = p.initial_state();
+    heun.run_frames(
+        &p,
+        0.0,
+        &mut y,
+        0.25,
+        4,
+        DtPolicy::FrameFraction(0.25),
+        |_, _, _| {},
+    )
+    .unwrap();
+    assert_rel(x[0], y[0], 1e-15);
+    assert_eq!(st.id(), "heun-euler");
+    assert!(st.scheme().is_none());
+    // a method without R(z) gets a clear error for the stability-based Δt, not a wrong Δt
+    let e = st.run_frames(&p, 0.0, &mut x, 0.25, 1, DtPolicy::Stable, |_, _, _| {});
+    assert!(matches!(e, Err(StepError::Unsupported { .. })), "{e:?}");
+}

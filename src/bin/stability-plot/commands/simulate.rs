@@ -4,6 +4,7 @@ use super::{Failure, fmt_num, print_json};
 use crate::cli::SimulateArgs;
 use serde::Serialize;
 use stepwise::error::StepError;
+use stepwise::integrate::frames::check_step_budget;
 use stepwise::integrate::{DtPolicy, ImplicitSolve, Stats, StepParams, Stepper};
 use stepwise::study::problems::Problem;
 
@@ -61,19 +62,10 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
         return Err(Failure::Usage("--frames must be at least 1, got 0".into()));
     }
     const MAX_FRAMES: usize = 1_000_000;
-    const MAX_STEPS: f64 = 1e8;
     if args.frames > MAX_FRAMES {
         return Err(Failure::Usage(format!(
             "--frames must be at most {MAX_FRAMES}, got {}",
             args.frames
-        )));
-    }
-    if let DtPolicy::Constant(dt) = policy
-        && t_end / dt > MAX_STEPS
-    {
-        return Err(Failure::Usage(format!(
-            "--dt {dt:e} to t = {t_end:e} would take {:.3e} steps; at most {MAX_STEPS:e} are allowed",
-            t_end / dt
         )));
     }
     let mut params = StepParams::default()
@@ -84,6 +76,11 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     }
     let mut stepper = Stepper::new(&scheme, params).map_err(classify)?;
     policy.validate().map_err(classify)?;
+    if let DtPolicy::Constant(dt) = policy {
+        // the controller's step cap, known before the run: bad input (exit 2)
+        check_step_budget(0.0, t_end, dt, params.max_steps)
+            .map_err(|e| Failure::Usage(e.to_string()))?;
+    }
     let frame_dt = t_end / args.frames as f64;
     let mut x = problem.initial_state();
     let mut frames = Vec::new();

@@ -308,8 +308,14 @@ impl Stepper {
                 run_n += 1.0;
                 steps += 1;
                 if let Some((cap, depth)) = self.recovery {
-                    // grow back by at most 2× per accepted step toward the requested Δt
-                    self.recovery = (depth > 1).then_some((2.0 * cap, depth - 1));
+                    // grow back by at most 2× per accepted step toward the requested Δt; not
+                    // on the first step after a rejection (Hairer–Nørsett–Wanner's rule: the
+                    // size that just failed is not retried at once)
+                    if std::mem::take(&mut self.just_rejected) {
+                        self.recovery = Some((cap, depth));
+                    } else {
+                        self.recovery = (depth > 1).then_some((2.0 * cap, depth - 1));
+                    }
                 }
                 if hook.after_step(*t, x) {
                     self.state_changed();
@@ -326,6 +332,7 @@ impl Stepper {
                 }
                 self.stats.halvings += 1;
                 self.recovery = Some((0.5 * dt, depth + 1));
+                self.just_rejected = true;
             }
         }
         Ok(steps)

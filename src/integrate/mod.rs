@@ -119,12 +119,13 @@ pub struct StepParams {
     /// `0 < λ ≤ 1` (halving from 1) by Deuflhard's natural monotonicity test, which never
     /// refuses a full step that makes the (simplified) Newton correction shrink. Default `true`.
     pub line_search: bool,
-    /// Backtracks (halvings of λ) allowed per Newton iteration before the step counts as
-    /// failed (and Δt is halved). Default 30 (λ ≥ 2⁻³⁰ ≈ 10⁻⁹).
+    /// Backtracks (reductions of λ, by Deuflhard's prediction, at least halving) allowed per
+    /// Newton iteration before the step counts as failed and the controller halves Δt instead.
+    /// Default 3: a step that needs heavier damping is cheaper to retry at half the size.
     pub max_backtracks: u32,
     /// How deep the controller may halve Δt after failed steps (the lecture's remedy): `k`
     /// allows steps down to `Δt / 2^k`. Δt then grows back by at most 2× per accepted step.
-    /// Default 10.
+    /// Default 16 (Δt/65 536: Van der Pol's jumps at μ = 1000 need Δt ≈ 10⁻⁴ from Δt = 1).
     pub max_halvings: u32,
     /// The most steps one run may take (projected before every step from the current Δt and
     /// the time left, for every Δt policy). Default 10⁸.
@@ -142,8 +143,8 @@ impl Default for StepParams {
             newton_atol: f64::MIN_POSITIVE,
             max_newton_iters: 50,
             line_search: true,
-            max_backtracks: 30,
-            max_halvings: 10,
+            max_backtracks: 3,
+            max_halvings: 16,
             max_steps: 100_000_000,
             fudge: crate::analysis::DEFAULT_FUDGE,
             implicit: ImplicitSolve::Newton,

@@ -142,6 +142,8 @@ pub(super) fn solve<E: StageEquations>(
                 *tr = zv + lambda * d;
             }
             let finite = eq.velocities(&w.trial, &mut w.v_trial, stats);
+            // the next λ to try: Deuflhard's prediction where it is available, else half
+            let mut next = 0.5 * lambda;
             let accept = if !damped {
                 if !finite {
                     return Err(StepFailure::Retry);
@@ -149,15 +151,33 @@ pub(super) fn solve<E: StageEquations>(
                 true
             } else if finite {
                 eq.residual(&w.trial, &w.v_trial, &mut w.bar);
-                // the simplified correction Δ̄ = M⁻¹ F(Z + λΔ): the monotonicity test
-                // natural monotonicity: a full step only has to shrink the correction; a damped
-                // one must shrink it in proportion (Deuflhard's restricted test)
+                // The simplified correction Δ̄ = M⁻¹ F(Z + λΔ) and natural monotonicity: a full
+                // step only has to shrink the correction; a damped one must shrink it in
+                // proportion (Deuflhard's restricted test).
                 let bound = if backtracks == 0 {
                     1.0
                 } else {
                     1.0 - 0.25 * lambda
                 };
-                eq.solve(&mut w.bar, stats) && weighted(&w.bar, &w.w) < bound * size
+                let solved = eq.solve(&mut w.bar, stats);
+                let bar = weighted(&w.bar, &w.w);
+                if solved && bar.is_finite() {
+                    // Deuflhard's a-posteriori estimate of the nonlinearity,
+                    // μ = ½‖Δ‖λ² / ‖Δ̄ − (1 − λ)Δ‖, predicts the damping that would pass
+                    let dev = w
+                        .bar
+                        .iter()
+                        .zip(&w.dz)
+                        .zip(&w.w)
+                        .fold(0.0f64, |m, ((b, d), wt)| {
+                            m.max((b - (1.0 - lambda) * d).abs() / wt)
+                        });
+                    let mu = 0.5 * size * lambda * lambda / dev;
+                    if mu.is_finite() && mu > 0.0 {
+                        next = next.min(mu).max(0.01 * lambda);
+                    }
+                }
+                solved && bar < bound * size
             } else {
                 false
             };
@@ -169,7 +189,7 @@ pub(super) fn solve<E: StageEquations>(
             }
             backtracks += 1;
             stats.line_search_backtracks += 1;
-            lambda *= 0.5;
+            lambda = next;
         }
         z.copy_from_slice(&w.trial);
         v.copy_from_slice(&w.v_trial);

@@ -40,6 +40,8 @@ pub struct Stepper {
     jac_needed: bool,
     /// After a failed step: the largest Δt allowed next, and how many halvings deep it is.
     pub(super) recovery: Option<(f64, u32)>,
+    /// The last attempt was rejected (the next accepted step does not grow Δt).
+    pub(super) just_rejected: bool,
     /// `ray_stability_limit(R, d)` per unit direction `d` (bits of re, im).
     limits: HashMap<(u64, u64), Limit>,
 }
@@ -102,6 +104,7 @@ impl Stepper {
             step_index: 0,
             jac_needed: false,
             recovery: None,
+            just_rejected: false,
             limits: HashMap::new(),
         })
     }

@@ -1759,3 +1759,44 @@ fn a_method_defined_outside_the_crate_steps_to_frame_times() {
     let e = st.run_frames(&p, 0.0, &mut x, 0.25, 1, DtPolicy::Stable, |_, _, _| {});
     assert!(matches!(e, Err(StepError::Unsupported { .. })), "{e:?}");
 }
+
+#[test]
+fn van_der_pol_at_a_tenth_costs_no_more_with_the_damping_than_without() {
+    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
+    let run = |ls: bool| {
+        let mut st = Stepper::new(
+            &scheme::backward_euler(),
+            StepParams::default().with_line_search(ls),
+        )
+        .unwrap();
+        let mut x = p.initial_state();
+        let mut xs = Vec::new();
+        st.run_frames(
+            &p,
+            0.0,
+            &mut x,
+            0.1,
+            100,
+            DtPolicy::Constant(0.1),
+            |_, _, x| xs.push(x[0]),
+        )
+        .unwrap();
+        (*st.stats(), xs)
+    };
+    let (damped, xd) = run(true);
+    let (plain, xp) = run(false);
+    assert!(
+        damped.v_evaluations <= plain.v_evaluations,
+        "{damped:?} vs {plain:?}"
+    );
+    // A finding: plain Newton is cheap here because from the fold it converges to a spurious
+    // Backward Euler root on the repelling middle branch (|x| < 1 at most frames after the
+    // first jump), while the damped iteration follows the relaxation oscillation (|x| > 1).
+    let middle = |xs: &[f64]| xs.iter().filter(|x| x.abs() < 1.0).count();
+    assert!(
+        middle(&xd) < 10 && middle(&xp) > 50,
+        "{} {}",
+        middle(&xd),
+        middle(&xp)
+    );
+}

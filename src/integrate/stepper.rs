@@ -42,13 +42,18 @@ pub struct Stepper {
     pub(super) recovery: Option<(f64, u32)>,
     /// The last attempt was rejected (the next accepted step does not grow Δt).
     pub(super) just_rejected: bool,
-    /// `ray_stability_limit(R, d)` per unit direction `d` (bits of re, im).
-    limits: HashMap<(u64, u64), Limit>,
+    /// `ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` (key k).
+    limits: HashMap<i64, Limit>,
 }
 
 /// Entries of the stability-limit cache before it is cleared (a system whose spectrum wanders
 /// through many directions costs root finding, never unbounded memory).
-const LIMIT_CACHE: usize = 4096;
+const LIMIT_CACHE: usize = 16_384;
+
+/// Grid of directions for the cached stability limits: `π / 2¹²` (2.4·10⁻⁴ rad).
+const DIRECTION_STEP: f64 = std::f64::consts::PI / 4096.0;
+const GRID_PI: i64 = 4096;
+const GRID_HALF: i64 = 2048;
 
 /// A [`System`] behind a reference, as a sized type (so any `S: ?Sized` becomes `&dyn System`).
 struct AsDyn<'a, S: ?Sized>(&'a S);
@@ -254,7 +259,9 @@ impl Stepper {
     /// The stability-based Δt at `(t, x)`: the Jacobian's spectrum bounded by balanced
     /// Gershgorin discs (see [`linear`](super::linear)), then the method's largest stable Δt
     /// along those rays with the fudge factor. The limit along each direction is root-found
-    /// once and cached (a real negative spectrum needs one root finding for the whole run).
+    /// once on a grid of directions `π/2¹²` apart and cached; a direction between two grid
+    /// directions takes the smaller of their limits (a real negative or imaginary spectrum
+    /// needs one root finding for the whole run).
     /// Costs one v-evaluation and one Jacobian.
     pub fn stable_dt<S: System + ?Sized>(
         &mut self,
@@ -314,12 +321,36 @@ impl Stepper {
         Ok(res)
     }
 
-    /// [`max_stable_dt`] with the per-direction limits from the cache.
-    fn cached_stable_dt(&mut self, eigenvalues: &[Complex64]) -> Result<StableDt, StepError> {
-        let r = self.method.stability_function().expect("checked by caller");
+    /// The stability limit along the direction of angle `theta` (per unit |λ|): the smaller
+    /// of the limits at the two neighbouring directions of a grid of `π/2¹²` (exact at grid
+    /// directions, which include the real and imaginary axes), each root-found once.
+    fn direction_limit(&mut self, theta: f64) -> Limit {
         if self.limits.len() > LIMIT_CACHE {
             self.limits.clear();
         }
+        let u = theta / DIRECTION_STEP;
+        let (lo, hi) = (u.floor(), u.ceil());
+        let mut at = |k: f64| -> Limit {
+            let r = self.method.stability_function().expect("checked by caller");
+            *self.limits.entry(k as i64).or_insert_with(|| {
+                let a = k * DIRECTION_STEP;
+                // exact axes where the grid meets them
+                let d = match k as i64 {
+                    0 => Complex64::new(1.0, 0.0),
+                    GRID_HALF => Complex64::new(0.0, 1.0),
+                    GRID_PI => Complex64::new(-1.0, 0.0),
+                    k if k == -GRID_HALF => Complex64::new(0.0, -1.0),
+                    k if k == -GRID_PI => Complex64::new(-1.0, 0.0),
+                    _ => Complex64::new(a.cos(), a.sin()),
+                };
+                ray_stability_limit(r, d)
+            })
+        };
+        if lo == hi { at(lo) } else { at(lo).min(at(hi)) }
+    }
+
+    /// [`max_stable_dt`] with the per-direction limits from the cache.
+    fn cached_stable_dt(&mut self, eigenvalues: &[Complex64]) -> Result<StableDt, StepError> {
         let mut best: Option<(f64, Complex64)> = None;
         for &lambda in eigenvalues {
             let size = lambda.norm();
@@ -333,12 +364,7 @@ impl Stepper {
             if size == 0.0 {
                 continue;
             }
-            let unit = lambda / size;
-            let key = (unit.re.to_bits(), unit.im.to_bits());
-            let limit = *self
-                .limits
-                .entry(key)
-                .or_insert_with(|| ray_stability_limit(r, unit));
+            let limit = self.direction_limit(lambda.im.atan2(lambda.re));
             match limit {
                 Limit::Unbounded => {}
                 Limit::Finite(tau) if tau <= 0.0 => {

@@ -1588,7 +1588,20 @@ fn the_stable_dt_limit_is_root_found_once_per_direction() {
     else {
         panic!()
     };
-    assert!((dt - want).abs() < 1e-12 * want, "{dt} vs {want}");
+    // the grid of directions never overestimates by more than round-off, and costs < 10⁻³
+    assert!(
+        dt <= want * (1.0 + 1e-12) && dt >= want * (1.0 - 1e-3),
+        "{dt} vs {want}"
+    );
+    // on the real axis (a grid direction) the limit is exact: FE at λ = −10 gives 0.2
+    let p = Problem::by_name("decay:lambda=-10").unwrap();
+    let mut fe = stepper(&scheme::forward_euler());
+    let stepwise::analysis::StableDt::Finite { dt, .. } =
+        fe.stable_dt(&p, 0.0, &p.initial_state()).unwrap()
+    else {
+        panic!()
+    };
+    assert_rel(dt, 0.2, 1e-14);
 }
 
 #[test]

@@ -199,5 +199,30 @@ fn implicit(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, explicit, implicit);
+/// The stability-based Δt per step (issue: ≈ 0.35 ms per step with root finding every step;
+/// keep it under 50 µs): one step of RK4 on rotation at ω = 10³ with `DtPolicy::Stable`.
+fn stable_dt(c: &mut Criterion) {
+    use stepwise::integrate::DtPolicy;
+    use stepwise::study::problems::Problem;
+    let p = Problem::by_name("rotation:omega=1e3").unwrap();
+    let mut g = c.benchmark_group("stable dt");
+    let mut st = Stepper::new(&scheme::rk4(), StepParams::default()).unwrap();
+    let mut x = p.initial_state();
+    let mut t = 0.0;
+    g.bench_function("rk4 rotation omega=1e3, one step", |b| {
+        b.iter(|| {
+            // one frame of exactly one stable step's length
+            let dt = match st.stable_dt(&p, t, &x).unwrap() {
+                stepwise::analysis::StableDt::Finite { recommended, .. } => recommended,
+                _ => unreachable!(),
+            };
+            let end = t + dt;
+            st.advance_to(&p, &mut t, black_box(&mut x), end, dt, DtPolicy::Stable)
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, explicit, implicit, stable_dt);
 criterion_main!(benches);

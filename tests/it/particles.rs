@@ -618,3 +618,53 @@ fn every_shipped_scene_runs_and_its_death_rules_hold() {
     let p = rain.particles.column(Attribute::Position).unwrap();
     assert!(p.chunks_exact(3).all(|q| q[1] >= 0.0));
 }
+
+#[test]
+fn switching_the_scheme_after_a_frame_takes_effect() {
+    // Backward Euler for one frame, then Forward Euler: the second frame must be exactly a
+    // Forward Euler frame from the state after the first (and not Backward Euler's).
+    let mut w = projectile_world("backward-euler", 24.0, 1);
+    w.step_frame().unwrap();
+    let after_one: Vec<f64> = w.particles.column(Attribute::Velocity).unwrap().to_vec();
+    let pos_one: Vec<f64> = w.particles.column(Attribute::Position).unwrap().to_vec();
+    w.set_scheme(by_spec("forward-euler").unwrap());
+    assert_eq!(w.scheme().id(), "forward-euler");
+    w.step_frame().unwrap();
+    let p = w.particles.column(Attribute::Position).unwrap();
+    // Forward Euler: x₂ = x₁ + Δt v₁ (gravity only changes v)
+    let dt = 1.0 / 24.0;
+    for k in 0..3 {
+        assert_eq!(p[k], pos_one[k] + dt * after_one[k], "component {k}");
+    }
+    // Backward Euler would have used v₂ = v₁ + Δt g: visibly different in y
+    let be_y = pos_one[1] + dt * (after_one[1] - dt * 9.81);
+    assert!((p[1] - be_y).abs() > 1e-4);
+}
+
+#[test]
+fn step_params_reach_the_worlds_stepper_and_counters_are_the_controllers() {
+    use stepwise::integrate::StepParams;
+    let mut w = projectile_world("backward-euler", 24.0, 3);
+    assert_eq!(w.params().newton_tol, 1e-12, "the documented default");
+    // a Newton budget of 0 iterations is refused up front, not silently ignored
+    assert!(
+        w.set_params(StepParams::default().with_max_newton_iters(0))
+            .is_err()
+    );
+    w.set_params(StepParams::default().with_max_steps(2))
+        .unwrap();
+    // 3 substeps per frame, but at most 2 steps per run: the controller's cap stops the frame
+    let e = w.step_frame().unwrap_err().to_string();
+    assert!(e.contains("step cap"), "{e}");
+    let mut w = projectile_world("rk4", 24.0, 3);
+    for _ in 0..4 {
+        w.step_frame().unwrap();
+    }
+    let s = w.stats.integration;
+    assert_eq!(
+        (s.steps, s.v_evaluations),
+        (12, 48),
+        "3 substeps × 4 frames, 4 stages"
+    );
+    assert_eq!(w.stats.particle_steps, 12);
+}

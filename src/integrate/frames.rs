@@ -179,6 +179,24 @@ pub(super) struct Budget {
 }
 
 impl Stepper {
+    /// Book a rejected attempt of size `dt` at `t`: the next Δt is at most half of it, unless
+    /// the halvings are used up.
+    pub(super) fn reject(&mut self, t: f64, dt: f64) -> Result<(), StepError> {
+        self.stats.rejected_steps += 1;
+        let depth = self.recovery.map_or(0, |(_, d)| d);
+        if depth >= self.params.max_halvings {
+            return Err(StepError::NewtonDiverged {
+                t,
+                dt,
+                halvings: depth,
+            });
+        }
+        self.stats.halvings += 1;
+        self.recovery = Some((0.5 * dt, depth + 1));
+        self.just_rejected = true;
+        Ok(())
+    }
+
     /// The "good Δt" of `policy` at `(t, x)` for a frame of length `frame_dt` (`+∞` when every
     /// Δt is stable), before the Newton recovery cap and the landing clamp.
     fn policy_dt(
@@ -321,18 +339,7 @@ impl Stepper {
                     self.state_changed();
                 }
             } else {
-                self.stats.rejected_steps += 1;
-                let depth = self.recovery.map_or(0, |(_, d)| d);
-                if depth >= self.params.max_halvings {
-                    return Err(StepError::NewtonDiverged {
-                        t: *t,
-                        dt,
-                        halvings: depth,
-                    });
-                }
-                self.stats.halvings += 1;
-                self.recovery = Some((0.5 * dt, depth + 1));
-                self.just_rejected = true;
+                self.reject(*t, dt)?;
             }
         }
         Ok(steps)

@@ -252,8 +252,24 @@ impl Stepper {
             });
         }
         let t_end = *t + dt;
-        self.advance_to(sys, t, x, t_end, dt, super::DtPolicy::Constant(dt))
-            .map(|_| ())
+        with_dyn(sys, |sys| {
+            if self.recovery.is_none() {
+                // the step of exactly the size asked for (not `t_end − t`, which is Δt rounded
+                // to the resolution of t: a run of step() calls must advance the state by n Δt)
+                if self.attempt(sys, *t, x, dt)? {
+                    *t = t_end;
+                    return Ok(());
+                }
+                self.reject(*t, dt)?;
+            }
+            let budget = super::frames::Budget {
+                horizon: t_end,
+                start_steps: self.stats.steps,
+            };
+            let policy = super::DtPolicy::Constant(dt);
+            self.advance(sys, t, x, t_end, dt, policy, &mut (), budget)
+                .map(|_| ())
+        })
     }
 
     /// The stability-based Δt at `(t, x)`: the Jacobian's spectrum bounded by balanced
@@ -329,13 +345,13 @@ impl Stepper {
             self.limits.clear();
         }
         let u = theta / DIRECTION_STEP;
-        let (lo, hi) = (u.floor(), u.ceil());
-        let mut at = |k: f64| -> Limit {
+        let (lo, hi) = (u.floor() as i64, u.ceil() as i64);
+        let mut at = |k: i64| -> Limit {
             let r = self.method.stability_function().expect("checked by caller");
-            *self.limits.entry(k as i64).or_insert_with(|| {
-                let a = k * DIRECTION_STEP;
+            *self.limits.entry(k).or_insert_with(|| {
+                let a = k as f64 * DIRECTION_STEP;
                 // exact axes where the grid meets them
-                let d = match k as i64 {
+                let d = match k {
                     0 => Complex64::new(1.0, 0.0),
                     GRID_HALF => Complex64::new(0.0, 1.0),
                     GRID_PI => Complex64::new(-1.0, 0.0),

@@ -5,6 +5,7 @@
 //! * [`region`] — stability and monotonicity region figures.
 //! * [`lines`] — the blow-up and oscillation demos.
 //! * [`study`] — convergence and work-precision figures.
+//! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
 //! * [`output`] — SVG to a `String`, atomic writes.
 //!
 //! Text uses plotters' naive font (a `<text>` element with a generic family), so no font file or
@@ -22,6 +23,7 @@ pub mod lines;
 pub mod output;
 pub mod region;
 pub mod study;
+pub mod tvd;
 
 pub use output::{check_writable, render_svg, write_atomic};
 
@@ -398,6 +400,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("stiff-drag.svg".into());
     v.push("convergence.svg".into());
     v.push("work-precision.svg".into());
+    v.push("tvd-burgers.svg".into());
     v
 }
 
@@ -421,6 +424,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "stiff-drag.svg" => region::stiff_drag_figure(),
         "convergence.svg" => study::convergence_default_figure(),
         "work-precision.svg" => study::work_precision_default_figure(),
+        "tvd-burgers.svg" => tvd::tvd_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)
@@ -466,17 +470,28 @@ pub fn render_all() -> Result<Vec<(String, String)>, PlotError> {
         .collect()
 }
 
-/// Write the whole set into `dir` (created if missing), each file atomically; returns the paths.
+/// Write the whole set into `dir` (created if missing), all-or-nothing: every figure is rendered
+/// and staged first ([`crate::io::Output`]), then all are moved into place; on any failure `dir`
+/// is left as it was. Returns the paths.
 pub fn write_all(dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
-    std::fs::create_dir_all(dir).map_err(|e| PlotError::Io {
-        path: dir.display().to_string(),
-        message: e.to_string(),
-    })?;
-    let mut out = Vec::new();
-    for (name, svg) in render_all()? {
-        let path = dir.join(&name);
-        write_atomic(&path, &svg)?;
-        out.push(path);
+    if std::fs::metadata(dir).is_ok_and(|m| !m.is_dir()) {
+        return Err(PlotError::Io {
+            path: dir.display().to_string(),
+            message: "is not a directory".into(),
+        });
     }
-    Ok(out)
+    let figures = render_all()?;
+    let mut out = crate::io::Output::new();
+    for (name, svg) in &figures {
+        out.add(&dir.join(name), svg.as_bytes()).map_err(io_err)?;
+    }
+    out.commit().map_err(io_err)
+}
+
+/// A file error of [`crate::io`] as a plot error.
+pub(crate) fn io_err(e: crate::io::IoError) -> PlotError {
+    PlotError::Io {
+        path: e.path,
+        message: e.message,
+    }
 }

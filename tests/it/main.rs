@@ -4,9 +4,15 @@ mod common;
 
 mod analysis;
 mod book;
+mod book_exercises;
+mod book_experiments;
+mod book_generated;
 mod catalogue;
 mod cli;
+mod explorer;
 mod figures;
+mod fuzz;
+mod hostile;
 mod integrate;
 mod particles;
 mod study;

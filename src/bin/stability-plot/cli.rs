@@ -89,6 +89,35 @@ pub struct FiguresArgs {
     pub out: PathBuf,
 }
 
+/// Arguments of `explore`.
+#[derive(Debug, Args)]
+#[command(verbatim_doc_comment)]
+/// Examples:
+///   stability-plot explore -o explorer.html        # open it in a browser, offline
+///   stability-plot explore --book book/src/explorer # the book's data, script and snippets
+///   stability-plot explore --json                  # the data: R = P/Q, boundaries, limits
+pub struct ExploreArgs {
+    /// The HTML file to write (data, script and style inline; no network).
+    /// Example: -o explorer.html
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        default_value = "explorer.html",
+        value_name = "FILE.html",
+        verbatim_doc_comment
+    )]
+    pub output: PathBuf,
+    /// Write the book's explorer files (data.js, explorer.js, explorer.css, one snippet per
+    /// chapter) into this folder instead of the page.
+    /// Example: --book book/src/explorer
+    #[arg(long, value_name = "DIR", verbatim_doc_comment)]
+    pub book: Option<PathBuf>,
+    /// Print the explorer's data as JSON instead of writing files.
+    #[arg(long, conflicts_with = "book")]
+    pub json: bool,
+}
+
 /// Arguments of `region`.
 #[derive(Debug, Args)]
 #[command(verbatim_doc_comment)]
@@ -97,7 +126,7 @@ pub struct FiguresArgs {
 ///   stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3
 ///   stability-plot region --scheme all --per-evaluation -o per-eval.svg
 ///   stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg
-///   stability-plot region --tableau ralston.toml --json
+///   stability-plot region --tableau examples/tableaux/gauss-legendre2.toml --json
 ///   stability-plot region --scheme trapezoid --measured -o measured.svg
 pub struct RegionArgs {
     /// Schemes to overlay (at least one --scheme or --tableau).
@@ -168,7 +197,7 @@ pub struct SchemeArgs {
     pub schemes: Vec<String>,
     /// A Butcher tableau in a TOML file (keys a, b, optional c, name, order; entries may be
     /// fractions written as strings, "1/6"); repeat for several. At most 4 MiB and 500 stages.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(long = "tableau", value_name = "FILE", verbatim_doc_comment)]
     pub tableaux: Vec<PathBuf>,
 }
@@ -179,7 +208,7 @@ pub struct SchemeArgs {
 /// Examples:
 ///   stability-plot info --scheme rk4
 ///   stability-plot info --scheme all --json
-///   stability-plot info --tableau ralston.toml --eigenvalue -3+4i --fudge 0.5
+///   stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5
 pub struct InfoArgs {
     /// Schemes to analyse (default: the whole catalogue).
     #[command(flatten)]
@@ -217,7 +246,7 @@ pub struct BlowupArgs {
     )]
     pub scheme: String,
     /// A tableau file to use instead of --scheme.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(
         long,
         value_name = "FILE",
@@ -256,7 +285,7 @@ Examples:
   stability-plot simulate --scheme backward-euler --problem stiff-decay --dt 1
   stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
   stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 0.01
-  stability-plot simulate --tableau ralston.toml --problem decay --dt 0.01
+  stability-plot simulate --tableau examples/tableaux/ralston2.toml --problem decay --dt 0.01
 
 Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
 van-der-pol[:mu=M], robertson, time-dependent, logistic, vortex.
@@ -276,7 +305,7 @@ pub struct SimulateArgs {
     )]
     pub scheme: Option<String>,
     /// A tableau file to use instead of --scheme.
-    /// Example: --tableau ralston.toml
+    /// Example: --tableau examples/tableaux/ralston2.toml
     #[arg(
         long,
         value_name = "FILE",
@@ -336,7 +365,7 @@ const CONVERGENCE_EXAMPLES: &str = "\
 Examples:
   stability-plot convergence                          # every scheme on every smooth problem
   stability-plot convergence --scheme rk4 --problem van-der-pol:mu=1 --levels 10
-  stability-plot convergence --tableau ralston.toml --problem logistic --json
+  stability-plot convergence --tableau examples/tableaux/three-eighths.toml --problem logistic --json
   stability-plot convergence --problem vortex -o vortex-convergence.svg
 
 Smooth problems (the default set): decay, rotation, time-dependent (x' = cos(t) x),
@@ -474,12 +503,13 @@ fn parse_number(s: &str) -> Result<f64, String> {
         .map_err(|e| e.to_string())
 }
 
-/// `stable`, or a number or fraction normalised to its decimal form (read back exactly).
+/// `stable`, a number as typed, or a fraction turned into its decimal form (read back exactly).
 fn parse_dt(s: &str) -> Result<String, String> {
-    if s.trim() == "stable" {
-        return Ok("stable".into());
+    let t = s.trim();
+    if t == "stable" || t.parse::<f64>().is_ok() {
+        return Ok(t.to_string());
     }
-    parse_number(s).map(|v| format!("{v:?}"))
+    parse_number(t).map(|v| format!("{v:?}"))
 }
 
 fn parse_complex(s: &str) -> Result<Complex64, String> {
@@ -493,33 +523,4 @@ mod tests {
         use clap::CommandFactory;
         super::Cli::command().debug_assert();
     }
-}
-
-/// Arguments of `explore`.
-#[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot explore -o explorer.html        # open it in a browser, offline
-///   stability-plot explore --book book/src/explorer # the book's data, script and snippets
-///   stability-plot explore --json                  # the data: R = P/Q, boundaries, limits
-pub struct ExploreArgs {
-    /// The HTML file to write (data, script and style inline; no network).
-    /// Example: -o explorer.html
-    #[arg(
-        short = 'o',
-        long = "out",
-        visible_alias = "output",
-        default_value = "explorer.html",
-        value_name = "FILE.html",
-        verbatim_doc_comment
-    )]
-    pub output: PathBuf,
-    /// Write the book's explorer files (data.js, explorer.js, explorer.css, one snippet per
-    /// chapter) into this folder instead of the page.
-    /// Example: --book book/src/explorer
-    #[arg(long, value_name = "DIR", verbatim_doc_comment)]
-    pub book: Option<PathBuf>,
-    /// Print the explorer's data as JSON instead of writing files.
-    #[arg(long, conflicts_with = "book")]
-    pub json: bool,
 }

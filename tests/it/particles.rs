@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use stepwise::particles::field::divergence;
 use stepwise::particles::{
-    Attribute, CurlNoise, Defaults, DtPolicy, Field, Gravity, ParticleWorld, Scene, simulate,
+    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, simulate,
 };
 use stepwise::scheme::by_spec;
 
@@ -48,22 +48,12 @@ fn columns_exist_only_for_declared_attributes() {
 }
 
 fn projectile_world(scheme: &str, fps: f64, substeps: u32) -> ParticleWorld {
-    let mut w = ParticleWorld::new(
-        vec![],
-        vec![],
-        vec![Box::new(Gravity {
+    let mut w = ParticleWorld::builder(by_spec(scheme).unwrap(), fps)
+        .force(Box::new(Gravity {
             g: [0.0, -9.81, 0.0],
-        })],
-        None,
-        vec![],
-        vec![],
-        by_spec(scheme).unwrap(),
-        fps,
-        Defaults {
-            temperature: 300.0,
-            radius: 0.01,
-        },
-    );
+        }))
+        .build()
+        .unwrap();
     w.resolve_substeps(
         DtPolicy::Substeps(substeps),
         1000,
@@ -282,7 +272,7 @@ fn stiff_drag_explodes_with_forward_euler_and_not_with_backward_euler() {
         .unwrap()
         .build(None, None)
         .unwrap();
-    assert_eq!(w.scheme.id(), "backward-euler");
+    assert_eq!(w.scheme().id(), "backward-euler");
     assert!(
         notes
             .iter()
@@ -627,4 +617,54 @@ fn every_shipped_scene_runs_and_its_death_rules_hold() {
     assert!(rain.stats.died > 0, "drops leave through the ground");
     let p = rain.particles.column(Attribute::Position).unwrap();
     assert!(p.chunks_exact(3).all(|q| q[1] >= 0.0));
+}
+
+#[test]
+fn switching_the_scheme_after_a_frame_takes_effect() {
+    // Backward Euler for one frame, then Forward Euler: the second frame must be exactly a
+    // Forward Euler frame from the state after the first (and not Backward Euler's).
+    let mut w = projectile_world("backward-euler", 24.0, 1);
+    w.step_frame().unwrap();
+    let after_one: Vec<f64> = w.particles.column(Attribute::Velocity).unwrap().to_vec();
+    let pos_one: Vec<f64> = w.particles.column(Attribute::Position).unwrap().to_vec();
+    w.set_scheme(by_spec("forward-euler").unwrap());
+    assert_eq!(w.scheme().id(), "forward-euler");
+    w.step_frame().unwrap();
+    let p = w.particles.column(Attribute::Position).unwrap();
+    // Forward Euler: x₂ = x₁ + Δt v₁ (gravity only changes v)
+    let dt = 1.0 / 24.0;
+    for k in 0..3 {
+        assert_eq!(p[k], pos_one[k] + dt * after_one[k], "component {k}");
+    }
+    // Backward Euler would have used v₂ = v₁ + Δt g: visibly different in y
+    let be_y = pos_one[1] + dt * (after_one[1] - dt * 9.81);
+    assert!((p[1] - be_y).abs() > 1e-4);
+}
+
+#[test]
+fn step_params_reach_the_worlds_stepper_and_counters_are_the_controllers() {
+    use stepwise::integrate::StepParams;
+    let mut w = projectile_world("backward-euler", 24.0, 3);
+    assert_eq!(w.params().newton_tol, 1e-12, "the documented default");
+    // a Newton budget of 0 iterations is refused up front, not silently ignored
+    assert!(
+        w.set_params(StepParams::default().with_max_newton_iters(0))
+            .is_err()
+    );
+    w.set_params(StepParams::default().with_max_steps(2))
+        .unwrap();
+    // 3 substeps per frame, but at most 2 steps per run: the controller's cap stops the frame
+    let e = w.step_frame().unwrap_err().to_string();
+    assert!(e.contains("step cap"), "{e}");
+    let mut w = projectile_world("rk4", 24.0, 3);
+    for _ in 0..4 {
+        w.step_frame().unwrap();
+    }
+    let s = w.stats.integration;
+    assert_eq!(
+        (s.steps, s.v_evaluations),
+        (12, 48),
+        "3 substeps × 4 frames, 4 stages"
+    );
+    assert_eq!(w.stats.particle_steps, 12);
 }

@@ -129,7 +129,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     let params = scene.render.params(world.frame_dt());
     let health = stepwise::particles::health::diagnose(&sim, params.view);
     for w in health.warnings(
-        world.scheme.id(),
+        world.scheme().id(),
         world.frame_dt() / f64::from(world.substeps),
     ) {
         eprintln!("warning: {w}");
@@ -176,13 +176,13 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     println!(
         "{name}: {frames} frames at {} fps, scheme {}, {} substep(s) per frame (Δt = {:.6} s); born {}, died {}, live {}; {} velocity evaluations, {} collisions",
         world.fps,
-        world.scheme.id(),
+        world.scheme().id(),
         world.substeps,
         world.frame_dt() / f64::from(world.substeps),
         s.born,
         s.died,
         world.particles.len(),
-        s.evaluations,
+        s.integration.v_evaluations,
         s.collisions
     );
     Ok(())

@@ -43,6 +43,24 @@ pub enum TableauError {
     /// A Shu–Osher form whose α and β arrays do not have the shape of an s-stage method.
     #[error("Shu–Osher form is malformed: {0}")]
     ShuOsherShape(String),
+    /// More stages than the analysis accepts.
+    #[error("tableau has {stages} stages; at most {max} are accepted")]
+    TooManyStages {
+        /// The number of stages given.
+        stages: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// Exact entries with square roots of different numbers (`sqrt(2)` and `sqrt(3)`).
+    #[error(
+        "entries {first} and {second} use different square roots; one root per tableau is supported (write the others as decimals)"
+    )]
+    MixedRoots {
+        /// The first entry with a root.
+        first: String,
+        /// The entry with a different root.
+        second: String,
+    },
 }
 
 /// A scheme specification (`rk4`, `modified-euler:alpha=0.6`) or tableau file that cannot be used.
@@ -102,6 +120,14 @@ pub enum AnalysisError {
     /// A fraction or number could not be parsed.
     #[error("cannot read `{0}` as a number or fraction (examples: 0.5, \"1/6\", \"-2/3\")")]
     BadNumber(String),
+    /// An exact expression (`1/4 - sqrt(3)/6`) that cannot be read or evaluated.
+    #[error("cannot read `{text}` as an exact number: {reason}")]
+    BadExpression {
+        /// The text typed.
+        text: String,
+        /// What is wrong with it.
+        reason: String,
+    },
 }
 
 /// A time step that could not be taken, or stepping parameters that make no sense.

@@ -10,9 +10,19 @@
 //! E. Hairer and G. Wanner, Solving Ordinary Differential Equations II, 2nd ed., Springer 1996,
 //! Section IV.3, Proposition 3.2 (the determinant formula).
 
+use super::exact_poly::ExactPoly;
 use super::poly::Polynomial;
 use crate::scheme::ButcherTableau;
+use crate::scheme::exact::Exact;
 use num_complex::Complex64;
+
+/// The most field operations spent on the exact P and Q of one tableau (about s·nnz(A) for an
+/// explicit tableau, s⁴ for an implicit one); beyond it R is computed in floating point only.
+pub const MAX_EXACT_WORK: usize = 400_000;
+
+/// The highest degree of `|Q|² − |P|²` whose roots are isolated exactly (Sturm sequences);
+/// beyond it the floating-point root finder is used.
+pub const MAX_EXACT_MARGIN_DEGREE: usize = 40;
 
 /// Below this fraction of its a-priori bound, a computed coefficient of P or Q is an exact zero
 /// (it arises from cancellation, e.g. SDIRK2's `z²` term of P, which vanishes for γ = 1 − 1/√2).
@@ -23,12 +33,27 @@ const COEFF_RTOL: f64 = 1e-13;
 pub struct StabilityFunction {
     p: Polynomial,
     q: Polynomial,
+    exact: Option<(ExactPoly, ExactPoly)>,
 }
 
 impl StabilityFunction {
     /// From numerator and denominator polynomials.
     pub fn new(p: Polynomial, q: Polynomial) -> Self {
-        Self { p, q }
+        Self { p, q, exact: None }
+    }
+
+    /// From exact numerator and denominator polynomials (the floats are their nearest doubles).
+    pub fn from_exact(p: ExactPoly, q: ExactPoly) -> Self {
+        Self {
+            p: p.to_float(),
+            q: q.to_float(),
+            exact: Some((p, q)),
+        }
+    }
+
+    /// The exact P and Q, when the tableau was exact and small enough (see [`MAX_EXACT_WORK`]).
+    pub fn exact(&self) -> Option<(&ExactPoly, &ExactPoly)> {
+        self.exact.as_ref().map(|(p, q)| (p, q))
     }
 
     /// The stability function of a tableau.
@@ -43,6 +68,9 @@ impl StabilityFunction {
     /// assert_eq!(r.denominator().coeffs(), &[1.0]);
     /// ```
     pub fn from_tableau(t: &ButcherTableau) -> Self {
+        if let Some(r) = exact_from_tableau(t) {
+            return r;
+        }
         let s = t.stages();
         let (a, b) = (t.a(), t.b());
         if t.is_explicit() {
@@ -111,6 +139,36 @@ impl StabilityFunction {
         }
     }
 
+    /// `|Q(dτ)|² − |P(dτ)|²` with exact coefficients, for exact R and a direction `d` (every
+    /// double is an exact dyadic rational), when its degree is at most
+    /// [`MAX_EXACT_MARGIN_DEGREE`].
+    pub fn exact_ray_margin(&self, d: Complex64) -> Option<ExactPoly> {
+        let (p, q) = self.exact()?;
+        let deg = 2 * p.degree().unwrap_or(0).max(q.degree().unwrap_or(0));
+        if deg > MAX_EXACT_MARGIN_DEGREE {
+            return None;
+        }
+        let (dr, di) = (Exact::from_f64(d.re)?, Exact::from_f64(d.im)?);
+        let parts = |c: &ExactPoly| {
+            // c_k d^k = re_k + i im_k, with d^k carried along.
+            let (mut pr, mut pi) = (Exact::one(), Exact::zero());
+            let (mut re, mut im) = (Vec::new(), Vec::new());
+            for v in c.coeffs() {
+                re.push(v * &pr);
+                im.push(v * &pi);
+                let nr = &(&pr * &dr) - &(&pi * &di);
+                pi = &(&pr * &di) + &(&pi * &dr);
+                pr = nr;
+            }
+            (ExactPoly::new(re), ExactPoly::new(im))
+        };
+        let square = |c: &ExactPoly| {
+            let (re, im) = parts(c);
+            re.mul(&re).add_scaled(&im.mul(&im), &Exact::one())
+        };
+        Some(square(q).add_scaled(&square(p), &Exact::int(-1)))
+    }
+
     /// `|Q(dτ)|² − |P(dτ)|²` as a real polynomial in τ ≥ 0 along the ray of direction `d`, with
     /// the matching term-magnitude polynomial: `|R(dτ)| ≤ 1` exactly where it is ≥ 0.
     pub fn ray_margin(&self, d: Complex64) -> (Polynomial, Polynomial) {
@@ -118,6 +176,91 @@ impl StabilityFunction {
         let (qq, qs) = modulus_squared(self.q.coeffs(), d);
         (qq.add_scaled(&pp, -1.0), qs.add_scaled(&ps, 1.0))
     }
+}
+
+/// The exact R of an exact tableau: `p_k = bᵀA^{k−1}𝟙` for explicit ones, Faddeev–LeVerrier in
+/// ℚ(√d) otherwise; `None` beyond [`MAX_EXACT_WORK`].
+fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
+    let e = t.exact()?;
+    let s = t.stages();
+    let (a, b) = (&e.a, &e.b);
+    if t.is_explicit() {
+        let nnz: usize = a
+            .iter()
+            .map(|r| r.iter().filter(|v| !v.is_zero()).count())
+            .sum();
+        if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
+            return None;
+        }
+        let mut v = vec![Exact::one(); s];
+        let mut p = vec![Exact::one()];
+        for _ in 0..s {
+            p.push(dot(b, &v));
+            v = a.iter().map(|row| dot(row, &v)).collect();
+        }
+        return Some(StabilityFunction::from_exact(
+            ExactPoly::new(p),
+            ExactPoly::constant(Exact::one()),
+        ));
+    }
+    if s.saturating_pow(4) > MAX_EXACT_WORK {
+        return None;
+    }
+    let m_p: Vec<Vec<Exact>> = a
+        .iter()
+        .map(|r| r.iter().zip(b).map(|(x, y)| x - y).collect())
+        .collect();
+    Some(StabilityFunction::from_exact(
+        exact_det_i_minus_zm(&m_p),
+        exact_det_i_minus_zm(a),
+    ))
+}
+
+fn dot(x: &[Exact], y: &[Exact]) -> Exact {
+    x.iter()
+        .zip(y)
+        .filter(|(a, b)| !a.is_zero() && !b.is_zero())
+        .fold(Exact::zero(), |acc, (a, b)| &acc + &(a * b))
+}
+
+/// `det(I − zM)` exactly, by the Faddeev–LeVerrier recursion (divisions by k only).
+#[allow(non_snake_case)]
+fn exact_det_i_minus_zm(m: &[Vec<Exact>]) -> ExactPoly {
+    let s = m.len();
+    let matmul = |X: &Vec<Vec<Exact>>, Y: &Vec<Vec<Exact>>| -> Vec<Vec<Exact>> {
+        (0..s)
+            .map(|i| {
+                (0..s)
+                    .map(|j| {
+                        (0..s)
+                            .filter(|&k| !X[i][k].is_zero() && !Y[k][j].is_zero())
+                            .fold(Exact::zero(), |acc, k| &acc + &(&X[i][k] * &Y[k][j]))
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    let M: Vec<Vec<Exact>> = m.to_vec();
+    let mut out = vec![Exact::one()];
+    let mut Mk: Vec<Vec<Exact>> = (0..s)
+        .map(|i| {
+            (0..s)
+                .map(|j| if i == j { Exact::one() } else { Exact::zero() })
+                .collect()
+        })
+        .collect();
+    for k in 1..=s {
+        let AM = matmul(&M, &Mk);
+        let tr = (0..s).fold(Exact::zero(), |acc, i| &acc + &AM[i][i]);
+        let c = -&(&tr * &Exact::frac(1, k as i64));
+        // char poly det(λI − M) = Σ c_{s−k} λ^{s−k}; det(I − zM) = Σ_k c_{s−k} z^k.
+        out.push(c.clone());
+        Mk = AM;
+        for (i, row) in Mk.iter_mut().enumerate() {
+            row[i] = &row[i] + &c;
+        }
+    }
+    ExactPoly::new(out)
 }
 
 /// `|Σ c_k (dτ)^k|²` as a polynomial in τ (real coefficients), and its term-magnitude bound.

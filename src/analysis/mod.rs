@@ -7,6 +7,7 @@
 //! L-stability, and the stable Δt for given eigenvalues. No drawing happens here.
 
 mod amplification;
+pub mod exact_poly;
 mod monotonicity;
 mod order;
 pub mod poly;
@@ -14,12 +15,15 @@ pub mod region;
 mod stability;
 mod timestep;
 
-pub use amplification::StabilityFunction;
+pub use amplification::{MAX_EXACT_MARGIN_DEGREE, MAX_EXACT_WORK, StabilityFunction};
 pub use monotonicity::{monotone_limit, ssp_coefficient, threshold_factor};
-pub use order::{MAX_CHECKED_ORDER, order_of_accuracy, stability_order, tree_counts};
+pub use order::{
+    MAX_CHECKED_ORDER, OrderReport, order_of_accuracy, order_report, stability_order, tree_counts,
+};
 pub use poly::Polynomial;
 pub use stability::{
-    imag_stability_limit, is_a_stable, is_l_stable, ray_stability_limit, real_stability_limit,
+    exact_ray_extent, imag_stability_limit, is_a_stable, is_l_stable, ray_stability_limit,
+    real_stability_limit, stable_again_from,
 };
 pub use timestep::{DEFAULT_FUDGE, StableDt, max_stable_dt};
 
@@ -80,10 +84,14 @@ impl Serialize for Limit {
 /// `R = P/Q` as JSON: coefficients in increasing powers of z.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StabilityFunctionJson {
-    /// Coefficients of P.
+    /// Coefficients of P (nearest doubles).
     pub numerator: Vec<f64>,
-    /// Coefficients of Q.
+    /// Coefficients of Q (nearest doubles).
     pub denominator: Vec<f64>,
+    /// Exact coefficients of P (`"1/6"`, `"1/2 - sqrt(3)/6"`), when the tableau is exact.
+    pub numerator_exact: Option<Vec<String>>,
+    /// Exact coefficients of Q, when the tableau is exact.
+    pub denominator_exact: Option<Vec<String>>,
 }
 
 /// The stable Δt as JSON: `dt` and `recommended` are `null` when unbounded; `stable` is false when
@@ -102,6 +110,11 @@ pub struct StableDtJson {
     pub recommended: Option<f64>,
     /// The eigenvalue that sets the limit (or, when none is stable, the one that rules it out).
     pub limiting_eigenvalue: Option<String>,
+    /// When no Δt > 0 up to some T is stable but every Δt ≥ T is (Backward Euler on λ > 0,
+    /// T = 2/λ): that T (rounded up), for the ruling eigenvalue.
+    pub stable_from: Option<f64>,
+    /// True when the ruling eigenvalue has `Re λ > 0`: the exact solution grows.
+    pub exact_solution_grows: bool,
 }
 
 /// Everything `stability-plot info` reports about a scheme.
@@ -119,8 +132,17 @@ pub struct Analysis {
     pub evaluations_per_step: usize,
     /// Order of accuracy from the order conditions (checked up to [`MAX_CHECKED_ORDER`]).
     pub order: u32,
-    /// The order claimed by the literature, if known.
+    /// True when the order conditions were decided in exact arithmetic.
+    pub order_exact: bool,
+    /// The order claimed by the literature or declared in the tableau file, if known.
     pub nominal_order: Option<u32>,
+    /// True when R's coefficients are exact and every limit below is certified: a lower bound of
+    /// its exact value within 1e-12 relative (the threshold factor of a rational R excepted: its
+    /// Taylor test is in floating point). False for float tableaux and for tableaux too large for
+    /// exact arithmetic.
+    pub certified: bool,
+    /// Diagnoses for the user (a declared order that disagrees, decimals that are not exact).
+    pub warnings: Vec<String>,
     /// The order of R(z) as an approximation of e^z.
     pub stability_order: u32,
     /// True when A is strictly lower triangular.
@@ -164,61 +186,109 @@ pub fn analyze(
     let max_stable_dt = if eigenvalues.is_empty() {
         None
     } else {
-        let fmt = crate::numbers::format_complex;
-        let dt = max_stable_dt(&r, eigenvalues, fudge)?;
-        let eigen = eigenvalues.iter().copied().map(fmt).collect();
-        Some(match dt {
-            StableDt::Unbounded => StableDtJson {
-                eigenvalues: eigen,
-                fudge,
-                stable: true,
-                dt: None,
-                recommended: None,
-                limiting_eigenvalue: None,
-            },
-            StableDt::Finite {
-                dt,
-                recommended,
-                limiting,
-            } => StableDtJson {
-                eigenvalues: eigen,
-                fudge,
-                stable: true,
-                dt: Some(dt),
-                recommended: Some(recommended),
-                limiting_eigenvalue: Some(fmt(limiting)),
-            },
-            StableDt::NoneStable { eigenvalue } => StableDtJson {
-                eigenvalues: eigen,
-                fudge,
-                stable: false,
-                dt: None,
-                recommended: None,
-                limiting_eigenvalue: Some(fmt(eigenvalue)),
-            },
-        })
+        Some(stable_dt_json(&r, eigenvalues, fudge)?)
     };
+    let order = order_report(t);
+    let mut warnings = Vec::new();
+    if let Some(declared) = scheme.nominal_order()
+        && declared != order.order
+    {
+        warnings.push(format!(
+            "{}: declared order {declared}, but the order conditions give {}",
+            scheme.id(),
+            order.order
+        ));
+    }
+    if order.near_order > order.order {
+        warnings.push(format!(
+            "{}: order conditions of order {} hold only to {:.0e}: are these decimals exact? \
+             (order {} {})",
+            scheme.id(),
+            order.near_order,
+            order.near_residual,
+            order.order,
+            if order.exact { "exactly" } else { "to 1e-12" }
+        ));
+    }
+    let exact_strings = |p: Option<&exact_poly::ExactPoly>| {
+        p.map(|p| p.coeffs().iter().map(|c| c.to_string()).collect::<Vec<_>>())
+    };
+    // Each limit once: the monotone limit needs the real one, A-stability the imaginary one,
+    // the SSP coefficient the threshold factor (only when its cheap tests pass).
+    let real = real_stability_limit(&r);
+    let imag = imag_stability_limit(&r);
+    let threshold = threshold_factor(&r);
+    let a_stable = stability::is_a_stable_given(&r, imag);
+    let certified = r.exact().is_some()
+        && r.exact_ray_margin(Complex64::new(0.0, 1.0)).is_some()
+        && t.stages() <= monotonicity::MAX_EXACT_SSP_STAGES;
     Ok(Analysis {
         id: scheme.id().to_string(),
         name: scheme.name().to_string(),
         description: scheme.description().to_string(),
         stages: scheme.stages(),
         evaluations_per_step: scheme.evaluations_per_step(),
-        order: order_of_accuracy(t),
+        order: order.order,
+        order_exact: order.exact,
         nominal_order: scheme.nominal_order(),
+        certified,
+        warnings,
         stability_order: stability_order(&r),
         explicit: t.is_explicit(),
         stability_function: StabilityFunctionJson {
             numerator: r.numerator().coeffs().to_vec(),
             denominator: r.denominator().coeffs().to_vec(),
+            numerator_exact: exact_strings(r.exact().map(|e| e.0)),
+            denominator_exact: exact_strings(r.exact().map(|e| e.1)),
         },
-        real_stability_limit: real_stability_limit(&r),
-        imag_stability_limit: imag_stability_limit(&r),
-        monotone_limit: monotone_limit(&r),
-        threshold_factor: threshold_factor(&r),
-        ssp_coefficient: ssp_coefficient(t),
-        a_stable: is_a_stable(&r),
-        l_stable: is_l_stable(&r),
+        real_stability_limit: real,
+        imag_stability_limit: imag,
+        monotone_limit: monotonicity::monotone_limit_within(&r, real),
+        threshold_factor: threshold,
+        ssp_coefficient: monotonicity::ssp_coefficient_within(t, || threshold),
+        a_stable,
+        l_stable: stability::is_l_stable_given(&r, a_stable),
         max_stable_dt,
     })
+}
+
+/// The stable-Δt part of [`analyze`].
+fn stable_dt_json(
+    r: &StabilityFunction,
+    eigenvalues: &[Complex64],
+    fudge: f64,
+) -> Result<StableDtJson, AnalysisError> {
+    let fmt = crate::numbers::format_complex;
+    let dt = max_stable_dt(r, eigenvalues, fudge)?;
+    let eigen = eigenvalues.iter().copied().map(fmt).collect();
+    let mut out = StableDtJson {
+        eigenvalues: eigen,
+        fudge,
+        stable: true,
+        dt: None,
+        recommended: None,
+        limiting_eigenvalue: None,
+        stable_from: None,
+        exact_solution_grows: false,
+    };
+    match dt {
+        StableDt::Unbounded => {}
+        StableDt::Finite {
+            dt,
+            recommended,
+            limiting,
+        } => {
+            out.dt = Some(dt);
+            out.recommended = Some(recommended);
+            out.limiting_eigenvalue = Some(fmt(limiting));
+            out.exact_solution_grows = limiting.re > 0.0;
+        }
+        StableDt::NoneStable { eigenvalue } => {
+            out.stable = false;
+            out.limiting_eigenvalue = Some(fmt(eigenvalue));
+            out.stable_from = stable_again_from(r, eigenvalue);
+            out.exact_solution_grows = eigenvalue.re > 0.0;
+        }
+    }
+    Ok(out)
 }

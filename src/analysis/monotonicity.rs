@@ -19,10 +19,15 @@
 //! Math. Comp. 78 (2009), Section 2 (the K-matrix formulation used here).
 
 use super::Limit;
-use super::amplification::{StabilityFunction, series_quotient};
+use super::amplification::{MAX_EXACT_MARGIN_DEGREE, StabilityFunction, series_quotient};
+use super::exact_poly::{ExactPoly, first_sign_change, floor_f64};
 use super::poly::{Polynomial, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
 use crate::scheme::ButcherTableau;
+use crate::scheme::exact::Exact;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
 use nalgebra::DMatrix;
 
 /// The largest r with `0 ≤ R(x) ≤ 1` for all `x ∈ [−r, 0]`.
@@ -33,6 +38,16 @@ use nalgebra::DMatrix;
 /// assert_eq!(monotone_limit(&fe), Limit::Finite(1.0));
 /// ```
 pub fn monotone_limit(r: &StabilityFunction) -> Limit {
+    monotone_limit_within(r, real_stability_limit(r))
+}
+
+/// [`monotone_limit`] given the real stability limit (computed once by the caller).
+pub(crate) fn monotone_limit_within(r: &StabilityFunction, real: Limit) -> Limit {
+    if let Some((p, q)) = exact_small(r) {
+        let m1 = Exact::int(-1);
+        let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
+        return real.min(first_sign_change(&pq).limit());
+    }
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
     let (pa, qa) = (p.abs(), q.abs());
@@ -40,7 +55,29 @@ pub fn monotone_limit(r: &StabilityFunction) -> Limit {
         (p.eval(t) * q.eval(t)) / (pa.eval(t.abs()) * qa.eval(t.abs())).max(f64::MIN_POSITIVE)
     };
     let sign = nonneg_extent_refined(&p.mul(&q), &p.abs().mul(&q.abs()), &direct);
-    real_stability_limit(r).min(sign)
+    real.min(sign)
+}
+
+/// The exact P and Q when their degrees allow exact root isolation.
+fn exact_small(r: &StabilityFunction) -> Option<(&ExactPoly, &ExactPoly)> {
+    let (p, q) = r.exact()?;
+    let deg = p.degree().unwrap_or(0) + q.degree().unwrap_or(0);
+    (deg <= MAX_EXACT_MARGIN_DEGREE).then_some((p, q))
+}
+
+/// The exact numerators of `R^{(k)}(−τ)`, k = 0..=k_max (see [`derivative_numerators`]).
+fn exact_derivative_numerators(p: &ExactPoly, q: &ExactPoly, k_max: usize) -> Vec<ExactPoly> {
+    let dq = q.derivative();
+    let mut n = p.clone();
+    let mut out = Vec::new();
+    for k in 0..=k_max {
+        out.push(n.scale_argument(&Exact::int(-1)));
+        n = n
+            .derivative()
+            .mul(q)
+            .add_scaled(&n.mul(&dq), &Exact::int(-((k + 1) as i64)));
+    }
+    out
 }
 
 /// `R^{(k)}(−τ)` numerators for k = 0..=k_max as polynomials in τ, with their term scales, using
@@ -119,6 +156,19 @@ fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
 pub fn threshold_factor(r: &StabilityFunction) -> Limit {
     let deg_p = r.numerator().degree().unwrap_or(0);
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
+    if let Some((p, q)) = exact_small(r) {
+        // Certified: each extent is a lower bound of its exact value.
+        let bound = exact_derivative_numerators(p, q, k_max)
+            .iter()
+            .chain(std::iter::once(&q.scale_argument(&Exact::int(-1))))
+            .map(|n| first_sign_change(n).limit())
+            .fold(Limit::Unbounded, Limit::min);
+        if r.is_polynomial() {
+            return bound;
+        }
+        const TERMS: usize = 200;
+        return largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+    }
     let bound = derivative_numerators(r, k_max)
         .iter()
         .map(|(n, s)| nonneg_extent(n, s))
@@ -205,6 +255,16 @@ fn ssp_conditions_hold(K: &DMatrix<f64>, r: f64) -> bool {
 /// ```
 #[allow(non_snake_case)]
 pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
+    ssp_coefficient_within(t, || threshold_factor(&StabilityFunction::from_tableau(t)))
+}
+
+/// [`ssp_coefficient`] given the threshold factor of R (an upper bound, computed by the caller
+/// only when needed).
+#[allow(non_snake_case)]
+pub(crate) fn ssp_coefficient_within(
+    t: &ButcherTableau,
+    threshold: impl FnOnce() -> Limit,
+) -> Limit {
     let s = t.stages();
     let mut K = DMatrix::<f64>::zeros(s + 1, s + 1);
     for i in 0..s {
@@ -216,8 +276,128 @@ pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
     if !ssp_conditions_hold(&K, 0.0) {
         return Limit::Finite(0.0);
     }
-    match threshold_factor(&StabilityFunction::from_tableau(t)) {
-        Limit::Finite(0.0) => Limit::Finite(0.0),
+    let float = match threshold() {
+        Limit::Finite(0.0) => return Limit::Finite(0.0),
         bound => largest_good(bound, |r| ssp_conditions_hold(&K, r)),
+    };
+    match (float, t.exact()) {
+        (Limit::Finite(c), Some(e)) if c > 0.0 && s <= MAX_EXACT_SSP_STAGES => {
+            let mut k = vec![vec![Exact::zero(); s + 1]; s + 1];
+            for i in 0..s {
+                k[i][..s].clone_from_slice(&e.a[i]);
+                k[s][i] = e.b[i].clone();
+            }
+            certify_largest_good(c, |r| ssp_conditions_exact(&k, r))
+        }
+        (l, _) => l,
     }
+}
+
+/// The most stages for which the SSP coefficient is certified by exact arithmetic.
+pub const MAX_EXACT_SSP_STAGES: usize = 40;
+
+/// Kraaijevanger's conditions at a rational radius, decided exactly: `X = (I + rK)⁻¹K ≥ 0`
+/// (which equals `K(I + rK)⁻¹`) and `r X 𝟙 ≤ 𝟙`.
+fn ssp_conditions_exact(k: &[Vec<Exact>], r: &BigRational) -> bool {
+    let n = k.len();
+    let r = Exact::rational(r.clone());
+    // Gauss–Jordan on [I + rK | K].
+    let mut m: Vec<Vec<Exact>> = (0..n)
+        .map(|i| {
+            let mut row: Vec<Exact> = (0..n)
+                .map(|j| {
+                    let v = &r * &k[i][j];
+                    if i == j { &v + &Exact::one() } else { v }
+                })
+                .collect();
+            row.extend(k[i].iter().cloned());
+            row
+        })
+        .collect();
+    for col in 0..n {
+        let Some(piv) = (col..n).find(|&i| !m[i][col].is_zero()) else {
+            return false; // I + rK is singular
+        };
+        m.swap(col, piv);
+        let inv = m[col][col].inv().expect("non-zero pivot");
+        let pivot_row: Vec<Exact> = m[col].iter().map(|v| v * &inv).collect();
+        for (i, row) in m.iter_mut().enumerate() {
+            if i != col && !row[col].is_zero() {
+                let f = row[col].clone();
+                for (x, p) in row.iter_mut().zip(&pivot_row) {
+                    if !p.is_zero() {
+                        *x = &*x - &(&f * p);
+                    }
+                }
+            }
+        }
+        m[col] = pivot_row;
+    }
+    m.iter().all(|row| {
+        let x = &row[n..];
+        x.iter().all(|v| v.sign() != std::cmp::Ordering::Less) && {
+            let sum = x.iter().fold(Exact::zero(), |acc, v| &acc + v);
+            (&r * &sum) <= Exact::one()
+        }
+    })
+}
+
+/// The largest radius with `good` (a predicate true on an interval `[0, C]`, decided exactly),
+/// starting from the floating-point `estimate`: bracketed within 2⁻⁴⁶ relative around it and
+/// bisected to 2⁻⁴⁸. The result is a double rounded down from a radius where `good` holds.
+fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> Limit {
+    let Some(est) = BigRational::from_float(estimate) else {
+        return Limit::Finite(0.0);
+    };
+    let pow2 =
+        |k: usize| BigRational::new(num_bigint::BigInt::one(), num_bigint::BigInt::one() << k);
+    let one = BigRational::one();
+    let (mut lo, mut hi);
+    let mut step = pow2(46);
+    if good(&est) {
+        lo = est;
+        let mut found = None;
+        for _ in 0..40 {
+            let cand = &lo * (&one + &step);
+            if !good(&cand) {
+                found = Some(cand);
+                break;
+            }
+            lo = cand;
+            step = &step * BigRational::from_integer(4.into());
+        }
+        match found {
+            Some(h) => hi = h,
+            None => return Limit::Finite(floor_f64(&lo)),
+        }
+    } else {
+        hi = est;
+        let mut found = None;
+        for _ in 0..40 {
+            let cand = &hi * (&one - &step);
+            if good(&cand) {
+                found = Some(cand);
+                break;
+            }
+            hi = cand;
+            step = (&step * BigRational::from_integer(4.into())).min(pow2(1));
+        }
+        match found {
+            Some(l) => lo = l,
+            None => return Limit::Finite(0.0),
+        }
+    }
+    let tol = pow2(48);
+    for _ in 0..100 {
+        if &hi - &lo <= &lo * &tol || lo.is_zero() {
+            break;
+        }
+        let mid = (&lo + &hi) / BigRational::from_integer(2.into());
+        if good(&mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Limit::Finite(floor_f64(&lo))
 }

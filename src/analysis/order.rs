@@ -13,6 +13,7 @@
 
 use super::amplification::StabilityFunction;
 use crate::scheme::ButcherTableau;
+use crate::scheme::exact::Exact;
 
 /// Orders are checked up to this; a method satisfying every condition reports this value.
 pub const MAX_CHECKED_ORDER: u32 = 8;
@@ -76,9 +77,33 @@ pub fn tree_counts(n: usize) -> Vec<usize> {
         .collect()
 }
 
+/// Relative residual below which an order condition holds in floating point.
+const ORDER_RTOL: f64 = 1e-12;
+
+/// Relative residual below which an order condition "nearly" holds: decimals that approximate
+/// an irrational coefficient to 7 digits meet their conditions to about 1e-7.
+const NEAR_RTOL: f64 = 1e-5;
+
+/// The order of a tableau and how it was decided.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OrderReport {
+    /// The order of accuracy (exact when `exact`).
+    pub order: u32,
+    /// True when every order condition up to `order` (and the first failing one) was decided in
+    /// exact arithmetic.
+    pub exact: bool,
+    /// The order whose conditions all hold to within 1e-5 relative: above `order` when the
+    /// entries are decimals approximating an exact method.
+    pub near_order: u32,
+    /// The largest relative residual among the conditions of orders `order + 1 ..= near_order`
+    /// (0 when `near_order == order`).
+    pub near_residual: f64,
+}
+
 /// The order of accuracy of a tableau: the largest p ≤ [`MAX_CHECKED_ORDER`] such that every
-/// order condition of order ≤ p holds (to 1e-12 relative to the size of the terms). When c is not
-/// the row sums of A, the quadrature conditions `bᵀc^{k−1} = 1/k` are required as well.
+/// order condition of order ≤ p holds — exactly, for a tableau with exact entries (see
+/// [`order_report`]), otherwise to 1e-12 relative to the size of the terms. When c is not the
+/// row sums of A, the quadrature conditions `bᵀc^{k−1} = 1/k` are required as well.
 ///
 /// ```
 /// # use stepwise::analysis::order_of_accuracy;
@@ -86,13 +111,48 @@ pub fn tree_counts(n: usize) -> Vec<usize> {
 /// assert_eq!(order_of_accuracy(stepwise::scheme::tvd_rk3().tableau()), 3);
 /// ```
 pub fn order_of_accuracy(t: &ButcherTableau) -> u32 {
+    order_report(t).order
+}
+
+/// The order with its diagnosis: exact when the tableau is exact, and the order that decimals
+/// only nearly reach.
+pub fn order_report(t: &ButcherTableau) -> OrderReport {
+    let residuals = float_residuals(t);
+    let order_at = |tol: f64| {
+        residuals
+            .iter()
+            .find(|(_, r)| *r > tol)
+            .map_or(MAX_CHECKED_ORDER, |(k, _)| k - 1)
+    };
+    let float_order = order_at(ORDER_RTOL);
+    let near_order = order_at(NEAR_RTOL);
+    let (order, exact) = match exact_order(t, float_order) {
+        Some(p) => (p, true),
+        None => (float_order, false),
+    };
+    let near_residual = residuals
+        .iter()
+        .filter(|(k, _)| *k > order && *k <= near_order)
+        .map(|(_, r)| *r)
+        .fold(0.0, f64::max);
+    OrderReport {
+        order,
+        exact,
+        near_order: near_order.max(order),
+        near_residual,
+    }
+}
+
+/// `(order of the condition, relative residual)` of every order condition in floating point,
+/// tree by tree, then the quadrature conditions when c is not the row sums of A.
+fn float_residuals(t: &ButcherTableau) -> Vec<(u32, f64)> {
     let s = t.stages();
     let (a, b) = (t.a(), t.b());
     let all = trees(MAX_CHECKED_ORDER as usize);
     // Elementary weights Φ(t) and the same with |A|, |b| for the tolerance.
     let mut phi: Vec<Vec<f64>> = Vec::with_capacity(all.len());
     let mut phi_abs: Vec<Vec<f64>> = Vec::with_capacity(all.len());
-    let mut order = MAX_CHECKED_ORDER;
+    let mut out = Vec::with_capacity(all.len());
     for tree in &all {
         let mut g = vec![1.0; s];
         let mut g_abs = vec![1.0; s];
@@ -107,31 +167,105 @@ pub fn order_of_accuracy(t: &ButcherTableau) -> u32 {
         let lhs: f64 = b.iter().zip(&g).map(|(x, y)| x * y).sum();
         let scale: f64 =
             b.iter().zip(&g_abs).map(|(x, y)| x.abs() * y).sum::<f64>() + 1.0 / tree.density;
-        if (lhs - 1.0 / tree.density).abs() > 1e-12 * scale {
-            order = order.min(tree.order as u32 - 1);
-        }
+        out.push((tree.order as u32, (lhs - 1.0 / tree.density).abs() / scale));
         phi.push(g);
         phi_abs.push(g_abs);
     }
     if !t.c_is_row_sum() {
-        for k in 1..=order {
+        for k in 1..=MAX_CHECKED_ORDER {
             let lhs: f64 = b
                 .iter()
                 .zip(t.c())
                 .map(|(bi, ci)| bi * ci.powi(k as i32 - 1))
                 .sum();
-            if (lhs - 1.0 / k as f64).abs() > 1e-12 * (1.0 + lhs.abs()) {
-                return k - 1;
+            out.push((k, (lhs - 1.0 / k as f64).abs() / (1.0 + lhs.abs())));
+        }
+    }
+    out.sort_by_key(|(k, _)| *k);
+    out
+}
+
+/// The exact order, checking the conditions of orders `1 ..= guess + 1` (the floating-point
+/// order bounds the exact one: an exact condition holds to round-off in floats). `None` when
+/// the tableau is not exact or the work would exceed about 4·[`MAX_EXACT_WORK`].
+///
+/// [`MAX_EXACT_WORK`]: super::MAX_EXACT_WORK
+fn exact_order(t: &ButcherTableau, guess: u32) -> Option<u32> {
+    let e = t.exact()?;
+    let s = t.stages();
+    let top = (guess + 1).min(MAX_CHECKED_ORDER) as usize;
+    let all: Vec<Tree> = trees(top);
+    let nnz: usize =
+        e.a.iter()
+            .map(|r| r.iter().filter(|v| !v.is_zero()).count())
+            .sum();
+    if all.len().saturating_mul(nnz + s) > 4 * super::MAX_EXACT_WORK {
+        return None;
+    }
+    let mut phi: Vec<Vec<Exact>> = Vec::with_capacity(all.len());
+    let mut order = top as u32;
+    for tree in &all {
+        let mut g = vec![Exact::one(); s];
+        for &child in &tree.children {
+            for (i, gi) in g.iter_mut().enumerate() {
+                let ag = e.a[i]
+                    .iter()
+                    .zip(&phi[child])
+                    .filter(|(x, y)| !x.is_zero() && !y.is_zero())
+                    .fold(Exact::zero(), |acc, (x, y)| &acc + &(x * y));
+                *gi = &*gi * &ag;
+            }
+        }
+        let lhs =
+            e.b.iter()
+                .zip(&g)
+                .fold(Exact::zero(), |acc, (x, y)| &acc + &(x * y));
+        let density = Exact::int(tree.density as i64);
+        if &lhs * &density != Exact::one() {
+            order = order.min(tree.order as u32 - 1);
+        }
+        phi.push(g);
+    }
+    if !e.c_is_row_sum() {
+        for k in 1..=order {
+            let lhs =
+                e.b.iter()
+                    .zip(&e.c)
+                    .fold(Exact::zero(), |acc, (bi, ci)| &acc + &(bi * &ci.pow(k - 1)));
+            if &lhs * &Exact::int(k as i64) != Exact::one() {
+                return Some(k - 1);
             }
         }
     }
-    order
+    Some(order)
 }
 
 /// The largest p (≤ 16) such that `R(z) = e^z + O(z^{p+1})`: the order the method has on linear
 /// constant-coefficient problems. It is at least the order of accuracy, and can exceed it.
 pub fn stability_order(r: &StabilityFunction) -> u32 {
     let n = 17;
+    if let Some((p, q)) = r.exact() {
+        // Exact Taylor coefficients of P/Q against 1/k!.
+        let (p, q) = (p.coeffs(), q.coeffs());
+        let q0 = q[0].inv().expect("Q(0) = 1");
+        let mut t: Vec<Exact> = Vec::with_capacity(n + 1);
+        let mut fact = 1i64;
+        for k in 0..=n {
+            let mut v = p.get(k).cloned().unwrap_or_else(Exact::zero);
+            for j in 1..=k.min(q.len().saturating_sub(1)) {
+                v = &v - &(&q[j] * &t[k - j]);
+            }
+            let v = &v * &q0;
+            if k > 0 {
+                fact *= k as i64;
+            }
+            if v != Exact::frac(1, fact) {
+                return k.saturating_sub(1) as u32;
+            }
+            t.push(v);
+        }
+        return n as u32;
+    }
     let taylor = r.taylor(n + 1);
     let mut fact = 1.0;
     for (k, &t) in taylor.iter().enumerate().take(n + 1) {

@@ -391,8 +391,12 @@ fn bisect_sign(margin: &dyn Fn(f64) -> f64, mut lo: f64, mut hi: f64) -> (f64, f
 }
 
 fn refine_crossing(x: f64, margin: &dyn Fn(f64) -> f64) -> f64 {
-    let mut delta = 1e-12 * x;
-    while delta <= 1e-4 * x {
+    // Scale-aware and bounded: at a subnormal x, 1e-12·x is 0 and would never grow.
+    let mut delta = (1e-12 * x).max(f64::MIN_POSITIVE);
+    for _ in 0..24 {
+        if delta > 1e-4 * x {
+            break;
+        }
         let (a, b) = (x - delta, x + delta);
         if margin(a) >= 0.0 && margin(b) < 0.0 {
             let (lo, hi) = bisect_sign(margin, a, b);

@@ -2,15 +2,33 @@
 //!
 //! Along a ray `z = dτ` (τ ≥ 0) the method is stable exactly where
 //! `|Q(dτ)|² − |P(dτ)|² ≥ 0`, a real polynomial in τ; every limit below is the first point where
-//! that polynomial turns negative, found by [`nonneg_extent`] from its exact roots.
+//! that polynomial turns negative.
+//!
+//! For an exact tableau (fractions, decimals, `sqrt`) the polynomial has exact coefficients
+//! (the direction `d` is a double, hence an exact dyadic rational) and its first sign change is
+//! isolated by a Sturm sequence ([`first_sign_change`]): the reported limit is a lower bound of
+//! the exact value within 2⁻⁵² relative, along every ray, including rays that hug the imaginary
+//! axis and regions that pinch or touch |R| = 1. Tableaux given only as floats, or too large for
+//! exact arithmetic, use the floating-point root finder [`nonneg_extent`], which has no such
+//! guarantee.
+//!
+//! [`first_sign_change`]: super::exact_poly::first_sign_change
+//! [`nonneg_extent`]: super::poly::nonneg_extent
 
 use super::Limit;
 use super::amplification::StabilityFunction;
+use super::exact_poly::{Extent, first_sign_change};
 use super::poly::{march, nonneg_extent_refined};
 use num_complex::Complex64;
 
 /// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
 pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
+    if d.re == 0.0 && d.im == 0.0 {
+        return Limit::Unbounded;
+    }
+    if let Some(extent) = exact_ray_extent(r, d) {
+        return extent.limit();
+    }
     // Work along the unit direction: with |d| in the powers of the margin polynomial its
     // coefficients would span |d|^{2s} and its roots lose every digit.
     let size = d.norm();
@@ -42,6 +60,31 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
     }
 }
 
+/// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs).
+pub fn exact_ray_extent(r: &StabilityFunction, d: Complex64) -> Option<Extent> {
+    r.exact_ray_margin(d).map(|m| first_sign_change(&m))
+}
+
+/// Where a ray that leaves the stability region at once comes back for good: the smallest
+/// `T > 0` with `|R(dτ)| ≤ 1` for every `τ ≥ T`, when the margin changes sign exactly once on
+/// `τ > 0` (Backward Euler on `λ > 0`: `T = 2/λ`). A lower bound of the exact value is
+/// returned rounded *up* (every reported Δt is stable). `None` when not exact, or not so.
+pub fn stable_again_from(r: &StabilityFunction, d: Complex64) -> Option<f64> {
+    let m = r.exact_ray_margin(d)?;
+    let flipped = m.scale(&crate::scheme::exact::Exact::int(-1));
+    // −m ≥ 0 right after 0 ends where m turns non-negative; m must stay so beyond.
+    match first_sign_change(&flipped) {
+        Extent::Finite { hi, .. } if hi > num_traits::Zero::zero() => {
+            let shifted = super::exact_poly::shift_argument(&m, &hi);
+            match first_sign_change(&shifted) {
+                Extent::Unbounded => Some(super::exact_poly::ceil_f64(&hi)),
+                _ => None,
+            }
+        }
+        _ => None,
+    }
+}
+
 /// The largest r with `|R(x)| ≤ 1` on all of `[−r, 0]`.
 ///
 /// ```
@@ -62,7 +105,12 @@ pub fn imag_stability_limit(r: &StabilityFunction) -> Limit {
 /// A-stable: `|R(z)| ≤ 1` on the whole left half-plane. By the maximum principle this holds
 /// exactly when R has no pole with `Re z ≤ 0` and `|R(iy)| ≤ 1` on the whole imaginary axis.
 pub fn is_a_stable(r: &StabilityFunction) -> bool {
-    if imag_stability_limit(r) != Limit::Unbounded || r.at_infinity().is_none() {
+    is_a_stable_given(r, imag_stability_limit(r))
+}
+
+/// [`is_a_stable`] given the imaginary stability limit.
+pub(crate) fn is_a_stable_given(r: &StabilityFunction, imag: Limit) -> bool {
+    if imag != Limit::Unbounded || r.at_infinity().is_none() {
         return false;
     }
     r.denominator()
@@ -74,4 +122,9 @@ pub fn is_a_stable(r: &StabilityFunction) -> bool {
 /// L-stable: A-stable and `R(z) → 0` as `z → ∞`, so the stiffest modes are damped in one step.
 pub fn is_l_stable(r: &StabilityFunction) -> bool {
     is_a_stable(r) && r.at_infinity() == Some(0.0)
+}
+
+/// [`is_l_stable`] given A-stability.
+pub(crate) fn is_l_stable_given(r: &StabilityFunction, a_stable: bool) -> bool {
+    a_stable && r.at_infinity() == Some(0.0)
 }

@@ -14,9 +14,10 @@
 //! | `implicit-midpoint` | implicit midpoint rule | 2 | 1 |
 //! | `sdirk2` | L-stable SDIRK, γ = 1 − 1/√2 | 2 | 2 |
 
+use super::exact::Exact;
 use super::{ButcherTableau, Scheme, ShuOsher};
 use crate::error::SchemeError;
-use crate::numbers::parse_fraction;
+use crate::numbers::parse_exact;
 
 /// The catalogue's ids, as an enum. [`SchemeId::as_str`] is the id users type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -148,25 +149,55 @@ pub fn by_spec(spec: &str) -> Result<Scheme, SchemeError> {
     if id != SchemeId::ModifiedEuler {
         return Err(bad(format!("takes no parameters (got `{params}`)")));
     }
-    let mut alpha = 2.0 / 3.0;
+    let mut alpha = None;
     for kv in params.split(',') {
         match kv.split_once('=') {
+            Some(("alpha", _)) if alpha.is_some() => {
+                return Err(bad("alpha is given twice".to_string()));
+            }
             Some(("alpha", v)) => {
-                alpha = parse_fraction(v).map_err(|e| bad(format!("alpha: {e}")))?;
+                let e = parse_exact(v).map_err(|e| bad(format!("alpha: {e}")))?;
+                if !e.to_f64().is_finite() {
+                    return Err(bad(format!("alpha: `{v}` is not finite")));
+                }
+                alpha = Some(e);
             }
             Some((k, _)) => return Err(bad(format!("unknown parameter `{k}` (known: alpha)"))),
             None => return Err(bad(format!("expected key=value, got `{kv}`"))),
         }
     }
-    modified_euler(alpha)
+    modified_euler_exact(alpha.unwrap_or_else(|| Exact::frac(2, 3)))
 }
 
-fn explicit(rows: &[&[f64]], b: &[f64]) -> ButcherTableau {
-    ButcherTableau::explicit(rows, b).expect("catalogue tableaux are valid")
+fn entry(s: &str) -> Exact {
+    parse_exact(s).expect("catalogue entries are valid expressions")
 }
 
-fn implicit(a: &[&[f64]], b: &[f64]) -> ButcherTableau {
-    ButcherTableau::new(a.iter().map(|r| r.to_vec()).collect(), b.to_vec(), None)
+/// An explicit tableau from the strictly-lower rows of A, entries written exactly.
+fn explicit(rows: &[&[&str]], b: &[&str]) -> ButcherTableau {
+    let s = b.len();
+    let a = (0..s)
+        .map(|i| {
+            (0..s)
+                .map(|j| {
+                    rows.get(i)
+                        .and_then(|r| r.get(j))
+                        .map_or(Exact::zero(), |v| entry(v))
+                })
+                .collect()
+        })
+        .collect();
+    ButcherTableau::from_exact(a, b.iter().map(|v| entry(v)).collect(), None)
+        .expect("catalogue tableaux are valid")
+}
+
+/// A full tableau, entries written exactly.
+fn implicit(a: &[&[&str]], b: &[&str]) -> ButcherTableau {
+    let a = a
+        .iter()
+        .map(|r| r.iter().map(|v| entry(v)).collect())
+        .collect();
+    ButcherTableau::from_exact(a, b.iter().map(|v| entry(v)).collect(), None)
         .expect("catalogue tableaux are valid")
 }
 
@@ -176,7 +207,7 @@ pub fn forward_euler() -> Scheme {
         "forward-euler",
         "Forward Euler",
         "Simplest method; first choice unless the problem has oscillation or rotation",
-        explicit(&[&[]], &[1.0]),
+        explicit(&[&[]], &["1"]),
     )
     .with_citation("L. Euler, Institutionum calculi integralis, 1768")
     .with_nominal_order(1)
@@ -188,7 +219,7 @@ pub fn midpoint() -> Scheme {
         "midpoint",
         "Explicit midpoint (RK2)",
         "Second order with a larger stability region, but still not stable on the imaginary axis",
-        explicit(&[&[], &[1.0 / 2.0]], &[0.0, 1.0]),
+        explicit(&[&[], &["1/2"]], &["0", "1"]),
     )
     .with_citation(
         "C. Runge, Über die numerische Auflösung von Differentialgleichungen, Math. Ann. 46, 1895",
@@ -202,7 +233,7 @@ pub fn heun() -> Scheme {
         "heun",
         "Heun's RK2",
         "Trapezoidal predictor-corrector: average v at both ends of a Forward Euler step",
-        explicit(&[&[], &[1.0]], &[1.0 / 2.0, 1.0 / 2.0]),
+        explicit(&[&[], &["1"]], &["1/2", "1/2"]),
     )
     .with_citation("K. Heun, Neue Methoden zur approximativen Integration, Z. Math. Phys. 45, 1900")
     .with_nominal_order(2)
@@ -211,6 +242,41 @@ pub fn heun() -> Scheme {
 /// The lecture's "modified Euler" with parameter α ∈ (0, 1]:
 /// `x_a = x_n + αΔt v(x_n)`, `x_{n+1} = x_n + Δt v(x_a)`. First order unless α = 1/2 (midpoint).
 pub fn modified_euler(alpha: f64) -> Result<Scheme, SchemeError> {
+    if (alpha - 2.0 / 3.0).abs() < 1e-15 {
+        return modified_euler_exact(Exact::frac(2, 3));
+    }
+    if alpha == 0.5 || alpha == 1.0 {
+        return modified_euler_exact(Exact::from_f64(alpha).expect("finite"));
+    }
+    modified_euler_with(alpha, explicit_float(alpha))
+}
+
+/// [`modified_euler`] with an exactly known α (`alpha=3/4` typed on the command line).
+pub fn modified_euler_exact(alpha: Exact) -> Result<Scheme, SchemeError> {
+    let a = alpha.to_f64();
+    let t = ButcherTableau::from_exact(
+        vec![
+            vec![Exact::zero(), Exact::zero()],
+            vec![alpha, Exact::zero()],
+        ],
+        vec![Exact::zero(), Exact::one()],
+        None,
+    )
+    .map_err(|_| SchemeError::AlphaOutOfRange(a))?;
+    modified_euler_with(a, t)
+}
+
+/// The shortest text that reads back as `x` (`0.6`, `1e-320`, `1`).
+fn short(x: f64) -> String {
+    let s = format!("{x:?}");
+    s.strip_suffix(".0").map(str::to_string).unwrap_or(s)
+}
+
+fn explicit_float(alpha: f64) -> ButcherTableau {
+    ButcherTableau::explicit(&[&[], &[alpha]], &[0.0, 1.0]).expect("a valid 2-stage tableau")
+}
+
+fn modified_euler_with(alpha: f64, tableau: ButcherTableau) -> Result<Scheme, SchemeError> {
     if !(alpha > 0.0 && alpha <= 1.0) {
         return Err(SchemeError::AlphaOutOfRange(alpha));
     }
@@ -218,18 +284,18 @@ pub fn modified_euler(alpha: f64) -> Result<Scheme, SchemeError> {
     let id = if default {
         "modified-euler".to_string()
     } else {
-        format!("modified-euler:alpha={alpha}")
+        format!("modified-euler:alpha={}", short(alpha))
     };
     let name = if default {
         "Modified Euler (α = 2/3)".to_string()
     } else {
-        format!("Modified Euler (α = {alpha})")
+        format!("Modified Euler (α = {})", short(alpha))
     };
     Ok(Scheme::new(
         id,
         name,
         "Loses second order to gain the imaginary axis; α trades imaginary against real stability",
-        explicit(&[&[], &[alpha]], &[0.0, 1.0]),
+        tableau,
     )
     .with_citation("R. Bridson, CS533D lecture notes (not an official name)")
     .with_nominal_order(if (alpha - 0.5).abs() < 1e-15 { 2 } else { 1 }))
@@ -241,7 +307,7 @@ pub fn rk3() -> Scheme {
         "rk3",
         "Kutta's RK3",
         "Third order; RK3 and up naturally include part of the imaginary axis",
-        explicit(&[&[], &[1.0 / 2.0], &[-1.0, 2.0]], &[1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0]),
+        explicit(&[&[], &["1/2"], &["-1", "2"]], &["1/6", "2/3", "1/6"]),
     )
     .with_citation("W. Kutta, Beitrag zur näherungsweisen Integration totaler Differentialgleichungen, Z. Math. Phys. 46, 1901")
     .with_nominal_order(3)
@@ -268,6 +334,10 @@ pub fn tvd_rk3() -> Scheme {
         "A combination of Forward Euler steps and averaging: fine whenever Forward Euler is, even for nonlinear problems",
         form,
     )
+    .with_exact_tableau(explicit(
+        &[&[], &["1"], &["1/4", "1/4"]],
+        &["1/6", "1/6", "2/3"],
+    ))
     .with_citation("C.-W. Shu and S. Osher, J. Comput. Phys. 77, 1988")
     .with_nominal_order(3)
 }
@@ -279,8 +349,8 @@ pub fn rk4() -> Scheme {
         "Classic RK4",
         "Often most bang for the buck: the general-purpose workhorse",
         explicit(
-            &[&[], &[1.0 / 2.0], &[0.0, 1.0 / 2.0], &[0.0, 0.0, 1.0]],
-            &[1.0 / 6.0, 2.0 / 6.0, 2.0 / 6.0, 1.0 / 6.0],
+            &[&[], &["1/2"], &["0", "1/2"], &["0", "0", "1"]],
+            &["1/6", "2/6", "2/6", "1/6"],
         ),
     )
     .with_citation("W. Kutta, Z. Math. Phys. 46, 1901")
@@ -293,7 +363,7 @@ pub fn backward_euler() -> Scheme {
         "backward-euler",
         "Backward Euler",
         "The simplest implicit method: almost always works, but may over-damp",
-        implicit(&[&[1.0]], &[1.0]),
+        implicit(&[&["1"]], &["1"]),
     )
     .with_citation("A.-L. Cauchy (implicit Euler); see Hairer & Wanner, Solving ODEs II, 1996")
     .with_nominal_order(1)
@@ -305,7 +375,7 @@ pub fn trapezoid() -> Scheme {
         "trapezoid",
         "Trapezoidal rule",
         "Stable on exactly the left half-plane, like the physics; beware oscillation when not monotone",
-        implicit(&[&[0.0, 0.0], &[1.0 / 2.0, 1.0 / 2.0]], &[1.0 / 2.0, 1.0 / 2.0]),
+        implicit(&[&["0", "0"], &["1/2", "1/2"]], &["1/2", "1/2"]),
     )
     .with_citation("J. Crank and P. Nicolson, Proc. Camb. Phil. Soc. 43, 1947")
     .with_nominal_order(2)
@@ -317,7 +387,7 @@ pub fn implicit_midpoint() -> Scheme {
         "implicit-midpoint",
         "Implicit midpoint rule",
         "One-stage Gauss method: symplectic, keeps |x| under pure rotation",
-        implicit(&[&[1.0 / 2.0]], &[1.0]),
+        implicit(&[&["1/2"]], &["1"]),
     )
     .with_citation("Gauss–Legendre collocation, s = 1; see Hairer, Lubich & Wanner, Geometric Numerical Integration, 2006")
     .with_nominal_order(2)
@@ -325,12 +395,12 @@ pub fn implicit_midpoint() -> Scheme {
 
 /// Two-stage, second-order, L-stable SDIRK with γ = 1 − 1/√2 (stiffly accurate: b is A's last row).
 pub fn sdirk2() -> Scheme {
-    let g = 1.0 - std::f64::consts::FRAC_1_SQRT_2;
+    let (g, one_minus_g) = ("1 - 1/sqrt(2)", "1/sqrt(2)");
     Scheme::new(
         "sdirk2",
         "SDIRK2 (γ = 1 − 1/√2)",
         "L-stable and second order: damps stiff modes like Backward Euler with less over-damping",
-        implicit(&[&[g, 0.0], &[1.0 - g, g]], &[1.0 - g, g]),
+        implicit(&[&[g, "0"], &[one_minus_g, g]], &[one_minus_g, g]),
     )
     .with_citation("R. Alexander, Diagonally implicit Runge–Kutta methods for stiff ODEs, SIAM J. Numer. Anal. 14, 1977")
     .with_nominal_order(2)

@@ -8,12 +8,20 @@
 //! c = [0, "2/3"]                  # optional; default: the row sums of A
 //! ```
 //!
+//! Entries are exact: integers, decimals as written (`0.1` is 1/10, not the nearest double),
+//! and strings with fractions and square roots (`"1/4 - sqrt(3)/6"`, see
+//! [`crate::numbers::parse_exact`]), so the analysis can decide order conditions and `R(z)`
+//! exactly. Decimals that only approximate an irrational coefficient are diagnosed by the
+//! analysis ("order conditions hold only to …").
+//!
 //! Errors name the file and the line of the offending entry.
 
+use super::exact::Exact;
 use super::{ButcherTableau, Scheme};
 use crate::error::SchemeError;
-use crate::numbers::parse_fraction;
+use crate::numbers::parse_exact;
 use serde::Deserialize;
+use std::io::Read;
 use std::path::Path;
 use toml::Spanned;
 
@@ -40,13 +48,36 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
-/// Read a scheme from a TOML tableau file; its id is the file stem.
+/// The largest tableau file read (a 1000-stage tableau of 20-digit decimals fits).
+pub const MAX_FILE_BYTES: u64 = 32 << 20;
+
+/// Read a scheme from a TOML tableau file; its id is the file stem. Only regular files of at
+/// most [`MAX_FILE_BYTES`] are read (a FIFO or a device is refused before reading).
 pub fn from_toml_file(path: &Path) -> Result<Scheme, SchemeError> {
     let shown = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| SchemeError::File {
+    let fail = |message: String| SchemeError::File {
         path: shown.clone(),
-        message: e.to_string(),
-    })?;
+        message,
+    };
+    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
+    if !meta.is_file() {
+        return Err(fail("not a regular file".to_string()));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "file is {} bytes; tableau files of at most {MAX_FILE_BYTES} bytes are read",
+            meta.len()
+        )));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
+        .map_err(|e| fail(e.to_string()))?;
+    if text.len() as u64 > MAX_FILE_BYTES {
+        return Err(fail(format!(
+            "file grew past {MAX_FILE_BYTES} bytes while being read"
+        )));
+    }
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
@@ -71,19 +102,43 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
     };
     let parsed: TableauFile = toml::from_str(text)
         .map_err(|e| file_err(e.to_string().lines().collect::<Vec<_>>().join(" ")))?;
-    let value = |what: String, e: &Spanned<Entry>| -> Result<f64, SchemeError> {
+    let stages = parsed.a.len().max(parsed.b.len());
+    if stages > super::MAX_STAGES {
+        return Err(file_err(format!(
+            "tableau has {stages} stages; at most {} are accepted",
+            super::MAX_STAGES
+        )));
+    }
+    // Entries are read exactly: integers, decimals as written (`0.1` is 1/10), and strings
+    // holding fractions or expressions with sqrt.
+    let value = |what: String, e: &Spanned<Entry>| -> Result<Exact, SchemeError> {
         let line = line_of(text, e.span().start);
         let v = match e.get_ref() {
-            Entry::Int(i) => *i as f64,
-            Entry::Float(f) => *f,
+            Entry::Int(i) => Exact::int(*i),
+            Entry::Float(f) if !f.is_finite() => {
+                return Err(file_err(format!("line {line}: {what} is not finite ({f})")));
+            }
+            Entry::Float(f) => {
+                let literal: String = text
+                    .get(e.span())
+                    .unwrap_or_default()
+                    .chars()
+                    .filter(|&c| c != '_')
+                    .collect();
+                match parse_exact(&literal) {
+                    Ok(v) => v,
+                    Err(_) => Exact::from_f64(*f).expect("finite"),
+                }
+            }
             Entry::Text(s) => {
-                parse_fraction(s).map_err(|err| file_err(format!("line {line}: {what}: {err}")))?
+                parse_exact(s).map_err(|err| file_err(format!("line {line}: {what}: {err}")))?
             }
         };
-        if v.is_finite() {
+        let f = v.to_f64();
+        if f.is_finite() {
             Ok(v)
         } else {
-            Err(file_err(format!("line {line}: {what} is not finite ({v})")))
+            Err(file_err(format!("line {line}: {what} is not finite ({f})")))
         }
     };
     let a = parsed
@@ -96,23 +151,23 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
                 .map(|(j, e)| value(format!("a[{i}][{j}]"), e))
                 .collect()
         })
-        .collect::<Result<Vec<Vec<f64>>, _>>()?;
+        .collect::<Result<Vec<Vec<Exact>>, _>>()?;
     let b = parsed
         .b
         .iter()
         .enumerate()
         .map(|(i, e)| value(format!("b[{i}]"), e))
-        .collect::<Result<Vec<f64>, _>>()?;
+        .collect::<Result<Vec<Exact>, _>>()?;
     let c = match &parsed.c {
         Some(c) => Some(
             c.iter()
                 .enumerate()
                 .map(|(i, e)| value(format!("c[{i}]"), e))
-                .collect::<Result<Vec<f64>, _>>()?,
+                .collect::<Result<Vec<Exact>, _>>()?,
         ),
         None => None,
     };
-    let tableau = ButcherTableau::new(a, b, c).map_err(|e| file_err(e.to_string()))?;
+    let tableau = ButcherTableau::from_exact(a, b, c).map_err(|e| file_err(e.to_string()))?;
     let name = parsed.name.unwrap_or_else(|| id.to_string());
     let description = parsed
         .description
@@ -139,6 +194,28 @@ mod tests {
         assert_eq!(s.tableau().c(), &[0.0, 2.0 / 3.0]);
         assert_eq!(s.tableau().b(), &[0.25, 0.75]);
         assert_eq!(s.name(), "ralston");
+        let e = s.tableau().exact().unwrap();
+        assert_eq!(e.c[1].to_string(), "2/3");
+        assert_eq!(e.b[1].to_string(), "3/4");
+    }
+
+    #[test]
+    fn reads_roots_and_decimals_exactly() {
+        let s = from_toml_str(
+            "a = [[\"1/4\", \"1/4 - sqrt(3)/6\"], [\"1/4 + sqrt(3)/6\", 0.25]]\nb = [0.5, 1_0e-1]\n",
+            "gauss",
+        )
+        .unwrap();
+        let e = s.tableau().exact().unwrap();
+        assert_eq!(e.field, 3);
+        assert_eq!(e.c[0].to_string(), "1/2 - sqrt(3)/6");
+        assert_eq!(e.b[1].to_string(), "1");
+        let e = from_toml_str(
+            "a = [[\"sqrt(2)\", 0], [0, \"sqrt(3)\"]]\nb = [1, 0]\n",
+            "t",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("different square roots"), "{e}");
     }
 
     #[test]

@@ -3,17 +3,19 @@
 //! [`crate::analysis`] and the stepping in the integrators.
 
 mod catalogue;
+pub mod exact;
 mod file;
 mod shu_osher;
 mod tableau;
 
 pub use catalogue::{
     SchemeId, backward_euler, by_spec, catalogue, forward_euler, heun, implicit_midpoint,
-    known_ids, midpoint, modified_euler, rk3, rk4, sdirk2, trapezoid, tvd_rk3,
+    known_ids, midpoint, modified_euler, modified_euler_exact, rk3, rk4, sdirk2, trapezoid,
+    tvd_rk3,
 };
 pub use file::{from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;
-pub use tableau::ButcherTableau;
+pub use tableau::{ButcherTableau, ExactTableau, MAX_STAGES};
 
 /// A named Runge–Kutta method: its tableau, optional Shu–Osher form, and what the lecture says of it.
 #[derive(Debug, Clone, PartialEq)]
@@ -57,6 +59,14 @@ impl Scheme {
         let mut s = Self::new(id, name, description, form.to_butcher());
         s.shu_osher = Some(form);
         s
+    }
+
+    /// Replace the tableau by the same method written exactly (for a method defined by its
+    /// Shu–Osher form, whose Butcher entries are computed in floating point).
+    pub(crate) fn with_exact_tableau(mut self, t: ButcherTableau) -> Self {
+        debug_assert_eq!(t.stages(), self.tableau.stages());
+        self.tableau = t;
+        self
     }
 
     /// Set the citation (author, year, title).

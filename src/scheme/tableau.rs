@@ -5,14 +5,45 @@
 //! The method is explicit when A is strictly lower triangular, diagonally implicit when A is lower
 //! triangular with a non-zero diagonal, and fully implicit otherwise.
 
+use super::exact::{Exact, join_fields};
 use crate::error::TableauError;
 
+/// The most stages a tableau may have: the analysis costs grow like s³ (order conditions, R's
+/// coefficients) and every step of an integrator like s².
+pub const MAX_STAGES: usize = 1000;
+
 /// A validated Butcher tableau. Fields are private so that `c` can never drift from `A`.
+/// When the tableau was written exactly (fractions, decimals, `sqrt(…)`), it also carries the
+/// exact entries ([`ButcherTableau::exact`]) and the floats are their nearest doubles.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ButcherTableau {
     a: Vec<Vec<f64>>,
     b: Vec<f64>,
     c: Vec<f64>,
+    exact: Option<ExactTableau>,
+}
+
+/// The exact entries of a tableau, all in one field ℚ(√d).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExactTableau {
+    /// The stage matrix A, as rows.
+    pub a: Vec<Vec<Exact>>,
+    /// The weights b.
+    pub b: Vec<Exact>,
+    /// The nodes c.
+    pub c: Vec<Exact>,
+    /// The square-free d of the field ℚ(√d) (1: every entry is rational).
+    pub field: u64,
+}
+
+impl ExactTableau {
+    /// True when `c` is exactly the row sums of A.
+    pub fn c_is_row_sum(&self) -> bool {
+        self.a.iter().zip(&self.c).all(|(r, ci)| {
+            let sum = r.iter().fold(Exact::zero(), |acc, v| &acc + v);
+            &sum == ci
+        })
+    }
 }
 
 impl ButcherTableau {
@@ -29,6 +60,12 @@ impl ButcherTableau {
         let s = a.len();
         if s == 0 || b.is_empty() {
             return Err(TableauError::Empty);
+        }
+        if s > MAX_STAGES || b.len() > MAX_STAGES {
+            return Err(TableauError::TooManyStages {
+                stages: s.max(b.len()),
+                max: MAX_STAGES,
+            });
         }
         for (row, r) in a.iter().enumerate() {
             if r.len() != s {
@@ -75,7 +112,85 @@ impl ButcherTableau {
         for (i, &v) in c.iter().enumerate() {
             check(format!("c[{i}]"), v)?;
         }
-        Ok(Self { a, b, c })
+        Ok(Self {
+            a,
+            b,
+            c,
+            exact: None,
+        })
+    }
+
+    /// A tableau from exact entries (same shape rules as [`ButcherTableau::new`]); the float
+    /// entries are the nearest doubles. Every entry with a square root must use the same root.
+    ///
+    /// ```
+    /// # use stepwise::scheme::ButcherTableau;
+    /// # use stepwise::numbers::parse_exact;
+    /// let e = |s: &str| parse_exact(s).unwrap();
+    /// let t = ButcherTableau::from_exact(vec![vec![e("0"), e("0")], vec![e("2/3"), e("0")]],
+    ///     vec![e("1/4"), e("3/4")], None).unwrap();
+    /// assert_eq!(t.exact().unwrap().c[1].to_string(), "2/3");
+    /// ```
+    pub fn from_exact(
+        a: Vec<Vec<Exact>>,
+        b: Vec<Exact>,
+        c: Option<Vec<Exact>>,
+    ) -> Result<Self, TableauError> {
+        let floats = |v: &[Exact]| v.iter().map(Exact::to_f64).collect::<Vec<f64>>();
+        let mut t = Self::new(
+            a.iter().map(|r| floats(r)).collect(),
+            floats(&b),
+            c.as_ref().map(|c| floats(c)),
+        )?;
+        let names = (0..a.len())
+            .flat_map(|i| (0..a.len()).map(move |j| (format!("a[{i}][{j}]"), i, Some(j))))
+            .chain((0..b.len()).map(|i| (format!("b[{i}]"), i, None)));
+        let mut field: Option<(u64, String)> = None;
+        for (name, i, j) in names {
+            let v = match j {
+                Some(j) => &a[i][j],
+                None => &b[i],
+            };
+            if v.field() == 1 {
+                continue;
+            }
+            match &field {
+                None => field = Some((v.field(), name)),
+                Some((d, first)) if join_fields(*d, v.field()).is_none() => {
+                    return Err(TableauError::MixedRoots {
+                        first: format!("{first} (sqrt({d}))"),
+                        second: format!("{name} (sqrt({}))", v.field()),
+                    });
+                }
+                Some(_) => {}
+            }
+        }
+        let c = match c {
+            Some(c) => c,
+            None => a
+                .iter()
+                .map(|r| r.iter().fold(Exact::zero(), |acc, v| &acc + v))
+                .collect(),
+        };
+        let d = field.map_or(1, |f| f.0);
+        if let Some((i, v)) = c
+            .iter()
+            .enumerate()
+            .find(|(_, v)| join_fields(d, v.field()).is_none())
+        {
+            return Err(TableauError::MixedRoots {
+                first: format!("A and b (sqrt({d}))"),
+                second: format!("c[{i}] (sqrt({}))", v.field()),
+            });
+        }
+        t.c = floats(&c);
+        t.exact = Some(ExactTableau { a, b, c, field: d });
+        Ok(t)
+    }
+
+    /// The exact entries, when the tableau was written exactly.
+    pub fn exact(&self) -> Option<&ExactTableau> {
+        self.exact.as_ref()
     }
 
     /// An explicit tableau from the strictly-lower rows of A, written as in a paper: row i lists

@@ -4,8 +4,11 @@
 
 use num_complex::Complex64;
 use proptest::prelude::*;
-use stepwise::analysis::{StabilityFunction, order_of_accuracy, stability_order};
+use stepwise::analysis::{
+    StabilityFunction, analyze, order_of_accuracy, order_report, stability_order,
+};
 use stepwise::blowup::linear_step;
+use stepwise::numbers::format_polynomial;
 use stepwise::scheme::{ButcherTableau, Scheme, SchemeId, by_spec, catalogue, from_toml_str};
 
 /// R(z) and a step agree to round-off, relative to the size of the numbers involved.
@@ -105,7 +108,14 @@ fn tvd_rk3_shu_osher_form_matches_its_butcher_form() {
 const RALSTON: &str =
     "name = \"Ralston\"\norder = 2\na = [[0, 0], [\"2/3\", 0]]\nb = [\"1/4\", \"3/4\"]\n";
 const GAUSS2: &str = "name = \"Gauss 2\"\norder = 4\n\
+    a = [[\"1/4\", \"1/4 - sqrt(3)/6\"], [\"1/4 + sqrt(3)/6\", \"1/4\"]]\nb = [\"1/2\", \"1/2\"]\n";
+/// Gauss–Legendre 2 typed as 17-digit decimals: an exact tableau of order 2 that meets the
+/// order-4 conditions to about 1e-17.
+const GAUSS2_DECIMALS: &str = "name = \"Gauss 2\"\norder = 4\n\
     a = [[0.25, -0.038675134594812866], [0.5386751345948129, 0.25]]\nb = [\"1/2\", \"1/2\"]\n";
+/// The same with 7 digits.
+const GAUSS2_7_DIGITS: &str =
+    "a = [[0.25, -0.03867513], [0.5386751, 0.25]]\nb = [0.5, 0.5]\norder = 4\n";
 
 #[test]
 fn user_tableaux_conform() {
@@ -113,15 +123,49 @@ fn user_tableaux_conform() {
     check_scheme(&ralston);
     let gauss = from_toml_str(GAUSS2, "gauss2").unwrap();
     check_scheme(&gauss);
-    // The two-stage Gauss method's R is the (2,2) Padé approximant of e^z.
+    let report = order_report(gauss.tableau());
+    assert_eq!((report.order, report.exact), (4, true));
+    // The two-stage Gauss method's R is the (2,2) Padé approximant of e^z, exactly.
     let r = StabilityFunction::from_tableau(gauss.tableau());
-    let p = r.numerator().coeffs();
-    let q = r.denominator().coeffs();
-    for (got, want) in p.iter().zip([1.0, 0.5, 1.0 / 12.0]) {
-        assert!((got - want).abs() < 1e-15, "{p:?}");
-    }
-    for (got, want) in q.iter().zip([1.0, -0.5, 1.0 / 12.0]) {
-        assert!((got - want).abs() < 1e-15, "{q:?}");
+    let (p, q) = r.exact().expect("an exact tableau has an exact R");
+    let text = |c: &[stepwise::scheme::exact::Exact]| format_polynomial(c, "z");
+    assert_eq!(text(p.coeffs()), "1 + z/2 + z^2/12");
+    assert_eq!(text(q.coeffs()), "1 - z/2 + z^2/12");
+    let a = analyze(&gauss, &[], 0.9).unwrap();
+    assert!(a.warnings.is_empty(), "{:?}", a.warnings);
+    assert_eq!(
+        a.stability_function.numerator_exact,
+        Some(vec!["1".into(), "1/2".into(), "1/12".into()])
+    );
+}
+
+#[test]
+fn decimal_tableaux_are_diagnosed() {
+    for (text, near_residual) in [(GAUSS2_DECIMALS, 1e-15), (GAUSS2_7_DIGITS, 1e-6)] {
+        let gauss = from_toml_str(text, "gauss-decimals").unwrap();
+        let report = order_report(gauss.tableau());
+        assert!(report.exact);
+        assert!(report.order < 4, "{report:?}");
+        assert_eq!(report.near_order, 4, "{report:?}");
+        assert!(
+            report.near_residual > 0.0 && report.near_residual < near_residual,
+            "{report:?}"
+        );
+        let a = analyze(&gauss, &[], 0.9).unwrap();
+        assert_eq!(a.order, report.order);
+        assert!(
+            a.warnings.iter().any(|w| w.contains("declared order 4")),
+            "{:?}",
+            a.warnings
+        );
+        assert!(
+            a.warnings
+                .iter()
+                .any(|w| w.contains("order conditions of order 4 hold only to")
+                    && w.contains("are these decimals exact?")),
+            "{:?}",
+            a.warnings
+        );
     }
 }
 

@@ -3,6 +3,7 @@
 use super::{Failure, fmt_limit, fmt_num, print_json, resolve_schemes};
 use crate::cli::InfoArgs;
 use stepwise::analysis::{Analysis, analyze};
+use stepwise::numbers::{format_polynomial, parse_exact};
 
 pub fn run(args: InfoArgs) -> Result<(), Failure> {
     if !(args.fudge > 0.0 && args.fudge <= 1.0) {
@@ -13,10 +14,28 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
         .iter()
         .map(|s| analyze(s, &args.eigenvalues, args.fudge))
         .collect::<Result<Vec<_>, _>>()?;
+    for a in &analyses {
+        for w in &a.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
     if args.json {
         return print_json(&analyses);
     }
     super::print_text(&table(&analyses))
+}
+
+/// The exact polynomial when the analysis has it, else the decimals.
+fn poly_text(exact: Option<&Vec<String>>, float: &[f64]) -> String {
+    let parsed = exact.and_then(|cs| {
+        cs.iter()
+            .map(|c| parse_exact(c).ok())
+            .collect::<Option<Vec<_>>>()
+    });
+    match parsed {
+        Some(cs) => format_polynomial(&cs, "z"),
+        None => poly_string(float),
+    }
 }
 
 fn poly_string(c: &[f64]) -> String {
@@ -108,29 +127,43 @@ fn table(analyses: &[Analysis]) -> String {
     );
     for a in analyses {
         let sf = &a.stability_function;
-        let num = poly_string(&sf.numerator);
-        if sf.denominator.len() <= 1 {
+        let num = poly_text(sf.numerator_exact.as_ref(), &sf.numerator);
+        let den = poly_text(sf.denominator_exact.as_ref(), &sf.denominator);
+        let wrap = |p: String| {
+            if p.contains(' ') { format!("({p})") } else { p }
+        };
+        if den == "1" {
             out.push_str(&format!("{}: R(z) = {num}\n", a.id));
         } else {
-            out.push_str(&format!(
-                "{}: R(z) = ({num}) / ({})\n",
-                a.id,
-                poly_string(&sf.denominator)
-            ));
+            out.push_str(&format!("{}: R(z) = {} / {}\n", a.id, wrap(num), wrap(den)));
         }
         if let Some(dt) = &a.max_stable_dt {
+            let grows = if dt.exact_solution_grows {
+                "; the exact solution grows"
+            } else {
+                ""
+            };
             let msg = match (dt.stable, dt.dt, dt.recommended) {
+                (false, _, _) if dt.stable_from.is_some() => {
+                    let from = fmt_num(dt.stable_from.unwrap_or_default());
+                    format!(
+                        "|R| <= 1 only for Δt >= {from}; no Δt in (0, {from}) is stable (λ = {}){grows}",
+                        dt.limiting_eigenvalue.as_deref().unwrap_or("?")
+                    )
+                }
                 (false, _, _) => format!(
-                    "no Δt > 0 is stable: λ = {} leaves the stability region at once; try a scheme stable there",
+                    "no Δt > 0 is stable: λ = {} leaves the stability region at once; try a scheme stable there{grows}",
                     dt.limiting_eigenvalue.as_deref().unwrap_or("?")
                 ),
-                (true, Some(max), Some(rec)) => format!(
-                    "largest stable Δt = {} (set by λ = {}); recommended Δt = {} (fudge {})",
-                    fmt_num(max),
-                    dt.limiting_eigenvalue.as_deref().unwrap_or("?"),
-                    fmt_num(rec),
-                    dt.fudge
-                ),
+                (true, Some(max), Some(rec)) => {
+                    format!(
+                        "largest stable Δt = {} (set by λ = {}); recommended Δt = {} (fudge {})",
+                        fmt_num(max),
+                        dt.limiting_eigenvalue.as_deref().unwrap_or("?"),
+                        fmt_num(rec),
+                        dt.fudge
+                    ) + grows
+                }
                 _ => "every Δt > 0 is stable for these eigenvalues".to_string(),
             };
             out.push_str(&format!("    λ = {}: {msg}\n", dt.eigenvalues.join(", ")));

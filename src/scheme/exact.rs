@@ -1,0 +1,398 @@
+//! Exact tableau entries: numbers `a + b·√d` with rational `a`, `b` and a square-free integer
+//! `d ≥ 2` — the field ℚ(√d) that holds every coefficient of the lecture's methods and of the
+//! classic implicit ones (Gauss–Legendre's `1/4 − √3/6`, SDIRK2's `γ = 1 − 1/√2`, Radau IIA's
+//! `(4 − √6)/10`).
+//!
+//! Rationals are `num-rational`'s arbitrary-precision [`BigRational`]: a fraction typed as
+//! `"1/3"` stays 1/3, so order conditions and `R = P/Q` can be decided exactly rather than "to
+//! 1e-12". One tableau lives in one field: every entry with a root uses the same `d`
+//! ([`Exact::field`]); arithmetic between two different roots panics, and the parsers refuse such
+//! input with a message instead.
+
+use num_bigint::BigInt;
+use num_rational::BigRational;
+use num_traits::{One, Signed, ToPrimitive, Zero};
+use std::cmp::Ordering;
+
+/// An exact real number `a + b·√d` (`d = 1` and `b = 0` for a rational).
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct Exact {
+    a: BigRational,
+    b: BigRational,
+    d: u64,
+}
+
+/// The field two values live in together (`1` is ℚ), or `None` for two different roots.
+pub fn join_fields(d1: u64, d2: u64) -> Option<u64> {
+    match (d1, d2) {
+        (1, d) | (d, 1) => Some(d),
+        (x, y) if x == y => Some(x),
+        _ => None,
+    }
+}
+
+impl Exact {
+    /// A rational number.
+    pub fn rational(r: BigRational) -> Self {
+        Self {
+            a: r,
+            b: BigRational::zero(),
+            d: 1,
+        }
+    }
+
+    /// The integer `n`.
+    pub fn int(n: i64) -> Self {
+        Self::rational(BigRational::from_integer(BigInt::from(n)))
+    }
+
+    /// The fraction `p/q` (`q ≠ 0`).
+    pub fn frac(p: i64, q: i64) -> Self {
+        Self::rational(BigRational::new(BigInt::from(p), BigInt::from(q)))
+    }
+
+    /// Zero.
+    pub fn zero() -> Self {
+        Self::int(0)
+    }
+
+    /// One.
+    pub fn one() -> Self {
+        Self::int(1)
+    }
+
+    /// `a + b·√d`; `d` must be square-free (≥ 2) unless `b = 0`.
+    pub fn with_root(a: BigRational, b: BigRational, d: u64) -> Self {
+        if b.is_zero() || d == 1 {
+            Self::rational(a + b)
+        } else {
+            Self { a, b, d }
+        }
+    }
+
+    /// The exact value of a binary floating-point number (a dyadic rational); `None` for NaN
+    /// and infinities.
+    pub fn from_f64(x: f64) -> Option<Self> {
+        BigRational::from_float(x).map(Self::rational)
+    }
+
+    /// The rational part `a`.
+    pub fn rational_part(&self) -> &BigRational {
+        &self.a
+    }
+
+    /// The coefficient `b` of `√d`.
+    pub fn root_part(&self) -> &BigRational {
+        &self.b
+    }
+
+    /// The square-free `d` of the field ℚ(√d) (1 for a rational).
+    pub fn field(&self) -> u64 {
+        self.d
+    }
+
+    /// The value as a rational, when it is one.
+    pub fn as_rational(&self) -> Option<&BigRational> {
+        self.b.is_zero().then_some(&self.a)
+    }
+
+    /// True for 0.
+    pub fn is_zero(&self) -> bool {
+        self.a.is_zero() && self.b.is_zero()
+    }
+
+    /// The exact sign: `a + b√d` compared with 0 (by `a²` against `b²d` when the parts disagree).
+    pub fn sign(&self) -> Ordering {
+        let sa = self.a.cmp(&BigRational::zero());
+        let sb = self.b.cmp(&BigRational::zero());
+        if sb == Ordering::Equal || sa == sb {
+            return if sa == Ordering::Equal { sb } else { sa };
+        }
+        if sa == Ordering::Equal {
+            return sb;
+        }
+        let a2 = &self.a * &self.a;
+        let b2d = &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
+        match a2.cmp(&b2d) {
+            Ordering::Greater => sa,
+            Ordering::Less => sb,
+            Ordering::Equal => Ordering::Equal,
+        }
+    }
+
+    /// `|x|`.
+    pub fn abs(&self) -> Self {
+        if self.sign() == Ordering::Less {
+            -self
+        } else {
+            self.clone()
+        }
+    }
+
+    /// The nearest double, computed without cancellation (`(a² − b²d)/(a − b√d)` when the two
+    /// parts have opposite signs).
+    pub fn to_f64(&self) -> f64 {
+        let f = |r: &BigRational| rational_to_f64(r);
+        if self.b.is_zero() {
+            return f(&self.a);
+        }
+        let root = (self.d as f64).sqrt();
+        let (a, b) = (f(&self.a), f(&self.b));
+        if (a >= 0.0) == (b >= 0.0) {
+            a + b * root
+        } else {
+            let norm = &self.a * &self.a
+                - &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
+            f(&norm) / (a - b * root)
+        }
+    }
+
+    /// `1/x`, or `None` for 0.
+    pub fn inv(&self) -> Option<Self> {
+        if self.is_zero() {
+            return None;
+        }
+        if self.b.is_zero() {
+            return Some(Self::rational(self.a.recip()));
+        }
+        let norm =
+            &self.a * &self.a - &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
+        Some(Self::with_root(&self.a / &norm, -(&self.b / &norm), self.d))
+    }
+
+    /// `x^n`.
+    pub fn pow(&self, n: u32) -> Self {
+        let mut out = Self::one();
+        for _ in 0..n {
+            out = &out * self;
+        }
+        out
+    }
+
+    /// The number of bits in its numerators and denominators: a measure of its cost.
+    pub fn bits(&self) -> u64 {
+        self.a.numer().bits()
+            + self.a.denom().bits()
+            + self.b.numer().bits()
+            + self.b.denom().bits()
+    }
+}
+
+/// The double nearest a rational, also when numerator and denominator overflow `f64`.
+pub fn rational_to_f64(r: &BigRational) -> f64 {
+    let (n, d) = (r.numer(), r.denom());
+    // Both exact in a double: one correctly rounded division.
+    if n.bits() <= 53 && d.bits() <= 53 {
+        return n.to_f64().unwrap_or(0.0) / d.to_f64().unwrap_or(1.0);
+    }
+    if n.is_zero() {
+        return 0.0;
+    }
+    // Scale to 64 significant bits of the quotient, then by the power of two.
+    let shift = n.bits() as i64 - d.bits() as i64 - 64;
+    let q = if shift >= 0 {
+        n / (d << shift as usize)
+    } else {
+        (n << (-shift) as usize) / d
+    };
+    let m = q.to_f64().unwrap_or(0.0);
+    let e = shift.clamp(-2000, 2000) as i32;
+    // Two steps so 2^e never overflows on its own.
+    m * 2f64.powi(e / 2) * 2f64.powi(e - e / 2)
+}
+
+fn field_of(x: &Exact, y: &Exact) -> u64 {
+    join_fields(x.d, y.d).unwrap_or_else(|| {
+        panic!(
+            "exact arithmetic between √{} and √{}: one tableau lives in one field",
+            x.d, y.d
+        )
+    })
+}
+
+impl std::ops::Add for &Exact {
+    type Output = Exact;
+    fn add(self, o: &Exact) -> Exact {
+        let d = field_of(self, o);
+        Exact::with_root(&self.a + &o.a, &self.b + &o.b, d)
+    }
+}
+
+impl std::ops::Sub for &Exact {
+    type Output = Exact;
+    fn sub(self, o: &Exact) -> Exact {
+        let d = field_of(self, o);
+        Exact::with_root(&self.a - &o.a, &self.b - &o.b, d)
+    }
+}
+
+impl std::ops::Mul for &Exact {
+    type Output = Exact;
+    fn mul(self, o: &Exact) -> Exact {
+        let d = field_of(self, o);
+        if self.b.is_zero() && o.b.is_zero() {
+            return Exact::rational(&self.a * &o.a);
+        }
+        let dd = BigRational::from_integer(BigInt::from(d));
+        Exact::with_root(
+            &self.a * &o.a + &self.b * &o.b * dd,
+            &self.a * &o.b + &self.b * &o.a,
+            d,
+        )
+    }
+}
+
+impl std::ops::Neg for &Exact {
+    type Output = Exact;
+    fn neg(self) -> Exact {
+        Exact::with_root(-&self.a, -&self.b, self.d)
+    }
+}
+
+impl std::ops::Neg for Exact {
+    type Output = Exact;
+    fn neg(self) -> Exact {
+        -&self
+    }
+}
+
+impl PartialOrd for Exact {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Exact {
+    /// Exact comparison (panics for two different roots, like the arithmetic).
+    fn cmp(&self, other: &Self) -> Ordering {
+        (self - other).sign()
+    }
+}
+
+fn fmt_rational(r: &BigRational) -> String {
+    if r.is_integer() {
+        r.numer().to_string()
+    } else {
+        format!("{}/{}", r.numer(), r.denom())
+    }
+}
+
+impl std::fmt::Display for Exact {
+    /// The form the parser reads back: `1/4 - sqrt(3)/6`, `-1/2`, `sqrt(2)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.b.is_zero() {
+            return f.write_str(&fmt_rational(&self.a));
+        }
+        let root = {
+            let m = self.b.abs();
+            let (n, d) = (m.numer(), m.denom());
+            let head = if n.is_one() {
+                format!("sqrt({})", self.d)
+            } else {
+                format!("{n}*sqrt({})", self.d)
+            };
+            if d.is_one() {
+                head
+            } else {
+                format!("{head}/{d}")
+            }
+        };
+        let neg = self.b.is_negative();
+        if self.a.is_zero() {
+            write!(f, "{}{root}", if neg { "-" } else { "" })
+        } else {
+            write!(
+                f,
+                "{} {} {root}",
+                fmt_rational(&self.a),
+                if neg { "-" } else { "+" }
+            )
+        }
+    }
+}
+
+/// `√r` for a rational `r ≥ 0` whose numerator × denominator fits in 64 bits, as `c·√d` with
+/// `d` square-free; `None` when it does not fit.
+pub fn sqrt_rational(r: &BigRational) -> Option<Exact> {
+    if r.is_negative() {
+        return None;
+    }
+    if r.is_zero() {
+        return Some(Exact::zero());
+    }
+    // √(p/q) = √(pq)/q.
+    let n = (r.numer() * r.denom()).to_u64()?;
+    let (outside, inside) = split_square(n);
+    let coef = BigRational::new(BigInt::from(outside), r.denom().clone());
+    Some(if inside == 1 {
+        Exact::rational(coef)
+    } else {
+        Exact::with_root(BigRational::zero(), coef, inside)
+    })
+}
+
+/// `n = k²·m` with m square-free: returns `(k, m)`.
+fn split_square(mut n: u64) -> (u64, u64) {
+    let (mut k, mut m) = (1u64, 1u64);
+    let mut p = 2u64;
+    // After every prime up to ∛n is divided out, what is left has at most two prime factors.
+    while p.saturating_mul(p).saturating_mul(p) <= n {
+        while n % (p * p) == 0 {
+            n /= p * p;
+            k *= p;
+        }
+        if n % p == 0 {
+            n /= p;
+            m *= p;
+        }
+        p += if p == 2 { 1 } else { 2 };
+    }
+    let s = n.isqrt();
+    if s * s == n {
+        k = k.saturating_mul(s);
+    } else {
+        m = m.saturating_mul(n);
+    }
+    (k, m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn field_arithmetic() {
+        let half_root3 = sqrt_rational(&BigRational::new(3.into(), 4.into())).unwrap();
+        assert_eq!(half_root3.to_string(), "sqrt(3)/2");
+        let g = &Exact::frac(1, 4) - &(&half_root3 * &Exact::frac(1, 3));
+        assert_eq!(g.to_string(), "1/4 - sqrt(3)/6");
+        assert_eq!((&g * &g.inv().unwrap()), Exact::one());
+        assert_eq!(g.sign(), Ordering::Less);
+        // 1/4 − √3/6 to 40 digits; within one ulp (6.9e-18).
+        assert!(
+            (g.to_f64() - -0.038_675_134_594_812_882_254_574_390_250_978_727_82).abs() <= 7e-18
+        );
+        assert_eq!(split_square(72), (6, 2));
+        assert_eq!(split_square(1_000_003u64 * 1_000_003), (1_000_003, 1));
+        let r2 = sqrt_rational(&BigRational::from_integer(8.into())).unwrap();
+        assert_eq!(&r2 * &r2, Exact::int(8));
+    }
+
+    #[test]
+    fn to_f64_is_accurate_under_cancellation() {
+        // 1 − √2·(1/√2 − tiny): the parts cancel.
+        let x = Exact::with_root(
+            BigRational::from_integer(1000001.into()),
+            BigRational::from_integer((-707107).into()),
+            2,
+        );
+        let want = 1000001.0 - 707107.0 * 2f64.sqrt();
+        assert!((x.to_f64() - want).abs() <= 1e-9 * want.abs());
+        assert_eq!(
+            rational_to_f64(&BigRational::new(1.into(), BigInt::from(3u8).pow(700))),
+            0.0
+        );
+        let big = BigRational::new(BigInt::from(10u8).pow(400), BigInt::from(10u8).pow(399));
+        assert!((rational_to_f64(&big) - 10.0).abs() < 1e-14);
+    }
+}

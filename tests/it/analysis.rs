@@ -520,3 +520,509 @@ fn ssprk_10_4_has_ssp_coefficient_6_at_a_multiple_root() {
     assert!(r.amplification(Complex64::new(0.0, 0.999 * y)).norm() <= 1.0 + 1e-12);
     assert!(r.amplification(Complex64::new(0.0, 1.001 * y)).norm() > 1.0);
 }
+
+// ---------------------------------------------------------------------------------------------
+// Certified analysis against exact values computed by sympy (tests/fixtures/make_certified.py).
+
+mod certified {
+    use super::*;
+    use num_bigint::BigInt;
+    use num_rational::BigRational;
+    use num_traits::{One, Signed, Zero};
+    use std::cmp::Ordering;
+    use stepwise::numbers::{format_polynomial, parse_exact};
+    use stepwise::scheme::exact::Exact;
+
+    const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures");
+
+    /// The issue's promise: every limit is a lower bound within 1e-12 relative.
+    const CERTIFIED_RTOL: f64 = 1e-12;
+
+    fn load(name: &str) -> Scheme {
+        if name.ends_with(".toml") {
+            scheme::from_toml_file(&std::path::Path::new(FIXTURES).join(name)).unwrap()
+        } else {
+            by_spec(name).unwrap()
+        }
+    }
+
+    fn fixtures() -> serde_json::Value {
+        let text = std::fs::read_to_string(format!("{FIXTURES}/certified.json")).unwrap();
+        serde_json::from_str(&text).unwrap()
+    }
+
+    /// `got` is at most the exact value `want` (an upper decimal from the fixture) and within
+    /// the certified tolerance of it.
+    #[track_caller]
+    fn assert_lower_bound(what: &str, got: Limit, want: &str) {
+        if want == "inf" {
+            assert_eq!(got, Limit::Unbounded, "{what}");
+            return;
+        }
+        let exact = parse_exact(want).unwrap();
+        let v = got
+            .finite()
+            .unwrap_or_else(|| panic!("{what}: expected {want}, got {got:?}"));
+        let e = Exact::from_f64(v).unwrap();
+        assert!(e <= exact, "{what}: {v} is above the exact {want}");
+        let gap = (&exact - &e).to_f64();
+        let size = exact.to_f64();
+        assert!(
+            gap <= CERTIFIED_RTOL * size,
+            "{what}: {v} is {gap:e} below the exact {want}"
+        );
+    }
+
+    #[test]
+    fn every_limit_is_a_certified_lower_bound() {
+        let fx = fixtures();
+        let rows = fx["schemes"].as_array().unwrap();
+        assert!(rows.len() >= 15);
+        for row in rows {
+            let name = row["scheme"].as_str().unwrap();
+            let s = load(name);
+            let a = analyze(&s, &[], 0.9).unwrap();
+            let field = |k: &str| row[k].as_str().map(str::to_string);
+            for (key, got) in [
+                ("real", a.real_stability_limit),
+                ("imag", a.imag_stability_limit),
+                ("monotone", a.monotone_limit),
+                ("threshold", a.threshold_factor),
+                ("ssp", a.ssp_coefficient),
+            ] {
+                if let Some(want) = field(key) {
+                    assert_lower_bound(&format!("{name} {key}"), got, &want);
+                }
+            }
+            // R = P/Q exactly as sympy's determinants give it.
+            let exact = |v: &serde_json::Value| -> Vec<Exact> {
+                v.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|c| parse_exact(c.as_str().unwrap()).unwrap())
+                    .collect()
+            };
+            let ours = |v: &Option<Vec<String>>| -> Vec<Exact> {
+                v.as_ref()
+                    .unwrap_or_else(|| panic!("{name}: no exact R"))
+                    .iter()
+                    .map(|c| parse_exact(c).unwrap())
+                    .collect()
+            };
+            let sf = &a.stability_function;
+            assert_eq!(
+                ours(&sf.numerator_exact),
+                exact(&row["numerator"]),
+                "{name} P"
+            );
+            assert_eq!(
+                ours(&sf.denominator_exact),
+                exact(&row["denominator"]),
+                "{name} Q"
+            );
+        }
+    }
+
+    #[test]
+    fn stable_dt_along_hard_rays_is_certified() {
+        let fx = fixtures();
+        for row in fx["rays"].as_array().unwrap() {
+            let name = row["scheme"].as_str().unwrap();
+            let text = row["eigenvalue"].as_str().unwrap();
+            let lambda = stepwise::numbers::parse_complex(text).unwrap();
+            let r = sf(&load(name));
+            let got = match max_stable_dt(&r, &[lambda], 0.9).unwrap() {
+                StableDt::Finite { dt, .. } => Limit::Finite(dt),
+                StableDt::Unbounded => Limit::Unbounded,
+                StableDt::NoneStable { .. } => Limit::Finite(0.0),
+            };
+            assert_lower_bound(
+                &format!("{name} at λ = {text}"),
+                got,
+                row["dt"].as_str().unwrap(),
+            );
+        }
+    }
+
+    #[test]
+    fn exact_printing_and_order() {
+        let rk4 = analyze(&scheme::rk4(), &[], 0.9).unwrap();
+        let coeffs: Vec<Exact> = rk4
+            .stability_function
+            .numerator_exact
+            .unwrap()
+            .iter()
+            .map(|c| parse_exact(c).unwrap())
+            .collect();
+        assert_eq!(
+            format_polynomial(&coeffs, "z"),
+            "1 + z + z^2/2 + z^3/6 + z^4/24"
+        );
+        assert!(rk4.order_exact && rk4.certified);
+        let tvd = analyze(&scheme::tvd_rk3(), &[], 0.9).unwrap();
+        assert_eq!(
+            tvd.stability_function.numerator,
+            vec![1.0, 1.0, 0.5, 1.0 / 6.0]
+        );
+        let be = analyze(&scheme::backward_euler(), &[], 0.9).unwrap();
+        assert_eq!(
+            be.stability_function.denominator_exact,
+            Some(vec!["1".to_string(), "-1".to_string()])
+        );
+        let gauss = analyze(&load("gauss2.toml"), &[], 0.9).unwrap();
+        assert_eq!((gauss.order, gauss.order_exact), (4, true));
+        assert!(gauss.a_stable && !gauss.l_stable);
+        let seven = analyze(&load("gauss2-7-digits.toml"), &[], 0.9).unwrap();
+        assert!(seven.order < 4);
+        assert!(
+            seven
+                .warnings
+                .iter()
+                .any(|w| w.contains("are these decimals exact?"))
+        );
+        // A declared order that disagrees.
+        let rk3_as_4 = stepwise::scheme::from_toml_str(
+            "order = 4\na = [[0,0,0],[\"1/2\",0,0],[-1,2,0]]\nb = [\"1/6\",\"2/3\",\"1/6\"]\n",
+            "rk3-as-4",
+        )
+        .unwrap();
+        let a = analyze(&rk3_as_4, &[], 0.9).unwrap();
+        assert_eq!((a.order, a.nominal_order), (3, Some(4)));
+        assert!(a.warnings.iter().any(|w| w.contains("declared order 4")));
+    }
+
+    #[test]
+    fn backward_euler_on_growth_says_where_stability_resumes() {
+        let be = analyze(&scheme::backward_euler(), &[Complex64::new(1.0, 0.0)], 0.9).unwrap();
+        let dt = be.max_stable_dt.unwrap();
+        assert!(!dt.stable);
+        assert_eq!(dt.stable_from, Some(2.0));
+        assert!(dt.exact_solution_grows);
+        let be = analyze(&scheme::backward_euler(), &[Complex64::new(4.0, 0.0)], 0.9).unwrap();
+        assert_eq!(be.max_stable_dt.unwrap().stable_from, Some(0.5));
+        // Forward Euler on a rotation never becomes stable again.
+        let fe = analyze(&scheme::forward_euler(), &[Complex64::new(0.0, 1.0)], 0.9).unwrap();
+        assert_eq!(fe.max_stable_dt.unwrap().stable_from, None);
+    }
+
+    #[test]
+    fn subnormal_entries_end() {
+        // Issue #14: these spun forever in the float root finder.
+        let s = by_spec("modified-euler:alpha=1e-320").unwrap();
+        let a = analyze(&s, &[], 0.9).unwrap();
+        assert_eq!(a.real_stability_limit, Limit::Finite(2.0));
+        let float = scheme::modified_euler(1e-320).unwrap();
+        assert!(float.tableau().exact().is_none());
+        let a = analyze(&float, &[], 0.9).unwrap();
+        assert!(a.real_stability_limit.finite().is_some());
+        let t =
+            stepwise::scheme::from_toml_str("a = [[0,0],[1e-320,0]]\nb = [0,1]\n", "sub").unwrap();
+        assert!(analyze(&t, &[], 0.9).is_ok());
+    }
+
+    // ---- An independent exact isolation for the property test: Descartes' rule of signs with
+    // bisection (Collins–Akritas), on rational polynomials, instead of the library's Sturm.
+
+    type Q = BigRational;
+
+    fn q(n: i64, d: i64) -> Q {
+        Q::new(BigInt::from(n), BigInt::from(d))
+    }
+
+    fn trim(mut p: Vec<Q>) -> Vec<Q> {
+        while p.last().is_some_and(Zero::is_zero) {
+            p.pop();
+        }
+        p
+    }
+
+    fn eval(p: &[Q], x: &Q) -> Q {
+        p.iter().rev().fold(Q::zero(), |acc, c| acc * x + c)
+    }
+
+    fn pmul(a: &[Q], b: &[Q]) -> Vec<Q> {
+        if a.is_empty() || b.is_empty() {
+            return vec![];
+        }
+        let mut out = vec![Q::zero(); a.len() + b.len() - 1];
+        for (i, x) in a.iter().enumerate() {
+            for (j, y) in b.iter().enumerate() {
+                out[i + j] += x * y;
+            }
+        }
+        trim(out)
+    }
+
+    fn psub(a: &[Q], b: &[Q]) -> Vec<Q> {
+        let n = a.len().max(b.len());
+        trim(
+            (0..n)
+                .map(|i| {
+                    a.get(i).cloned().unwrap_or_default() - b.get(i).cloned().unwrap_or_default()
+                })
+                .collect(),
+        )
+    }
+
+    fn rem(a: &[Q], b: &[Q]) -> Vec<Q> {
+        let mut r = a.to_vec();
+        let lb = b.last().unwrap().clone();
+        while r.len() >= b.len() && !r.is_empty() {
+            let f = r.last().unwrap() / &lb;
+            let shift = r.len() - b.len();
+            for (j, c) in b.iter().enumerate() {
+                r[shift + j] -= &f * c;
+            }
+            r.pop();
+            r = trim(r);
+        }
+        r
+    }
+
+    fn div_exact(a: &[Q], b: &[Q]) -> Vec<Q> {
+        let mut r = a.to_vec();
+        let lb = b.last().unwrap().clone();
+        let mut out = vec![Q::zero(); a.len() + 1 - b.len()];
+        while r.len() >= b.len() && !r.is_empty() {
+            let f = r.last().unwrap() / &lb;
+            let shift = r.len() - b.len();
+            for (j, c) in b.iter().enumerate() {
+                r[shift + j] -= &f * c;
+            }
+            out[shift] = f;
+            r.pop();
+        }
+        trim(out)
+    }
+
+    fn gcd(a: &[Q], b: &[Q]) -> Vec<Q> {
+        let (mut a, mut b) = (a.to_vec(), b.to_vec());
+        while !b.is_empty() {
+            let r = rem(&a, &b);
+            a = b;
+            b = r;
+        }
+        a
+    }
+
+    fn derivative(p: &[Q]) -> Vec<Q> {
+        trim(
+            p.iter()
+                .enumerate()
+                .skip(1)
+                .map(|(k, c)| c * Q::from_integer(k.into()))
+                .collect(),
+        )
+    }
+
+    /// Sign variations of the coefficients of `(1+x)^n p(a + (b−a)/(1+x))`: Descartes' bound on
+    /// the roots of p in (a, b).
+    fn descartes(p: &[Q], a: &Q, b: &Q) -> usize {
+        let w = b - a;
+        // p(a + w y), then reverse (y^n p(1/y)), then shift y → y + 1.
+        let mut c: Vec<Q> = vec![Q::zero(); p.len()];
+        let lin = [a.clone(), w];
+        let mut pow = vec![Q::one()];
+        for coef in p {
+            for (i, v) in pow.iter().enumerate() {
+                c[i] += coef * v;
+            }
+            pow = pmul(&pow, &lin);
+        }
+        c.reverse();
+        let n = c.len();
+        for i in 0..n {
+            for j in (i..n - 1).rev() {
+                let t = c[j + 1].clone();
+                c[j] += t;
+            }
+        }
+        let signs: Vec<bool> = c
+            .iter()
+            .filter(|v| !v.is_zero())
+            .map(|v| v.is_positive())
+            .collect();
+        signs.windows(2).filter(|w| w[0] != w[1]).count()
+    }
+
+    /// Brackets `[lo, hi]` of the first τ > 0 where `p ≥ 0` ends, by Descartes bisection on the
+    /// square-free part; `None` when p ≥ 0 on the whole half-line.
+    fn first_sign_change_descartes(p: &[Q]) -> Option<(Q, Q)> {
+        let p = trim(p.to_vec());
+        let k = p.iter().take_while(|c| c.is_zero()).count();
+        if p[k].is_negative() {
+            return Some((Q::zero(), Q::zero()));
+        }
+        let p: Vec<Q> = p[k..].to_vec();
+        let g = gcd(&p, &derivative(&p));
+        let sqf = if g.len() <= 1 {
+            p.clone()
+        } else {
+            div_exact(&p, &g)
+        };
+        let lead = sqf.last().unwrap().abs();
+        let bound = Q::one()
+            + sqf
+                .iter()
+                .map(|c| c.abs() / &lead)
+                .fold(Q::zero(), |m, v| m.max(v));
+        let mut stack = vec![(Q::zero(), bound)];
+        let mut isolated: Vec<(Q, Q)> = Vec::new();
+        while let Some((a, b)) = stack.pop() {
+            match descartes(&sqf, &a, &b) {
+                0 => {}
+                1 => isolated.push((a, b)),
+                _ => {
+                    let m = (&a + &b) / q(2, 1);
+                    if eval(&sqf, &m).is_zero() {
+                        isolated.push((m.clone(), m.clone()));
+                    }
+                    stack.push((a, m.clone()));
+                    stack.push((m, b));
+                }
+            }
+        }
+        isolated.sort();
+        for (mut a, mut b) in isolated {
+            if a == b {
+                // An exact root: p changes sign there when it does so on either side.
+                let eps = q(1, 1 << 40) * (&a + q(1, 1 << 40));
+                let (l, h) = (&a - &eps, &a + &eps);
+                if eval(&p, &l).is_positive() != eval(&p, &h).is_positive() {
+                    return Some((a.clone(), a));
+                }
+                continue;
+            }
+            let sa = eval(&sqf, &a).cmp(&Q::zero());
+            for _ in 0..200 {
+                let m = (&a + &b) / q(2, 1);
+                match eval(&sqf, &m).cmp(&Q::zero()) {
+                    Ordering::Equal => {
+                        a = m.clone();
+                        b = m;
+                        break;
+                    }
+                    s if s == sa => a = m,
+                    _ => b = m,
+                }
+                if &b - &a < &a * q(1, 1 << 62) {
+                    break;
+                }
+            }
+            // Odd multiplicity in p ⇔ p changes sign across the isolated root.
+            let probe = |x: &Q| eval(&p, x).cmp(&Q::zero());
+            let (lo_s, hi_s) = if a == b {
+                let eps = &a * q(1, 1 << 50);
+                (probe(&(&a - &eps)), probe(&(&a + &eps)))
+            } else {
+                (probe(&a), probe(&b))
+            };
+            if lo_s != hi_s && lo_s != Ordering::Equal && hi_s != Ordering::Equal {
+                return Some((a, b));
+            }
+        }
+        None
+    }
+
+    /// Exact P of an explicit rational tableau, computed here: `p_k = bᵀA^{k−1}𝟙`.
+    fn exact_p(a: &[Vec<Q>], b: &[Q]) -> Vec<Q> {
+        let s = b.len();
+        let mut v = vec![Q::one(); s];
+        let mut p = vec![Q::one()];
+        for _ in 0..s {
+            p.push(b.iter().zip(&v).map(|(x, y)| x * y).sum());
+            v = (0..s)
+                .map(|i| (0..s).map(|j| &a[i][j] * &v[j]).sum())
+                .collect();
+        }
+        trim(p)
+    }
+
+    /// `1 − P(−τ)²` and `1 − |P(iτ)|²`.
+    fn axis_margins(p: &[Q]) -> (Vec<Q>, Vec<Q>) {
+        let neg: Vec<Q> = p
+            .iter()
+            .enumerate()
+            .map(|(k, c)| if k % 2 == 1 { -c } else { c.clone() })
+            .collect();
+        let real = psub(&[Q::one()], &pmul(&neg, &neg));
+        // P(iτ) = Σ c_k i^k τ^k: real part from k ≡ 0, 2 (mod 4), imaginary part from 1, 3.
+        let part = |odd: bool| -> Vec<Q> {
+            p.iter()
+                .enumerate()
+                .map(|(k, c)| match (k % 4, odd) {
+                    (0, false) | (1, true) => c.clone(),
+                    (2, false) | (3, true) => -c,
+                    _ => Q::zero(),
+                })
+                .collect()
+        };
+        let (re, im) = (trim(part(false)), trim(part(true)));
+        let imag = psub(&psub(&[Q::one()], &pmul(&re, &re)), &pmul(&im, &im));
+        (real, imag)
+    }
+
+    #[track_caller]
+    fn assert_matches(what: &str, got: Limit, want: Option<(Q, Q)>) {
+        match want {
+            None => assert_eq!(got, Limit::Unbounded, "{what}"),
+            Some((lo, hi)) => {
+                let v = got
+                    .finite()
+                    .unwrap_or_else(|| panic!("{what}: {got:?}, want ~{lo}"));
+                let e = Q::from_float(v).unwrap();
+                assert!(e <= hi, "{what}: {v} above the exact bracket [{lo}, {hi}]");
+                let tol = Q::from_float(CERTIFIED_RTOL).unwrap();
+                assert!(
+                    e >= &lo - &lo * tol,
+                    "{what}: {v} too far below the exact bracket [{lo}, {hi}]"
+                );
+            }
+        }
+    }
+
+    use proptest::prelude::*;
+
+    fn rational() -> impl Strategy<Value = (i64, i64)> {
+        (-6i64..=6, 1i64..=6)
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Random explicit rational tableaux (2–4 stages, consistent weights): the library's
+        /// certified real and imaginary limits (Sturm) match an exact Descartes isolation.
+        #[test]
+        fn random_rational_tableaux_match_descartes(
+            s in 2usize..=4,
+            entries in proptest::collection::vec(rational(), 10),
+            weights in proptest::collection::vec(1i64..=5, 4),
+        ) {
+            let mut a = vec![vec![Q::zero(); s]; s];
+            let mut it = entries.iter();
+            for (i, row) in a.iter_mut().enumerate() {
+                for v in row.iter_mut().take(i) {
+                    let (n, d) = it.next().unwrap();
+                    *v = q(*n, *d);
+                }
+            }
+            let total: i64 = weights[..s].iter().sum();
+            let b: Vec<Q> = weights[..s].iter().map(|w| q(*w, total)).collect();
+            let text = |v: &Q| format!("\"{v}\"");
+            let toml = format!(
+                "a = [{}]\nb = [{}]\n",
+                a.iter()
+                    .map(|r| format!("[{}]", r.iter().map(text).collect::<Vec<_>>().join(", ")))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                b.iter().map(text).collect::<Vec<_>>().join(", ")
+            );
+            let scheme = stepwise::scheme::from_toml_str(&toml, "random").unwrap();
+            let r = sf(&scheme);
+            let p = exact_p(&a, &b);
+            let (real, imag) = axis_margins(&p);
+            assert_matches("real", real_stability_limit(&r), first_sign_change_descartes(&real));
+            assert_matches("imag", imag_stability_limit(&r), first_sign_change_descartes(&imag));
+        }
+    }
+}

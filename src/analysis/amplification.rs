@@ -34,12 +34,58 @@ pub struct StabilityFunction {
     p: Polynomial,
     q: Polynomial,
     exact: Option<(ExactPoly, ExactPoly)>,
+    stages: Option<std::sync::Arc<ExplicitStages>>,
+}
+
+/// Above this many stages an explicit method's R is evaluated through its stages (see
+/// [`StabilityFunction::has_stage_evaluation`]): the monomial coefficients of a degree-100
+/// polynomial cancel catastrophically (`(1 + z/99)^100` at z = −198 loses every digit).
+pub const STAGE_EVALUATION_ABOVE: usize = 16;
+
+/// The stages of an explicit tableau, for evaluating `R(z) = 1 + z bᵀ g` with
+/// `g_i = 1 + z Σ_{j<i} a_ij g_j`: exactly how the method treats `dx/dt = λx`, as well
+/// conditioned as the method itself.
+#[derive(Debug, Clone, PartialEq)]
+struct ExplicitStages {
+    /// Row i holds `(j, a_ij)` for the non-zero entries.
+    rows: Vec<Vec<(usize, f64)>>,
+    b: Vec<f64>,
+}
+
+impl ExplicitStages {
+    fn eval<T>(&self, z: T) -> T
+    where
+        T: Copy
+            + std::ops::Add<Output = T>
+            + std::ops::Mul<Output = T>
+            + std::ops::Mul<f64, Output = T>
+            + From<f64>,
+    {
+        let mut g: Vec<T> = Vec::with_capacity(self.b.len());
+        for row in &self.rows {
+            let sum = row
+                .iter()
+                .fold(T::from(0.0), |acc, &(j, a)| acc + g[j] * a);
+            g.push(T::from(1.0) + z * sum);
+        }
+        let sum = self
+            .b
+            .iter()
+            .zip(&g)
+            .fold(T::from(0.0), |acc, (&b, &gi)| acc + gi * b);
+        T::from(1.0) + z * sum
+    }
 }
 
 impl StabilityFunction {
     /// From numerator and denominator polynomials.
     pub fn new(p: Polynomial, q: Polynomial) -> Self {
-        Self { p, q, exact: None }
+        Self {
+            p,
+            q,
+            exact: None,
+            stages: None,
+        }
     }
 
     /// From exact numerator and denominator polynomials (the floats are their nearest doubles).
@@ -48,6 +94,7 @@ impl StabilityFunction {
             p: p.to_float(),
             q: q.to_float(),
             exact: Some((p, q)),
+            stages: None,
         }
     }
 
@@ -68,6 +115,38 @@ impl StabilityFunction {
     /// assert_eq!(r.denominator().coeffs(), &[1.0]);
     /// ```
     pub fn from_tableau(t: &ButcherTableau) -> Self {
+        let mut r = Self::from_tableau_coefficients(t);
+        if t.is_explicit() && t.stages() > STAGE_EVALUATION_ABOVE {
+            r.stages = Some(std::sync::Arc::new(ExplicitStages {
+                rows: t
+                    .a()
+                    .iter()
+                    .map(|row| {
+                        row.iter()
+                            .enumerate()
+                            .filter(|(_, v)| **v != 0.0)
+                            .map(|(j, &v)| (j, v))
+                            .collect()
+                    })
+                    .collect(),
+                b: t.b().to_vec(),
+            }));
+        }
+        r
+    }
+
+    /// True when R is evaluated through the stages of an explicit tableau of more than
+    /// [`STAGE_EVALUATION_ABOVE`] stages rather than from P's coefficients.
+    pub fn has_stage_evaluation(&self) -> bool {
+        self.stages.is_some()
+    }
+
+    /// The number of stages behind the stage evaluation, if any.
+    pub(crate) fn stage_count(&self) -> Option<usize> {
+        self.stages.as_ref().map(|s| s.b.len())
+    }
+
+    fn from_tableau_coefficients(t: &ButcherTableau) -> Self {
         if let Some(r) = exact_from_tableau(t) {
             return r;
         }
@@ -111,12 +190,58 @@ impl StabilityFunction {
     /// assert_eq!(fe.amplification(Complex64::new(-11.0, 0.0)), Complex64::new(-10.0, 0.0));
     /// ```
     pub fn amplification(&self, z: Complex64) -> Complex64 {
-        self.p.eval_complex(z) / self.q.eval_complex(z)
+        match &self.stages {
+            Some(st) => st.eval(z),
+            None => self.p.eval_complex(z) / self.q.eval_complex(z),
+        }
     }
 
     /// R at a real point.
     pub fn amplification_real(&self, x: f64) -> f64 {
-        self.p.eval(x) / self.q.eval(x)
+        match &self.stages {
+            Some(st) => st.eval(x),
+            None => self.p.eval(x) / self.q.eval(x),
+        }
+    }
+
+    /// The Taylor coefficients of R about a real `x0` (the first `n`), through the stages of a
+    /// large explicit tableau (truncated power series in `w = z − x0`); `None` otherwise.
+    pub(crate) fn stage_taylor(&self, x0: f64, n: usize) -> Option<Vec<f64>> {
+        let st = self.stages.as_ref()?;
+        // g_i(w) = 1 + (x0 + w) Σ_j a_ij g_j(w), a polynomial of degree ≤ i in w; truncated
+        // to n terms, the work is about s³/6.
+        let times_z = |v: &[f64], len: usize| -> Vec<f64> {
+            let mut out = vec![0.0; len];
+            for k in 0..len {
+                out[k] = x0 * v.get(k).copied().unwrap_or(0.0)
+                    + if k > 0 { v.get(k - 1).copied().unwrap_or(0.0) } else { 0.0 };
+            }
+            out
+        };
+        let mut g: Vec<Vec<f64>> = Vec::with_capacity(st.b.len());
+        for (i, row) in st.rows.iter().enumerate() {
+            let len = (i + 1).min(n);
+            let mut sum = vec![0.0; len];
+            for &(j, a) in row {
+                for (s, v) in sum.iter_mut().zip(&g[j]) {
+                    *s += a * v;
+                }
+            }
+            let mut gi = times_z(&sum, len);
+            gi[0] += 1.0;
+            g.push(gi);
+        }
+        let len = (st.b.len() + 1).min(n);
+        let mut sum = vec![0.0; len];
+        for (&b, gi) in st.b.iter().zip(&g) {
+            for (s, v) in sum.iter_mut().zip(gi) {
+                *s += b * v;
+            }
+        }
+        let mut out = times_z(&sum, len);
+        out[0] += 1.0;
+        out.resize(n, 0.0);
+        Some(out)
     }
 
     /// True when R is a polynomial (Q constant): every explicit method.

@@ -21,7 +21,7 @@
 use super::Limit;
 use super::amplification::{MAX_EXACT_MARGIN_DEGREE, StabilityFunction, series_quotient};
 use super::exact_poly::{ExactPoly, first_sign_change, floor_f64};
-use super::poly::{Polynomial, nonneg_extent, nonneg_extent_refined};
+use super::poly::{Polynomial, march, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
 use crate::scheme::ButcherTableau;
 use crate::scheme::exact::Exact;
@@ -47,6 +47,17 @@ pub(crate) fn monotone_limit_within(r: &StabilityFunction, real: Limit) -> Limit
         let m1 = Exact::int(-1);
         let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
         return real.min(first_sign_change(&pq).limit());
+    }
+    if r.has_stage_evaluation() {
+        // Sampled on R(−τ) through the stages, as far as the real limit.
+        let Limit::Finite(x) = real else {
+            return real;
+        };
+        let value = |t: f64| {
+            let v = r.amplification_real(-t);
+            v / (1.0 + v.abs())
+        };
+        return march(&value, 0.0, x, 8192).map_or(real, Limit::Finite);
     }
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
@@ -125,7 +136,11 @@ fn taylor_at(r: &StabilityFunction, x0: f64, n: usize) -> Vec<f64> {
 /// Whether every Taylor coefficient of R at `−rad` (the first `n` of them) is ≥ 0, allowing for
 /// round-off relative to the largest coefficient's size at that order.
 fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
-    let c = taylor_at(r, -rad, n);
+    nonnegative_coefficients(&taylor_at(r, -rad, n))
+}
+
+/// Every coefficient ≥ 0 up to round-off relative to its neighbours' size.
+fn nonnegative_coefficients(c: &[f64]) -> bool {
     // Round-off in c_k is of the size of its neighbours (the recurrence mixes them), so a
     // coefficient counts as negative when it is below −1e-12 of its local scale. A tolerance
     // relative to the largest coefficient would let geometrically decaying negative
@@ -168,6 +183,16 @@ pub fn threshold_factor(r: &StabilityFunction) -> Limit {
         }
         const TERMS: usize = 200;
         return largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+    }
+    if let Some(s) = r.stage_count() {
+        // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
+        // below the monotone limit (absolute monotonicity implies 0 ≤ R ≤ 1).
+        let bound = monotone_limit(r);
+        let good = |rad: f64| {
+            r.stage_taylor(-rad, s + 1)
+                .is_some_and(|c| nonnegative_coefficients(&c))
+        };
+        return largest_good(bound, good);
     }
     let bound = derivative_numerators(r, k_max)
         .iter()
@@ -276,9 +301,27 @@ pub(crate) fn ssp_coefficient_within(
     if !ssp_conditions_hold(&K, 0.0) {
         return Limit::Finite(0.0);
     }
+    // Explicit: K is strictly lower triangular and (I + rK)⁻¹K comes by forward substitution
+    // in O(n·nnz) instead of an LU inverse and two dense products.
+    let rows: Vec<Vec<(usize, f64)>> = (0..=s)
+        .map(|i| {
+            (0..=s)
+                .filter(|&j| K[(i, j)] != 0.0)
+                .map(|j| (j, K[(i, j)]))
+                .collect()
+        })
+        .collect();
+    let explicit = t.is_explicit();
+    let holds = |r: f64| {
+        if explicit {
+            ssp_conditions_hold_lower(&rows, r)
+        } else {
+            ssp_conditions_hold(&K, r)
+        }
+    };
     let float = match threshold() {
         Limit::Finite(0.0) => return Limit::Finite(0.0),
-        bound => largest_good(bound, |r| ssp_conditions_hold(&K, r)),
+        bound => largest_good(bound, holds),
     };
     match (float, t.exact()) {
         (Limit::Finite(c), Some(e)) if c > 0.0 && s <= MAX_EXACT_SSP_STAGES => {
@@ -291,6 +334,41 @@ pub(crate) fn ssp_coefficient_within(
         }
         (l, _) => l,
     }
+}
+
+/// [`ssp_conditions_hold`] for a strictly lower triangular K given by its sparse rows:
+/// `X_i = K_i − r Σ_j K_ij X_j` with the matching bound `B_i = |K_i| + r Σ_j |K_ij| B_j`.
+fn ssp_conditions_hold_lower(rows: &[Vec<(usize, f64)>], r: f64) -> bool {
+    let n = rows.len();
+    let slack = 64.0 * f64::EPSILON * n as f64;
+    let mut x: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut bound: Vec<Vec<f64>> = Vec::with_capacity(n);
+    for row in rows {
+        let mut xi = vec![0.0; n];
+        let mut bi = vec![0.0; n];
+        for &(j, k) in row {
+            xi[j] += k;
+            bi[j] += k.abs();
+            for m in 0..n {
+                xi[m] -= r * k * x[j][m];
+                bi[m] += r * k.abs() * bound[j][m];
+            }
+        }
+        let (mut sum, mut sum_bound) = (0.0, 0.0);
+        for m in 0..n {
+            if xi[m] < -slack * bi[m] {
+                return false;
+            }
+            sum += xi[m];
+            sum_bound += bi[m];
+        }
+        if r * sum > 1.0 + slack * (1.0 + r * sum_bound) {
+            return false;
+        }
+        x.push(xi);
+        bound.push(bi);
+    }
+    true
 }
 
 /// The most stages for which the SSP coefficient is certified by exact arithmetic.

@@ -29,6 +29,9 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
     if let Some(extent) = exact_ray_extent(r, d) {
         return extent.limit();
     }
+    if let Some(s) = r.stage_count() {
+        return sampled_ray_limit(r, d, s);
+    }
     // Work along the unit direction: with |d| in the powers of the margin polynomial its
     // coefficients would span |d|^{2s} and its roots lose every digit.
     let size = d.norm();
@@ -58,6 +61,26 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
         }
         Limit::Unbounded => Limit::Unbounded,
     }
+}
+
+/// The ray limit of a many-stage explicit method, sampled on `|R|` evaluated through its stages
+/// (accurate where the monomial coefficients cancel) and bisected on its sign: 8192 samples
+/// crowding towards 0, out to past `2s²/|d|` (the longest real interval an s-stage method
+/// can have) or wherever `|R| > 1` for certain. Not certified: a dip narrower than the sample
+/// spacing can be missed.
+fn sampled_ray_limit(r: &StabilityFunction, d: Complex64, s: usize) -> Limit {
+    let margin = |t: f64| {
+        let a = r.amplification(d * t).norm();
+        if a.is_finite() { (1.0 - a) / (1.0 + a) } else { -1.0 }
+    };
+    let mut far = 2.0 * (s * s) as f64 / d.norm() * 1.01;
+    for _ in 0..2000 {
+        if margin(far) < 0.0 || far > 1e300 {
+            break;
+        }
+        far *= 2.0;
+    }
+    Limit::Finite(march(&margin, 0.0, far, 8192).unwrap_or(far))
 }
 
 /// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs).

@@ -63,9 +63,7 @@ impl ExplicitStages {
     {
         let mut g: Vec<T> = Vec::with_capacity(self.b.len());
         for row in &self.rows {
-            let sum = row
-                .iter()
-                .fold(T::from(0.0), |acc, &(j, a)| acc + g[j] * a);
+            let sum = row.iter().fold(T::from(0.0), |acc, &(j, a)| acc + g[j] * a);
             g.push(T::from(1.0) + z * sum);
         }
         let sum = self
@@ -214,7 +212,11 @@ impl StabilityFunction {
             let mut out = vec![0.0; len];
             for k in 0..len {
                 out[k] = x0 * v.get(k).copied().unwrap_or(0.0)
-                    + if k > 0 { v.get(k - 1).copied().unwrap_or(0.0) } else { 0.0 };
+                    + if k > 0 {
+                        v.get(k - 1).copied().unwrap_or(0.0)
+                    } else {
+                        0.0
+                    };
             }
             out
         };

@@ -396,8 +396,13 @@ pub fn first_sign_change(p: &ExactPoly) -> Extent {
             lo = mid;
         }
     }
-    // Then bisect on the sign of h, which differs at the two ends of an isolating interval.
+    // Then bisect on the sign of h, which differs at the two ends of an isolating interval:
+    // first in floating point, confirmed by exact signs a few ulps either side (two exact
+    // evaluations instead of fifty), and exactly where that confirmation fails.
     let s_lo = h.sign_at(&lo);
+    if let Some(tight) = float_bracket(&h, &lo, &hi, s_lo) {
+        return tight;
+    }
     let tol = BigRational::new(BigInt::one(), BigInt::one() << 53usize);
     for _ in 0..2048 {
         if &hi - &lo <= &lo * &tol {
@@ -441,6 +446,86 @@ pub fn first_sign_change(p: &ExactPoly) -> Extent {
         f = f.next_up();
     }
     Extent::Finite { lo, hi }
+}
+
+/// A bracket of the single root of `h` in `(lo, hi]` a few ulps wide, from a floating-point
+/// bisection confirmed by exact signs; `None` when the floats cannot confirm one.
+fn float_bracket(
+    h: &ExactPoly,
+    lo: &BigRational,
+    hi: &BigRational,
+    s_lo: Ordering,
+) -> Option<Extent> {
+    let hf = h.to_float();
+    let (mut a, mut b) = (ceil_f64(lo), floor_f64(hi));
+    if !(a < b && a.is_finite() && b.is_finite()) {
+        return None;
+    }
+    let fa_sign = hf.eval(a) > 0.0;
+    for _ in 0..1100 {
+        let m = 0.5 * (a + b);
+        if m <= a || m >= b {
+            break;
+        }
+        if (hf.eval(m) > 0.0) == fa_sign {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    let x = a;
+    for ulps in [1u32, 8, 256] {
+        let (mut l, mut u) = (x, x);
+        for _ in 0..ulps {
+            l = l.next_down();
+            u = u.next_up();
+        }
+        let (Some(lr), Some(ur)) = (BigRational::from_float(l), BigRational::from_float(u)) else {
+            return None;
+        };
+        if &lr < lo || &ur > hi {
+            return None;
+        }
+        let (sl, su) = (h.sign_at(&lr), h.sign_at(&ur));
+        if sl == s_lo && su != s_lo {
+            if su == Ordering::Equal {
+                return Some(Extent::Finite {
+                    lo: ur.clone(),
+                    hi: ur,
+                });
+            }
+            // The largest double left of the root is the best lower bound: walk up to it.
+            let mut lo_best = lr;
+            let mut f = l.next_up();
+            while f < u {
+                let fr = BigRational::from_float(f)?;
+                match h.sign_at(&fr) {
+                    Ordering::Equal => {
+                        return Some(Extent::Finite {
+                            lo: fr.clone(),
+                            hi: fr,
+                        });
+                    }
+                    sg if sg == s_lo => lo_best = fr,
+                    _ => {
+                        return Some(Extent::Finite {
+                            lo: lo_best,
+                            hi: fr,
+                        });
+                    }
+                }
+                f = f.next_up();
+                if ulps > 8 {
+                    break;
+                }
+            }
+            return Some(Extent::Finite {
+                lo: lo_best,
+                hi: ur,
+            });
+        }
+    }
+    None
 }
 
 /// `p(x + a)` (a Taylor shift), exactly.

@@ -217,7 +217,8 @@ pub fn analyze(
     // the SSP coefficient the threshold factor (only when its cheap tests pass).
     let real = real_stability_limit(&r);
     let imag = imag_stability_limit(&r);
-    let threshold = threshold_factor(&r);
+    let monotone = monotonicity::monotone_limit_within(&r, real);
+    let threshold = monotonicity::threshold_factor_given(&r, Some(monotone));
     let a_stable = stability::is_a_stable_given(&r, imag);
     let certified = r.exact().is_some()
         && r.exact_ray_margin(Complex64::new(0.0, 1.0)).is_some()
@@ -243,7 +244,7 @@ pub fn analyze(
         },
         real_stability_limit: real,
         imag_stability_limit: imag,
-        monotone_limit: monotonicity::monotone_limit_within(&r, real),
+        monotone_limit: monotone,
         threshold_factor: threshold,
         ssp_coefficient: monotonicity::ssp_coefficient_within(t, || threshold),
         a_stable,

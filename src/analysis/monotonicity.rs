@@ -57,7 +57,7 @@ pub(crate) fn monotone_limit_within(r: &StabilityFunction, real: Limit) -> Limit
             let v = r.amplification_real(-t);
             v / (1.0 + v.abs())
         };
-        return march(&value, 0.0, x, 8192).map_or(real, Limit::Finite);
+        return march(&value, 0.0, x, 4096).map_or(real, Limit::Finite);
     }
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
@@ -169,6 +169,11 @@ fn nonnegative_coefficients(c: &[f64]) -> bool {
 /// assert_eq!(threshold_factor(&rk4), Limit::Finite(1.0));
 /// ```
 pub fn threshold_factor(r: &StabilityFunction) -> Limit {
+    threshold_factor_given(r, None)
+}
+
+/// [`threshold_factor`], reusing the monotone limit when the caller has it.
+pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Limit>) -> Limit {
     let deg_p = r.numerator().degree().unwrap_or(0);
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
     if let Some((p, q)) = exact_small(r) {
@@ -187,7 +192,7 @@ pub fn threshold_factor(r: &StabilityFunction) -> Limit {
     if let Some(s) = r.stage_count() {
         // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
         // below the monotone limit (absolute monotonicity implies 0 ≤ R ≤ 1).
-        let bound = monotone_limit(r);
+        let bound = monotone.unwrap_or_else(|| monotone_limit(r));
         let good = |rad: f64| {
             r.stage_taylor(-rad, s + 1)
                 .is_some_and(|c| nonnegative_coefficients(&c))

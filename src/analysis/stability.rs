@@ -64,14 +64,18 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
 }
 
 /// The ray limit of a many-stage explicit method, sampled on `|R|` evaluated through its stages
-/// (accurate where the monomial coefficients cancel) and bisected on its sign: 8192 samples
+/// (accurate where the monomial coefficients cancel) and bisected on its sign: 4096 samples
 /// crowding towards 0, out to past `2s²/|d|` (the longest real interval an s-stage method
 /// can have) or wherever `|R| > 1` for certain. Not certified: a dip narrower than the sample
 /// spacing can be missed.
 fn sampled_ray_limit(r: &StabilityFunction, d: Complex64, s: usize) -> Limit {
     let margin = |t: f64| {
         let a = r.amplification(d * t).norm();
-        if a.is_finite() { (1.0 - a) / (1.0 + a) } else { -1.0 }
+        if a.is_finite() {
+            (1.0 - a) / (1.0 + a)
+        } else {
+            -1.0
+        }
     };
     let mut far = 2.0 * (s * s) as f64 / d.norm() * 1.01;
     for _ in 0..2000 {
@@ -80,7 +84,7 @@ fn sampled_ray_limit(r: &StabilityFunction, d: Complex64, s: usize) -> Limit {
         }
         far *= 2.0;
     }
-    Limit::Finite(march(&margin, 0.0, far, 8192).unwrap_or(far))
+    Limit::Finite(march(&margin, 0.0, far, 4096).unwrap_or(far))
 }
 
 /// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs).

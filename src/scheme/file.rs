@@ -48,8 +48,8 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
-/// The largest tableau file read (a 1000-stage tableau of 20-digit decimals fits).
-pub const MAX_FILE_BYTES: u64 = 32 << 20;
+/// The largest tableau file read (a 1000-stage lower-triangular tableau of fractions fits).
+pub const MAX_FILE_BYTES: u64 = 8 << 20;
 
 /// Read a scheme from a TOML tableau file; its id is the file stem. Only regular files of at
 /// most [`MAX_FILE_BYTES`] are read (a FIFO or a device is refused before reading).
@@ -112,11 +112,15 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
     // Entries are read exactly: integers, decimals as written (`0.1` is 1/10), and strings
     // holding fractions or expressions with sqrt.
     let value = |what: String, e: &Spanned<Entry>| -> Result<Exact, SchemeError> {
-        let line = line_of(text, e.span().start);
+        // Counted only on error: counting for every entry is quadratic in the file size.
+        let line = || line_of(text, e.span().start);
         let v = match e.get_ref() {
             Entry::Int(i) => Exact::int(*i),
             Entry::Float(f) if !f.is_finite() => {
-                return Err(file_err(format!("line {line}: {what} is not finite ({f})")));
+                return Err(file_err(format!(
+                    "line {}: {what} is not finite ({f})",
+                    line()
+                )));
             }
             Entry::Float(f) => {
                 let literal: String = text
@@ -131,14 +135,17 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
                 }
             }
             Entry::Text(s) => {
-                parse_exact(s).map_err(|err| file_err(format!("line {line}: {what}: {err}")))?
+                parse_exact(s).map_err(|err| file_err(format!("line {}: {what}: {err}", line())))?
             }
         };
         let f = v.to_f64();
         if f.is_finite() {
             Ok(v)
         } else {
-            Err(file_err(format!("line {line}: {what} is not finite ({f})")))
+            Err(file_err(format!(
+                "line {}: {what} is not finite ({f})",
+                line()
+            )))
         }
     };
     let a = parsed

@@ -25,8 +25,13 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
     super::print_text(&table(&analyses))
 }
 
-/// The exact polynomial when the analysis has it, else the decimals.
+/// Longest exact coefficient the table prints; longer ones (decimals read exactly) are shown
+/// as decimals, and stay exact in `--json`.
+const MAX_EXACT_CELL: usize = 24;
+
+/// The exact polynomial when the analysis has it (and it is short), else the decimals.
 fn poly_text(exact: Option<&Vec<String>>, float: &[f64]) -> String {
+    let exact = exact.filter(|cs| cs.iter().all(|c| c.len() <= MAX_EXACT_CELL));
     let parsed = exact.and_then(|cs| {
         cs.iter()
             .map(|c| parse_exact(c).ok())

@@ -209,16 +209,10 @@ impl StabilityFunction {
         // g_i(w) = 1 + (x0 + w) Σ_j a_ij g_j(w), a polynomial of degree ≤ i in w; truncated
         // to n terms, the work is about s³/6.
         let times_z = |v: &[f64], len: usize| -> Vec<f64> {
-            let mut out = vec![0.0; len];
-            for k in 0..len {
-                out[k] = x0 * v.get(k).copied().unwrap_or(0.0)
-                    + if k > 0 {
-                        v.get(k - 1).copied().unwrap_or(0.0)
-                    } else {
-                        0.0
-                    };
-            }
-            out
+            let at = |i: usize| v.get(i).copied().unwrap_or(0.0);
+            (0..len)
+                .map(|k| x0 * at(k) + if k > 0 { at(k - 1) } else { 0.0 })
+                .collect::<Vec<f64>>()
         };
         let mut g: Vec<Vec<f64>> = Vec::with_capacity(st.b.len());
         for (i, row) in st.rows.iter().enumerate() {

@@ -331,10 +331,10 @@ pub(crate) fn ssp_coefficient_within(
     match (float, t.exact()) {
         (Limit::Finite(c), Some(e)) if c > 0.0 && s <= MAX_EXACT_SSP_STAGES => {
             let mut k = vec![vec![Exact::zero(); s + 1]; s + 1];
-            for i in 0..s {
-                k[i][..s].clone_from_slice(&e.a[i]);
-                k[s][i] = e.b[i].clone();
+            for (row, a) in k.iter_mut().zip(&e.a) {
+                row[..s].clone_from_slice(a);
             }
+            k[s][..s].clone_from_slice(&e.b);
             certify_largest_good(c, |r| ssp_conditions_exact(&k, r))
         }
         (l, _) => l,

@@ -245,7 +245,7 @@ pub fn modified_euler(alpha: f64) -> Result<Scheme, SchemeError> {
     if (alpha - 2.0 / 3.0).abs() < 1e-15 {
         return modified_euler_exact(Exact::frac(2, 3));
     }
-    if alpha == 0.5 || alpha == 1.0 {
+    if [0.5f64, 1.0].iter().any(|v| v.total_cmp(&alpha).is_eq()) {
         return modified_euler_exact(Exact::from_f64(alpha).expect("finite"));
     }
     modified_euler_with(alpha, explicit_float(alpha))

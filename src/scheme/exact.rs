@@ -337,11 +337,11 @@ fn split_square(mut n: u64) -> (u64, u64) {
     let mut p = 2u64;
     // After every prime up to ∛n is divided out, what is left has at most two prime factors.
     while p.saturating_mul(p).saturating_mul(p) <= n {
-        while n % (p * p) == 0 {
+        while n.is_multiple_of(p * p) {
             n /= p * p;
             k *= p;
         }
-        if n % p == 0 {
+        if n.is_multiple_of(p) {
             n /= p;
             m *= p;
         }
@@ -357,6 +357,7 @@ fn split_square(mut n: u64) -> (u64, u64) {
 }
 
 #[cfg(test)]
+#[allow(clippy::float_cmp)] // exact values are intended
 mod tests {
     use super::*;
 
@@ -369,9 +370,7 @@ mod tests {
         assert_eq!((&g * &g.inv().unwrap()), Exact::one());
         assert_eq!(g.sign(), Ordering::Less);
         // 1/4 − √3/6 to 40 digits; within one ulp (6.9e-18).
-        assert!(
-            (g.to_f64() - -0.038_675_134_594_812_882_254_574_390_250_978_727_82).abs() <= 7e-18
-        );
+        assert!((g.to_f64() - -0.038_675_134_594_812_88).abs() <= 7e-18);
         assert_eq!(split_square(72), (6, 2));
         assert_eq!(split_square(1_000_003u64 * 1_000_003), (1_000_003, 1));
         let r2 = sqrt_rational(&BigRational::from_integer(8.into())).unwrap();

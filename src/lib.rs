@@ -13,6 +13,8 @@
 //!   studies.
 //! * [`particles`] — particle systems (SoA attributes, emitters, fields, forces, collisions,
 //!   TOML scenes, blackbody rendering) stepped by [`integrate`].
+//! * [`io`] — bounded reading of input files and all-or-nothing output.
+//! * [`explore`] — the interactive stability explorer: the analysis as JSON, and its web page.
 //! * [`numbers`] — parsing fractions and complex numbers as users type them.
 //! * [`error`] — one error enum per layer.
 //!
@@ -38,7 +40,9 @@
 pub mod analysis;
 pub mod blowup;
 pub mod error;
+pub mod explore;
 pub mod integrate;
+pub mod io;
 pub mod numbers;
 pub mod particles;
 pub mod plot;

@@ -153,7 +153,7 @@ pub fn by_spec(spec: &str) -> Result<Scheme, SchemeError> {
     for kv in params.split(',') {
         match kv.split_once('=') {
             Some(("alpha", _)) if alpha.is_some() => {
-                return Err(bad("alpha is given twice".to_string()));
+                return Err(bad("parameter `alpha` given twice".into()));
             }
             Some(("alpha", v)) => {
                 let e = parse_exact(v).map_err(|e| bad(format!("alpha: {e}")))?;

@@ -21,7 +21,6 @@ use super::{ButcherTableau, Scheme};
 use crate::error::SchemeError;
 use crate::numbers::parse_exact;
 use serde::Deserialize;
-use std::io::Read;
 use std::path::Path;
 use toml::Spanned;
 
@@ -55,29 +54,11 @@ pub const MAX_FILE_BYTES: u64 = 8 << 20;
 /// most [`MAX_FILE_BYTES`] are read (a FIFO or a device is refused before reading).
 pub fn from_toml_file(path: &Path) -> Result<Scheme, SchemeError> {
     let shown = path.display().to_string();
-    let fail = |message: String| SchemeError::File {
-        path: shown.clone(),
-        message,
-    };
-    let meta = std::fs::metadata(path).map_err(|e| fail(e.to_string()))?;
-    if !meta.is_file() {
-        return Err(fail("not a regular file".to_string()));
-    }
-    if meta.len() > MAX_FILE_BYTES {
-        return Err(fail(format!(
-            "file is {} bytes; tableau files of at most {MAX_FILE_BYTES} bytes are read",
-            meta.len()
-        )));
-    }
-    let mut text = String::new();
-    std::fs::File::open(path)
-        .and_then(|f| f.take(MAX_FILE_BYTES + 1).read_to_string(&mut text))
-        .map_err(|e| fail(e.to_string()))?;
-    if text.len() as u64 > MAX_FILE_BYTES {
-        return Err(fail(format!(
-            "file grew past {MAX_FILE_BYTES} bytes while being read"
-        )));
-    }
+    let text =
+        crate::io::read_text_limited(path, MAX_FILE_BYTES).map_err(|e| SchemeError::File {
+            path: shown.clone(),
+            message: e.message,
+        })?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

@@ -60,15 +60,15 @@ pub fn parse_exact(s: &str) -> Result<Exact, AnalysisError> {
         return Err(bad(&format!("longer than {MAX_EXPRESSION_LEN} characters")));
     }
     let mut p = ExprParser {
-        chars: s.chars().filter(|c| !c.is_whitespace()).collect(),
+        chars: s.chars().collect(),
         pos: 0,
         depth: 0,
     };
-    if p.chars.is_empty() {
+    if p.peek().is_none() {
         return Err(bad("empty"));
     }
     let v = p.expr().map_err(|e| bad(&e))?;
-    if p.pos != p.chars.len() {
+    if p.peek().is_some() {
         return Err(bad(&format!("unexpected `{}`", p.chars[p.pos])));
     }
     Ok(v)
@@ -83,7 +83,17 @@ struct ExprParser {
 }
 
 impl ExprParser {
-    fn peek(&self) -> Option<char> {
+    /// The next character after any whitespace (whitespace separates tokens, never digits:
+    /// `1 2` is an error, not 12).
+    fn peek(&mut self) -> Option<char> {
+        while self.chars.get(self.pos).is_some_and(|c| c.is_whitespace()) {
+            self.pos += 1;
+        }
+        self.chars.get(self.pos).copied()
+    }
+
+    /// The next character itself.
+    fn raw(&self) -> Option<char> {
         self.chars.get(self.pos).copied()
     }
 
@@ -158,7 +168,7 @@ impl ExprParser {
             }
             Some(c) if c.is_ascii_alphabetic() => {
                 let start = self.pos;
-                while self.peek().is_some_and(|c| c.is_ascii_alphabetic()) {
+                while self.raw().is_some_and(|c| c.is_ascii_alphabetic()) {
                     self.pos += 1;
                 }
                 let name: String = self.chars[start..self.pos].iter().collect();
@@ -202,7 +212,7 @@ impl ExprParser {
         let mut digits = String::new();
         let mut frac_digits = 0i64;
         let mut seen_point = false;
-        while let Some(c) = self.peek() {
+        while let Some(c) = self.raw() {
             if c.is_ascii_digit() {
                 digits.push(c);
                 if seen_point {
@@ -216,15 +226,15 @@ impl ExprParser {
             self.pos += 1;
         }
         if digits.is_empty() {
-            return Err(match self.peek() {
+            return Err(match self.raw() {
                 Some(c) => format!("unexpected `{c}`"),
                 None => "ends too early".into(),
             });
         }
         let mut exp = 0i64;
-        if matches!(self.peek(), Some('e' | 'E')) {
+        if matches!(self.raw(), Some('e' | 'E')) {
             self.pos += 1;
-            let neg = match self.peek() {
+            let neg = match self.raw() {
                 Some('-') => {
                     self.pos += 1;
                     true
@@ -236,7 +246,7 @@ impl ExprParser {
                 _ => false,
             };
             let start = self.pos;
-            while self.peek().is_some_and(|c| c.is_ascii_digit()) && self.pos - start < 6 {
+            while self.raw().is_some_and(|c| c.is_ascii_digit()) && self.pos - start < 6 {
                 self.pos += 1;
             }
             let e: String = self.chars[start..self.pos].iter().collect();

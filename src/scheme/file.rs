@@ -47,18 +47,14 @@ fn line_of(text: &str, offset: usize) -> usize {
     text[..offset.min(text.len())].matches('\n').count() + 1
 }
 
-/// The largest tableau file read (a 1000-stage lower-triangular tableau of fractions fits).
-pub const MAX_FILE_BYTES: u64 = 8 << 20;
-
 /// Read a scheme from a TOML tableau file; its id is the file stem. Only regular files of at
-/// most [`MAX_FILE_BYTES`] are read (a FIFO or a device is refused before reading).
+/// most [`crate::io::MAX_INPUT_BYTES`] are read (a FIFO or a device is refused before reading).
 pub fn from_toml_file(path: &Path) -> Result<Scheme, SchemeError> {
     let shown = path.display().to_string();
-    let text =
-        crate::io::read_text_limited(path, MAX_FILE_BYTES).map_err(|e| SchemeError::File {
-            path: shown.clone(),
-            message: e.message,
-        })?;
+    let text = crate::io::read_text(path).map_err(|e| SchemeError::File {
+        path: shown.clone(),
+        message: e.message,
+    })?;
     let stem = path
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())

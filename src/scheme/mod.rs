@@ -13,7 +13,7 @@ pub use catalogue::{
     known_ids, midpoint, modified_euler, modified_euler_exact, rk3, rk4, sdirk2, trapezoid,
     tvd_rk3,
 };
-pub use file::{MAX_FILE_BYTES, from_toml_file, from_toml_str};
+pub use file::{from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;
 pub use tableau::{ButcherTableau, ExactTableau, MAX_STAGES};
 

@@ -9,8 +9,9 @@ use super::exact::{Exact, join_fields};
 use crate::error::TableauError;
 
 /// The most stages a tableau may have: the analysis costs grow like s³ (order conditions, R's
-/// coefficients) and every step of an integrator like s².
-pub const MAX_STAGES: usize = 1000;
+/// coefficients) and every step of an integrator like s²; a file this large is still far below
+/// [`crate::io::MAX_INPUT_BYTES`].
+pub const MAX_STAGES: usize = 500;
 
 /// A validated Butcher tableau. Fields are private so that `c` can never drift from `A`.
 /// When the tableau was written exactly (fractions, decimals, `sqrt(…)`), it also carries the

@@ -411,11 +411,23 @@ fn monotonicity_1_cooling_at_50() {
 
 #[test]
 fn tableaux_1_gauss_two_stage_from_decimals() {
-    let text = "a = [[\"1/4\", -0.038675134594812866], [0.5386751345948129, \"1/4\"]]\n\
+    let text = "a = [[\"1/4\", \"1/4 - sqrt(3)/6\"], [\"1/4 + sqrt(3)/6\", \"1/4\"]]\n\
                 b = [\"1/2\", \"1/2\"]\n";
     let s = stepwise::scheme::from_toml_str(text, "gauss2").unwrap();
     let a = stepwise::analysis::analyze(&s, &[], 0.9).unwrap();
-    assert_eq!(a.order, 4);
+    assert_eq!((a.order, a.order_exact), (4, true));
+    // The decimals of the exercise's note: an exact order below 4, and a warning.
+    let decimals = "a = [[\"1/4\", -0.038675134594812866], [0.5386751345948129, \"1/4\"]]\n\
+                    b = [\"1/2\", \"1/2\"]\n";
+    let d = stepwise::scheme::from_toml_str(decimals, "gauss2").unwrap();
+    let ad = stepwise::analysis::analyze(&d, &[], 0.9).unwrap();
+    assert!(
+        ad.order < 4
+            && ad
+                .warnings
+                .iter()
+                .any(|w| w.contains("are these decimals exact?"))
+    );
     let f = r(&s);
     assert!(is_a_stable(&f) && !is_l_stable(&f));
     let at_inf = f.at_infinity().unwrap();

@@ -10,6 +10,7 @@
 //! input with a message instead.
 
 use num_bigint::BigInt;
+use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
 use std::cmp::Ordering;
@@ -132,19 +133,14 @@ impl Exact {
     /// The nearest double, computed without cancellation (`(a² − b²d)/(a − b√d)` when the two
     /// parts have opposite signs).
     pub fn to_f64(&self) -> f64 {
-        let f = |r: &BigRational| rational_to_f64(r);
         if self.b.is_zero() {
-            return f(&self.a);
+            return rational_to_f64(&self.a);
         }
-        let root = (self.d as f64).sqrt();
-        let (a, b) = (f(&self.a), f(&self.b));
-        if (a >= 0.0) == (b >= 0.0) {
-            a + b * root
-        } else {
-            let norm = &self.a * &self.a
-                - &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
-            f(&norm) / (a - b * root)
-        }
+        // √d to 256 bits (an exact integer square root), then one correctly rounded division.
+        let scale = BigInt::one() << 512usize;
+        let root = (BigInt::from(self.d) * &scale).sqrt();
+        let approx = &self.a + &self.b * BigRational::new(root, BigInt::one() << 256usize);
+        rational_to_f64(&approx)
     }
 
     /// `1/x`, or `None` for 0.
@@ -190,11 +186,14 @@ pub fn rational_to_f64(r: &BigRational) -> f64 {
     }
     // Scale to 64 significant bits of the quotient, then by the power of two.
     let shift = n.bits() as i64 - d.bits() as i64 - 64;
-    let q = if shift >= 0 {
-        n / (d << shift as usize)
+    let (num, den) = if shift >= 0 {
+        (n.clone(), d << shift as usize)
     } else {
-        (n << (-shift) as usize) / d
+        (n << (-shift) as usize, d.clone())
     };
+    let (q, r) = num.div_rem(&den);
+    // A sticky bit for a non-zero remainder makes the one rounding of 64 bits to 53 correct.
+    let q = if r.is_zero() { q } else { q | BigInt::one() };
     let m = q.to_f64().unwrap_or(0.0);
     let e = shift.clamp(-2000, 2000) as i32;
     // Two steps so 2^e never overflows on its own.

@@ -204,17 +204,28 @@ fn shipped_tableaux_have_their_published_order() {
 }
 
 #[test]
+#[allow(clippy::excessive_precision)] // 40-digit references, rounded once by the compiler
 fn gauss_legendre_decimals_are_the_f64_nearest_the_surds() {
     let s = shipped("gauss-legendre2.toml");
     let t = s.tableau();
-    let r = 3f64.sqrt() / 6.0;
+    // 1/4 ∓ √3/6 to 40 digits, each rounded once (0.25 − √3/6 in f64 is two roundings).
     let a = t.a();
-    let want = [[0.25, 0.25 - r], [0.25 + r, 0.25]];
+    #[allow(clippy::excessive_precision)]
+    let want: [[f64; 2]; 2] = [
+        [0.25, -0.038_675_134_594_812_882_254_574_390_250_978_73],
+        [0.538_675_134_594_812_882_254_574_390_250_978_73, 0.25],
+    ];
     for i in 0..2 {
         for j in 0..2 {
             assert_eq!(a[i][j].to_bits(), want[i][j].to_bits(), "a[{i}][{j}]");
         }
     }
-    assert_eq!(t.c()[0].to_bits(), (0.5 - r).to_bits());
-    assert_eq!(t.c()[1].to_bits(), (0.5 + r).to_bits());
+    assert_eq!(
+        t.c()[0].to_bits(),
+        0.211_324_865_405_187_117_745_425_609_749_021_27f64.to_bits()
+    );
+    assert_eq!(
+        t.c()[1].to_bits(),
+        0.788_675_134_594_812_882_254_574_390_250_978_73f64.to_bits()
+    );
 }

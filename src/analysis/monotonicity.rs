@@ -19,10 +19,15 @@
 //! Math. Comp. 78 (2009), Section 2 (the K-matrix formulation used here).
 
 use super::Limit;
-use super::amplification::{StabilityFunction, series_quotient};
-use super::poly::{Polynomial, nonneg_extent, nonneg_extent_refined};
+use super::amplification::{MAX_EXACT_MARGIN_DEGREE, StabilityFunction, series_quotient};
+use super::exact_poly::{ExactPoly, first_sign_change, floor_f64};
+use super::poly::{Polynomial, march, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
 use crate::scheme::ButcherTableau;
+use crate::scheme::exact::Exact;
+use num_rational::BigRational;
+use num_traits::{One, Zero};
+
 use nalgebra::DMatrix;
 
 /// The largest r with `0 ≤ R(x) ≤ 1` for all `x ∈ [−r, 0]`.
@@ -33,6 +38,27 @@ use nalgebra::DMatrix;
 /// assert_eq!(monotone_limit(&fe), Limit::Finite(1.0));
 /// ```
 pub fn monotone_limit(r: &StabilityFunction) -> Limit {
+    monotone_limit_within(r, real_stability_limit(r))
+}
+
+/// [`monotone_limit`] given the real stability limit (computed once by the caller).
+pub(crate) fn monotone_limit_within(r: &StabilityFunction, real: Limit) -> Limit {
+    if let Some((p, q)) = exact_small(r) {
+        let m1 = Exact::int(-1);
+        let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
+        return real.min(first_sign_change(&pq).limit());
+    }
+    if r.has_stage_evaluation() {
+        // Sampled on R(−τ) through the stages, as far as the real limit.
+        let Limit::Finite(x) = real else {
+            return real;
+        };
+        let value = |t: f64| {
+            let v = r.amplification_real(-t);
+            v / (1.0 + v.abs())
+        };
+        return march(&value, 0.0, x, 4096).map_or(real, Limit::Finite);
+    }
     let p = r.numerator().scale_argument(-1.0);
     let q = r.denominator().scale_argument(-1.0);
     let (pa, qa) = (p.abs(), q.abs());
@@ -40,7 +66,29 @@ pub fn monotone_limit(r: &StabilityFunction) -> Limit {
         (p.eval(t) * q.eval(t)) / (pa.eval(t.abs()) * qa.eval(t.abs())).max(f64::MIN_POSITIVE)
     };
     let sign = nonneg_extent_refined(&p.mul(&q), &p.abs().mul(&q.abs()), &direct);
-    real_stability_limit(r).min(sign)
+    real.min(sign)
+}
+
+/// The exact P and Q when their degrees allow exact root isolation.
+fn exact_small(r: &StabilityFunction) -> Option<(&ExactPoly, &ExactPoly)> {
+    let (p, q) = r.exact()?;
+    let deg = p.degree().unwrap_or(0) + q.degree().unwrap_or(0);
+    (deg <= MAX_EXACT_MARGIN_DEGREE).then_some((p, q))
+}
+
+/// The exact numerators of `R^{(k)}(−τ)`, k = 0..=k_max (see [`derivative_numerators`]).
+fn exact_derivative_numerators(p: &ExactPoly, q: &ExactPoly, k_max: usize) -> Vec<ExactPoly> {
+    let dq = q.derivative();
+    let mut n = p.clone();
+    let mut out = Vec::new();
+    for k in 0..=k_max {
+        out.push(n.scale_argument(&Exact::int(-1)));
+        n = n
+            .derivative()
+            .mul(q)
+            .add_scaled(&n.mul(&dq), &Exact::int(-((k + 1) as i64)));
+    }
+    out
 }
 
 /// `R^{(k)}(−τ)` numerators for k = 0..=k_max as polynomials in τ, with their term scales, using
@@ -88,7 +136,11 @@ fn taylor_at(r: &StabilityFunction, x0: f64, n: usize) -> Vec<f64> {
 /// Whether every Taylor coefficient of R at `−rad` (the first `n` of them) is ≥ 0, allowing for
 /// round-off relative to the largest coefficient's size at that order.
 fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
-    let c = taylor_at(r, -rad, n);
+    nonnegative_coefficients(&taylor_at(r, -rad, n))
+}
+
+/// Every coefficient ≥ 0 up to round-off relative to its neighbours' size.
+fn nonnegative_coefficients(c: &[f64]) -> bool {
     // Round-off in c_k is of the size of its neighbours (the recurrence mixes them), so a
     // coefficient counts as negative when it is below −1e-12 of its local scale. A tolerance
     // relative to the largest coefficient would let geometrically decaying negative
@@ -117,8 +169,36 @@ fn absolutely_monotone_at(r: &StabilityFunction, rad: f64, n: usize) -> bool {
 /// assert_eq!(threshold_factor(&rk4), Limit::Finite(1.0));
 /// ```
 pub fn threshold_factor(r: &StabilityFunction) -> Limit {
+    threshold_factor_given(r, None)
+}
+
+/// [`threshold_factor`], reusing the monotone limit when the caller has it.
+pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Limit>) -> Limit {
     let deg_p = r.numerator().degree().unwrap_or(0);
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
+    if let Some((p, q)) = exact_small(r) {
+        // Certified: each extent is a lower bound of its exact value.
+        let bound = exact_derivative_numerators(p, q, k_max)
+            .iter()
+            .chain(std::iter::once(&q.scale_argument(&Exact::int(-1))))
+            .map(|n| first_sign_change(n).limit())
+            .fold(Limit::Unbounded, Limit::min);
+        if r.is_polynomial() {
+            return bound;
+        }
+        const TERMS: usize = 200;
+        return largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+    }
+    if let Some(s) = r.stage_count() {
+        // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
+        // below the monotone limit (absolute monotonicity implies 0 ≤ R ≤ 1).
+        let bound = monotone.unwrap_or_else(|| monotone_limit(r));
+        let good = |rad: f64| {
+            r.stage_taylor(-rad, s + 1)
+                .is_some_and(|c| nonnegative_coefficients(&c))
+        };
+        return largest_good(bound, good);
+    }
     let bound = derivative_numerators(r, k_max)
         .iter()
         .map(|(n, s)| nonneg_extent(n, s))
@@ -205,6 +285,16 @@ fn ssp_conditions_hold(K: &DMatrix<f64>, r: f64) -> bool {
 /// ```
 #[allow(non_snake_case)]
 pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
+    ssp_coefficient_within(t, || threshold_factor(&StabilityFunction::from_tableau(t)))
+}
+
+/// [`ssp_coefficient`] given the threshold factor of R (an upper bound, computed by the caller
+/// only when needed).
+#[allow(non_snake_case)]
+pub(crate) fn ssp_coefficient_within(
+    t: &ButcherTableau,
+    threshold: impl FnOnce() -> Limit,
+) -> Limit {
     let s = t.stages();
     let mut K = DMatrix::<f64>::zeros(s + 1, s + 1);
     for i in 0..s {
@@ -216,8 +306,181 @@ pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
     if !ssp_conditions_hold(&K, 0.0) {
         return Limit::Finite(0.0);
     }
-    match threshold_factor(&StabilityFunction::from_tableau(t)) {
-        Limit::Finite(0.0) => Limit::Finite(0.0),
-        bound => largest_good(bound, |r| ssp_conditions_hold(&K, r)),
+    // Explicit: K is strictly lower triangular and (I + rK)⁻¹K comes by forward substitution
+    // in O(n·nnz) instead of an LU inverse and two dense products.
+    let rows: Vec<Vec<(usize, f64)>> = (0..=s)
+        .map(|i| {
+            (0..=s)
+                .filter(|&j| K[(i, j)] != 0.0)
+                .map(|j| (j, K[(i, j)]))
+                .collect()
+        })
+        .collect();
+    let explicit = t.is_explicit();
+    let holds = |r: f64| {
+        if explicit {
+            ssp_conditions_hold_lower(&rows, r)
+        } else {
+            ssp_conditions_hold(&K, r)
+        }
+    };
+    let float = match threshold() {
+        Limit::Finite(0.0) => return Limit::Finite(0.0),
+        bound => largest_good(bound, holds),
+    };
+    match (float, t.exact()) {
+        (Limit::Finite(c), Some(e)) if c > 0.0 && s <= MAX_EXACT_SSP_STAGES => {
+            let mut k = vec![vec![Exact::zero(); s + 1]; s + 1];
+            for (row, a) in k.iter_mut().zip(&e.a) {
+                row[..s].clone_from_slice(a);
+            }
+            k[s][..s].clone_from_slice(&e.b);
+            certify_largest_good(c, |r| ssp_conditions_exact(&k, r))
+        }
+        (l, _) => l,
     }
+}
+
+/// [`ssp_conditions_hold`] for a strictly lower triangular K given by its sparse rows:
+/// `X_i = K_i − r Σ_j K_ij X_j` with the matching bound `B_i = |K_i| + r Σ_j |K_ij| B_j`.
+fn ssp_conditions_hold_lower(rows: &[Vec<(usize, f64)>], r: f64) -> bool {
+    let n = rows.len();
+    let slack = 64.0 * f64::EPSILON * n as f64;
+    let mut x: Vec<Vec<f64>> = Vec::with_capacity(n);
+    let mut bound: Vec<Vec<f64>> = Vec::with_capacity(n);
+    for row in rows {
+        let mut xi = vec![0.0; n];
+        let mut bi = vec![0.0; n];
+        for &(j, k) in row {
+            xi[j] += k;
+            bi[j] += k.abs();
+            for m in 0..n {
+                xi[m] -= r * k * x[j][m];
+                bi[m] += r * k.abs() * bound[j][m];
+            }
+        }
+        let (mut sum, mut sum_bound) = (0.0, 0.0);
+        for m in 0..n {
+            if xi[m] < -slack * bi[m] {
+                return false;
+            }
+            sum += xi[m];
+            sum_bound += bi[m];
+        }
+        if r * sum > 1.0 + slack * (1.0 + r * sum_bound) {
+            return false;
+        }
+        x.push(xi);
+        bound.push(bi);
+    }
+    true
+}
+
+/// The most stages for which the SSP coefficient is certified by exact arithmetic.
+pub const MAX_EXACT_SSP_STAGES: usize = 40;
+
+/// Kraaijevanger's conditions at a rational radius, decided exactly: `X = (I + rK)⁻¹K ≥ 0`
+/// (which equals `K(I + rK)⁻¹`) and `r X 𝟙 ≤ 𝟙`.
+fn ssp_conditions_exact(k: &[Vec<Exact>], r: &BigRational) -> bool {
+    let n = k.len();
+    let r = Exact::rational(r.clone());
+    // Gauss–Jordan on [I + rK | K].
+    let mut m: Vec<Vec<Exact>> = (0..n)
+        .map(|i| {
+            let mut row: Vec<Exact> = (0..n)
+                .map(|j| {
+                    let v = &r * &k[i][j];
+                    if i == j { &v + &Exact::one() } else { v }
+                })
+                .collect();
+            row.extend(k[i].iter().cloned());
+            row
+        })
+        .collect();
+    for col in 0..n {
+        let Some(piv) = (col..n).find(|&i| !m[i][col].is_zero()) else {
+            return false; // I + rK is singular
+        };
+        m.swap(col, piv);
+        let inv = m[col][col].inv().expect("non-zero pivot");
+        let pivot_row: Vec<Exact> = m[col].iter().map(|v| v * &inv).collect();
+        for (i, row) in m.iter_mut().enumerate() {
+            if i != col && !row[col].is_zero() {
+                let f = row[col].clone();
+                for (x, p) in row.iter_mut().zip(&pivot_row) {
+                    if !p.is_zero() {
+                        *x = &*x - &(&f * p);
+                    }
+                }
+            }
+        }
+        m[col] = pivot_row;
+    }
+    m.iter().all(|row| {
+        let x = &row[n..];
+        x.iter().all(|v| v.sign() != std::cmp::Ordering::Less) && {
+            let sum = x.iter().fold(Exact::zero(), |acc, v| &acc + v);
+            (&r * &sum) <= Exact::one()
+        }
+    })
+}
+
+/// The largest radius with `good` (a predicate true on an interval `[0, C]`, decided exactly),
+/// starting from the floating-point `estimate`: bracketed within 2⁻⁴⁶ relative around it and
+/// bisected to 2⁻⁴⁸. The result is a double rounded down from a radius where `good` holds.
+fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> Limit {
+    let Some(est) = BigRational::from_float(estimate) else {
+        return Limit::Finite(0.0);
+    };
+    let pow2 =
+        |k: usize| BigRational::new(num_bigint::BigInt::one(), num_bigint::BigInt::one() << k);
+    let one = BigRational::one();
+    let (mut lo, mut hi);
+    let mut step = pow2(46);
+    if good(&est) {
+        lo = est;
+        let mut found = None;
+        for _ in 0..40 {
+            let cand = &lo * (&one + &step);
+            if !good(&cand) {
+                found = Some(cand);
+                break;
+            }
+            lo = cand;
+            step = &step * BigRational::from_integer(4.into());
+        }
+        match found {
+            Some(h) => hi = h,
+            None => return Limit::Finite(floor_f64(&lo)),
+        }
+    } else {
+        hi = est;
+        let mut found = None;
+        for _ in 0..40 {
+            let cand = &hi * (&one - &step);
+            if good(&cand) {
+                found = Some(cand);
+                break;
+            }
+            hi = cand;
+            step = (&step * BigRational::from_integer(4.into())).min(pow2(1));
+        }
+        match found {
+            Some(l) => lo = l,
+            None => return Limit::Finite(0.0),
+        }
+    }
+    let tol = pow2(48);
+    for _ in 0..100 {
+        if &hi - &lo <= &lo * &tol || lo.is_zero() {
+            break;
+        }
+        let mid = (&lo + &hi) / BigRational::from_integer(2.into());
+        if good(&mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Limit::Finite(floor_f64(&lo))
 }

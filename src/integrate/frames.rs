@@ -93,6 +93,90 @@ pub fn landing_dt(t: f64, t_frame: f64, dt: f64) -> (f64, bool) {
     }
 }
 
+/// What the controller did over one frame (one call of [`Stepper::advance_to`], or one frame
+/// of [`Stepper::run_frames`] / [`Stepper::frames`]): the Δt it took and why, for messages
+/// ("Δt = 0.1: the requested 1 clamped to the frame").
+///
+/// ```
+/// # use stepwise::integrate::{DtPolicy, StepParams, Stepper};
+/// # use stepwise::study::problems::Problem;
+/// let p = Problem::by_name("stiff-decay").unwrap();
+/// let mut st = Stepper::new(&stepwise::scheme::backward_euler(), StepParams::default()).unwrap();
+/// let (mut t, mut x) = (0.0, p.initial_state());
+/// st.advance_to(&p, &mut t, &mut x, 0.1, 0.1, DtPolicy::Constant(1.0)).unwrap();
+/// let f = st.frame_steps();
+/// assert_eq!((f.steps, f.dt_max, f.requested), (1, 0.1, 1.0));
+/// assert!(f.clamped()); // every step shorter than the Δt asked for
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameSteps {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Shortest accepted step (`+∞` when none).
+    pub dt_min: f64,
+    /// Longest accepted step (0 when none).
+    pub dt_max: f64,
+    /// The policy's "good Δt", smallest over the frame, before the Newton recovery cap and the
+    /// landing clamp (`+∞` when every Δt is stable).
+    pub requested: f64,
+    /// For [`DtPolicy::Stable`]: the tightest bound met in the frame (the one with the smallest
+    /// recommended Δt: the largest stable Δt, the limiting eigenvalue, the recommended Δt after
+    /// the fudge), or [`StableDt::Unbounded`] when every bound was.
+    pub bound: Option<StableDt>,
+    /// The fudge factor the recommended Δt was multiplied by.
+    pub fudge: f64,
+    /// Attempts rejected (Newton failed) and retried at half the Δt.
+    pub rejected: u64,
+}
+
+impl FrameSteps {
+    /// Nothing done yet (frame 0).
+    pub const fn none() -> Self {
+        Self {
+            steps: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            requested: f64::INFINITY,
+            bound: None,
+            fudge: f64::NAN,
+            rejected: 0,
+        }
+    }
+
+    /// Every accepted step was shorter than the Δt asked for: the frame spacing (or a Newton
+    /// failure) set the Δt, not the policy.
+    pub fn clamped(&self) -> bool {
+        self.steps > 0 && self.dt_max < self.requested * (1.0 - 1e-12)
+    }
+
+    /// Some step was shorter than the Δt asked for (landing on the frame, the half-remainder
+    /// rule, or a Newton failure).
+    pub fn shortened(&self) -> bool {
+        self.steps > 0 && self.dt_min < self.requested * (1.0 - 1e-12)
+    }
+
+    fn record_policy(&mut self, good: f64, bound: Option<StableDt>) {
+        self.requested = self.requested.min(good);
+        match (bound, self.bound) {
+            (
+                Some(StableDt::Finite { recommended, .. }),
+                Some(StableDt::Finite {
+                    recommended: old, ..
+                }),
+            ) if recommended >= old => {}
+            (Some(StableDt::Unbounded), Some(_)) => {}
+            (Some(b), _) => self.bound = Some(b),
+            (None, _) => {}
+        }
+    }
+
+    fn record_step(&mut self, dt: f64) {
+        self.steps += 1;
+        self.dt_min = self.dt_min.min(dt);
+        self.dt_max = self.dt_max.max(dt);
+    }
+}
+
 /// The state at one frame time.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Frame {
@@ -102,6 +186,9 @@ pub struct Frame {
     pub t: f64,
     /// The state at `t`.
     pub x: Vec<f64>,
+    /// What the controller did to get there from the frame before ([`FrameSteps::none`] for
+    /// frame 0).
+    pub steps: FrameSteps,
 }
 
 fn check_frames(frame_dt: f64, frames: usize) -> Result<(), StepError> {
@@ -197,8 +284,16 @@ impl Stepper {
         Ok(())
     }
 
+    /// What the controller did over the latest frame (the latest call of
+    /// [`advance_to`](Self::advance_to), or the latest frame of a frame run): the Δt it took
+    /// and why.
+    pub fn frame_steps(&self) -> &FrameSteps {
+        &self.frame_steps
+    }
+
     /// The "good Δt" of `policy` at `(t, x)` for a frame of length `frame_dt` (`+∞` when every
-    /// Δt is stable), before the Newton recovery cap and the landing clamp.
+    /// Δt is stable), before the Newton recovery cap and the landing clamp, and the stability
+    /// bound it came from.
     fn policy_dt(
         &mut self,
         sys: &dyn System,
@@ -206,14 +301,17 @@ impl Stepper {
         x: &[f64],
         frame_dt: f64,
         policy: DtPolicy,
-    ) -> Result<f64, StepError> {
+    ) -> Result<(f64, Option<StableDt>), StepError> {
         Ok(match policy {
-            DtPolicy::Constant(dt) => dt,
-            DtPolicy::FrameFraction(f) => f * frame_dt,
-            DtPolicy::Stable => match self.stable_dt_dyn(sys, t, x)? {
-                StableDt::Finite { recommended, .. } => recommended,
-                _ => f64::INFINITY,
-            },
+            DtPolicy::Constant(dt) => (dt, None),
+            DtPolicy::FrameFraction(f) => (f * frame_dt, None),
+            DtPolicy::Stable => {
+                let b = self.stable_dt_dyn(sys, t, x)?;
+                match b {
+                    StableDt::Finite { recommended, .. } => (recommended, Some(b)),
+                    _ => (f64::INFINITY, Some(b)),
+                }
+            }
         })
     }
 
@@ -282,10 +380,15 @@ impl Stepper {
         // below any Δt the controller would otherwise take.
         let slack = 4.0 * f64::EPSILON * (t_frame.abs() + (t_frame - start).abs());
         let mut steps = 0;
+        self.frame_steps = FrameSteps {
+            fudge: self.params.fudge,
+            ..FrameSteps::none()
+        };
         // the run of equal Δt the current step belongs to: its start, its Δt, steps so far
         let (mut anchor, mut run_dt, mut run_n) = (start, f64::NAN, 0.0);
         while *t < t_frame {
-            let mut good = self.policy_dt(sys, *t, x, frame_dt, policy)?;
+            let (mut good, bound) = self.policy_dt(sys, *t, x, frame_dt, policy)?;
+            self.frame_steps.record_policy(good, bound);
             let recovering = self.recovery.is_some_and(|(cap, _)| cap < good);
             if let Some((cap, _)) = self.recovery {
                 good = good.min(cap);
@@ -323,6 +426,7 @@ impl Stepper {
             hook.before_step(x);
             if self.attempt(sys, *t, x, dt)? {
                 *t = if lands { t_frame } else { end };
+                self.frame_steps.record_step(dt);
                 run_n += 1.0;
                 steps += 1;
                 if let Some((cap, depth)) = self.recovery {
@@ -339,6 +443,7 @@ impl Stepper {
                     self.state_changed();
                 }
             } else {
+                self.frame_steps.rejected += 1;
                 self.reject(*t, dt)?;
             }
         }
@@ -468,6 +573,11 @@ impl<S: System + ?Sized> Iterator for Frames<'_, S> {
             index: k,
             t: self.t,
             x: self.x.clone(),
+            steps: if k > 0 {
+                self.stepper.frame_steps
+            } else {
+                FrameSteps::none()
+            },
         }))
     }
 }

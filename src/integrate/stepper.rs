@@ -42,6 +42,8 @@ pub struct Stepper {
     pub(super) recovery: Option<(f64, u32)>,
     /// The last attempt was rejected (the next accepted step does not grow Δt).
     pub(super) just_rejected: bool,
+    /// What the controller did over the latest frame (see [`Stepper::frame_steps`]).
+    pub(super) frame_steps: super::frames::FrameSteps,
     /// `ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` (key k).
     limits: HashMap<i64, Limit>,
 }
@@ -110,6 +112,7 @@ impl Stepper {
             jac_needed: false,
             recovery: None,
             just_rejected: false,
+            frame_steps: super::frames::FrameSteps::none(),
             limits: HashMap::new(),
         })
     }

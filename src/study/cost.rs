@@ -43,6 +43,19 @@ impl Timing {
     pub fn spread(&self) -> f64 {
         (self.max - self.min) / self.median
     }
+
+    /// The two timings cannot be told apart: their sample ranges `[min, max]` overlap, so
+    /// which one is faster may change from run to run.
+    ///
+    /// ```
+    /// # use stepwise::study::cost::Timing;
+    /// let t = |min, max| Timing { median: 0.5 * (min + max), min, max, repeats: 5, runs_per_sample: 1 };
+    /// assert!(t(1.0, 2.0).overlaps(&t(1.9, 3.0)));
+    /// assert!(!t(1.0, 2.0).overlaps(&t(2.1, 3.0)));
+    /// ```
+    pub fn overlaps(&self, other: &Timing) -> bool {
+        self.min <= other.max && other.min <= self.max
+    }
 }
 
 /// One level of one scheme: accuracy and cost.
@@ -242,6 +255,18 @@ pub struct Choice {
     pub cost: f64,
     /// `cost` over the cheapest scheme's cost (1 for the cheapest).
     pub ratio: f64,
+}
+
+impl Choice {
+    /// Ranked by seconds, this choice cannot be told apart from `other` (their timed samples
+    /// overlap, see [`Timing::overlaps`]); `false` when either is untimed (v-evaluations are
+    /// exact).
+    pub fn within_noise_of(&self, other: &Choice) -> bool {
+        match (self.row.timing, other.row.timing) {
+            (Some(a), Some(b)) => a.overlaps(&b),
+            _ => false,
+        }
+    }
 }
 
 /// For `target` error, each scheme's cheapest row reaching it, cheapest scheme first (ties keep

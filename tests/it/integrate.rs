@@ -1813,3 +1813,305 @@ fn van_der_pol_at_a_tenth_costs_no_more_with_the_damping_than_without() {
         middle(&xp)
     );
 }
+
+// ------------------------------------------------ what the controller did (issue 13)
+
+/// The number after `key` in `text` (up to the next space, `)` or `;`).
+fn number_after(text: &str, key: &str) -> f64 {
+    let rest = &text[text
+        .find(key)
+        .unwrap_or_else(|| panic!("no `{key}` in {text}"))
+        + key.len()..];
+    let end = rest
+        .find(|c: char| " );,\n".contains(c))
+        .unwrap_or(rest.len());
+    rest[..end]
+        .parse()
+        .unwrap_or_else(|_| panic!("no number after `{key}` in {text}"))
+}
+
+#[test]
+fn frame_steps_record_the_clamp_and_the_stable_bound() {
+    use stepwise::analysis::StableDt;
+    // a fixed Δt = 1 on frames 0.1 apart: one step of 0.1 per frame, clamped
+    let p = Problem::by_name("stiff-decay").unwrap();
+    let mut st = stepper(&scheme::backward_euler());
+    let frames: Vec<_> = st
+        .frames(&p, 0.0, p.initial_state(), 0.1, 10, DtPolicy::Constant(1.0))
+        .map(Result::unwrap)
+        .collect();
+    assert_eq!(frames[0].steps.steps, 0);
+    for f in &frames[1..] {
+        assert_eq!(f.steps.steps, 1);
+        assert_rel(f.steps.dt_max, 0.1, 1e-12);
+        assert_eq!(f.steps.requested, 1.0);
+        assert!(f.steps.clamped() && f.steps.shortened());
+        assert!(f.steps.bound.is_none());
+    }
+    // not clamped when the Δt divides the frame: 2 steps of 0.05, neither clamped nor shortened
+    let mut st = stepper(&scheme::backward_euler());
+    for f in st
+        .frames(
+            &p,
+            0.0,
+            p.initial_state(),
+            0.1,
+            10,
+            DtPolicy::Constant(0.05),
+        )
+        .skip(1)
+    {
+        let s = f.unwrap().steps;
+        assert_eq!(s.steps, 2);
+        assert_rel(s.dt_min, 0.05, 1e-12);
+        assert_rel(s.dt_max, 0.05, 1e-12);
+        assert!(!s.clamped() && !s.shortened(), "{s:?}");
+    }
+    // stable: the bound recorded is the one the stepper computes, times the fudge
+    let spring = Problem::by_name("spring").unwrap();
+    for fudge in [0.9, 0.5] {
+        let params = StepParams::default().with_fudge(fudge);
+        let mut probe = Stepper::new(&scheme::rk4(), params).unwrap();
+        let StableDt::Finite {
+            dt: bound,
+            limiting,
+            ..
+        } = probe
+            .stable_dt(&spring, 0.0, &spring.initial_state())
+            .unwrap()
+        else {
+            panic!("rk4 has a finite bound on the spring")
+        };
+        let mut st = Stepper::new(&scheme::rk4(), params).unwrap();
+        let mut total = 0;
+        for f in st
+            .frames(
+                &spring,
+                0.0,
+                spring.initial_state(),
+                0.1,
+                10,
+                DtPolicy::Stable,
+            )
+            .skip(1)
+        {
+            let s = f.unwrap().steps;
+            let Some(StableDt::Finite {
+                dt,
+                recommended,
+                limiting: l,
+            }) = s.bound
+            else {
+                panic!("a finite bound per frame: {s:?}")
+            };
+            assert_eq!(
+                (dt, l),
+                (bound, limiting),
+                "linear: the same bound every frame"
+            );
+            assert_rel(recommended, fudge * bound, 1e-15);
+            assert_eq!(s.fudge, fudge);
+            assert_eq!(s.requested, recommended);
+            assert!(s.dt_max <= recommended * (1.0 + 1e-12));
+            total += s.steps;
+        }
+        assert_eq!(
+            total,
+            st.stats().steps,
+            "the frames' steps add up to the run's"
+        );
+    }
+}
+
+/// `fmt_num` prints 9 decimals below 1 (0.021127761): a relative 1e-6 at the sizes printed here.
+const PRINTED: f64 = 1e-6;
+
+#[test]
+fn simulate_prints_the_stable_dt_its_bound_eigenvalue_and_fudge() {
+    use stepwise::analysis::StableDt;
+    let spring = Problem::by_name("spring").unwrap();
+    for fudge in ["0.9", "0.5"] {
+        let f: f64 = fudge.parse().unwrap();
+        let o = run_cli(&[
+            "simulate",
+            "--scheme",
+            "rk4",
+            "--problem",
+            "spring",
+            "--dt",
+            "stable",
+            "--fudge",
+            fudge,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let out = stdout(&o);
+        let mut probe = Stepper::new(&scheme::rk4(), StepParams::default().with_fudge(f)).unwrap();
+        let StableDt::Finite {
+            dt,
+            recommended,
+            limiting,
+        } = probe
+            .stable_dt(&spring, 0.0, &spring.initial_state())
+            .unwrap()
+        else {
+            panic!("finite")
+        };
+        assert_eq!(number_after(&out, "fudge "), f, "{out}");
+        assert_rel(number_after(&out, "largest stable Δt "), dt, PRINTED);
+        assert_rel(
+            number_after(&out, "spectrum at the start of each step) = "),
+            recommended,
+            PRINTED,
+        );
+        let key = "limiting eigenvalue λ = ";
+        let lambda = &out[out.find(key).unwrap() + key.len()..];
+        let (re, im) = lambda.split_once('+').expect(&out);
+        assert_rel(re.parse::<f64>().unwrap(), limiting.re, PRINTED);
+        let im = &im[..im.find('i').unwrap()];
+        assert_rel(im.parse::<f64>().unwrap(), limiting.im, PRINTED);
+        // the Δt used: the longest step is the recommended one
+        let used = out
+            .lines()
+            .find(|l| l.starts_with("Δt used: "))
+            .expect(&out);
+        let range = used["Δt used: ".len()..].split(' ').next().unwrap();
+        let longest: f64 = range.rsplit('–').next().unwrap().parse().unwrap();
+        assert_rel(longest, recommended, PRINTED);
+    }
+}
+
+#[test]
+fn simulate_says_when_the_frames_clamp_a_fixed_dt() {
+    let run = |dt: &str| {
+        let o = run_cli(&[
+            "simulate",
+            "--scheme",
+            "backward-euler",
+            "--problem",
+            "stiff-decay",
+            "--dt",
+            dt,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    for typed in ["1", "1.0", "2/2"] {
+        let out = run(typed);
+        let head = out.lines().next().unwrap();
+        assert!(head.ends_with("10 frames 0.1 apart, Δt = 1"), "{head}");
+        assert!(out.contains("Δt used: 0.1 (1 step per frame)"), "{out}");
+        assert!(
+            out.contains("longer than the frame interval 0.1, so every step is clamped"),
+            "{out}"
+        );
+    }
+    // a Δt that divides the frame is used as given
+    let out = run("0.05");
+    assert!(out.contains("Δt used: 0.05 (2 steps per frame)"), "{out}");
+    assert!(out.contains("fixed Δt = 0.05, as given"), "{out}");
+    assert!(
+        !out.contains("clamped") && !out.contains("shortened"),
+        "{out}"
+    );
+}
+
+#[test]
+fn simulate_prints_per_frame_steps_when_the_dt_varies() {
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "van-der-pol:mu=1",
+        "--dt",
+        "stable",
+        "--frames",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("Δt used: varies from frame to frame"), "{out}");
+    let head = out
+        .lines()
+        .find(|l| l.trim_start().starts_with("frame"))
+        .unwrap();
+    assert!(head.contains("steps") && head.contains("Δt"), "{head}");
+    let steps: u64 = out
+        .lines()
+        .filter(|l| l.trim_start().starts_with(char::is_numeric))
+        .map(|l| l.split_whitespace().nth(2).unwrap().parse::<u64>().unwrap())
+        .sum();
+    assert_eq!(steps as f64, number_after(&out, "\nsteps "), "{out}");
+    // JSON: the same steps per frame
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "rk4",
+        "--problem",
+        "van-der-pol:mu=1",
+        "--dt",
+        "stable",
+        "--frames",
+        "4",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let json_steps: u64 = v["frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["steps"].as_u64().unwrap())
+        .sum();
+    assert_eq!(json_steps, steps);
+    assert!(v["dt_used"].is_null());
+    assert!(v["dt_reason"].as_str().unwrap().contains("stability-based"));
+}
+
+#[test]
+fn simulate_warns_when_a_run_is_inaccurate_or_diverging() {
+    let sim = |args: &[&str]| {
+        let mut a = vec!["simulate", "--problem", "spring"];
+        a.extend_from_slice(args);
+        let o = run_cli(&a);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        (stdout(&o), stderr(&o))
+    };
+    // the issue's case: stable, errors 33–99 on a velocity of size 100
+    let (out, err) = sim(&["--scheme", "rk4", "--dt", "stable"]);
+    let max_error = out
+        .lines()
+        .filter(|l| l.trim_start().starts_with(char::is_numeric))
+        .map(|l| l.split_whitespace().last().unwrap().parse::<f64>().unwrap())
+        .fold(0.0, f64::max);
+    assert!(max_error > 33.0, "{out}");
+    assert!(
+        err.starts_with("warning: stable but inaccurate: max error "),
+        "{err}"
+    );
+    assert_rel(number_after(&err, "max error "), max_error, 1e-3);
+    let size = number_after(&err, "solution's size ");
+    assert!((90.0..=100.0).contains(&size), "the velocity's size: {err}");
+    assert!(!out.contains("warning"), "warnings go to stderr only");
+    // an accurate run says nothing
+    let (_, err) = sim(&["--scheme", "rk4", "--dt", "0.001"]);
+    assert!(err.is_empty(), "{err}");
+    // Forward Euler grows by √(1 + (ωΔt)²) per step: 2⁵⁰ after 100 steps
+    let (_, err) = sim(&["--scheme", "forward-euler", "--dt", "0.01"]);
+    assert!(err.starts_with("warning: diverging: |x| reaches "), "{err}");
+    assert!(number_after(&err, "|x| reaches ") > 1e14, "{err}");
+    // without an exact solution: the growth from the initial state
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "backward-euler",
+        "--problem",
+        "robertson",
+        "--dt",
+        "0.1",
+    ]);
+    assert!(
+        o.status.success() && stderr(&o).is_empty(),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -464,56 +464,159 @@ fn convergence_json_has_the_issue_shape() {
 
 #[test]
 fn cost_json_has_the_issue_shape() {
+    for (by, keys) in [
+        ("evaluations", &["dt", "error", "id", "v_evaluations"][..]),
+        (
+            "seconds",
+            &["dt", "error", "id", "seconds", "spread", "v_evaluations"][..],
+        ),
+    ] {
+        let o = run_cli(&[
+            "cost",
+            "--scheme",
+            "rk4",
+            "--scheme",
+            "heun",
+            "--problem",
+            "decay",
+            "--target-error",
+            "1e-6",
+            "--repeats",
+            "1",
+            "--by",
+            by,
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is JSON only");
+        let printed = stdout(&o);
+        assert!(printed_in_order(
+            &printed,
+            &["rows", "id", "dt", "error", "v_evaluations", "cheapest"]
+        ));
+        let cheapest = &printed[printed.find("\"cheapest\"").unwrap()..];
+        assert!(printed_in_order(
+            cheapest,
+            &["id", "dt", "error", "v_evaluations"]
+        ));
+        assert_eq!(v["by"], by);
+        // sorted (serde_json's map); the printed order is the issue's: id, dt, error, …
+        let rows = v["rows"].as_array().unwrap();
+        assert_eq!(rows.len(), 20);
+        for r in rows {
+            let k: Vec<&str> = r.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+            assert_eq!(k, keys);
+            if by == "seconds" {
+                assert!(r["seconds"].as_f64().unwrap() > 0.0);
+                assert_eq!(r["spread"].as_f64(), Some(0.0), "one sample: no spread");
+            }
+        }
+        let c = &v["cheapest"];
+        let k: Vec<&str> = c.as_object().unwrap().keys().map(|k| k.as_str()).collect();
+        assert_eq!(k, keys);
+        if by == "evaluations" {
+            assert_eq!(c["id"], "rk4");
+            assert_eq!(c["v_evaluations"].as_u64(), Some(40));
+            assert!(v.get("within_noise").is_none());
+        } else {
+            assert!(v["within_noise"].is_boolean());
+        }
+    }
+}
+
+#[test]
+fn cost_ranks_by_v_evaluations_by_default_and_is_deterministic() {
+    let args = [
+        "cost",
+        "--scheme",
+        "rk4",
+        "--scheme",
+        "tvd-rk3",
+        "--scheme",
+        "sdirk2",
+        "--target-error",
+        "1e-6",
+    ];
+    let a = run_cli(&args);
+    let b = run_cli(&args);
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert_eq!(stdout(&a), stdout(&b), "the same command, the same table");
+    let out = stdout(&a);
+    assert!(out.contains("cheapest by v-evaluations is rk4"), "{out}");
+    // rk4 at 320 v-evaluations, tvd-rk3 at 480 on the vortex (see the book's ranking)
+    assert!(
+        out.contains("1.50× cheaper than the runner-up, tvd-rk3\n"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("seconds") || out.contains("--by seconds"),
+        "{out}"
+    );
+    assert!(
+        !out.contains("µs") && !out.contains(" ms"),
+        "no wall time: {out}"
+    );
+}
+
+#[test]
+fn cost_by_seconds_reports_the_spread_and_the_noise() {
     let o = run_cli(&[
         "cost",
         "--scheme",
         "rk4",
         "--scheme",
-        "heun",
+        "tvd-rk3",
         "--problem",
         "decay",
-        "--target-error",
-        "1e-6",
+        "--levels",
+        "6",
         "--repeats",
-        "1",
+        "3",
         "--by",
-        "evaluations",
-        "--json",
+        "seconds",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is JSON only");
-    let printed = stdout(&o);
-    assert!(printed_in_order(
-        &printed,
-        &[
-            "rows",
-            "id",
-            "dt",
-            "error",
-            "v_evaluations",
-            "seconds",
-            "cheapest"
-        ]
-    ));
-    let cheapest = &printed[printed.find("\"cheapest\"").unwrap()..];
-    assert!(printed_in_order(
-        cheapest,
-        &["id", "dt", "error", "v_evaluations", "seconds"]
-    ));
-    // sorted (serde_json's map); the printed order is the issue's: id, dt, error, …
-    let keys = ["dt", "error", "id", "seconds", "v_evaluations"];
-    let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 20);
-    for r in rows {
-        let k: Vec<&str> = r.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-        assert_eq!(k, keys);
-        assert!(r["seconds"].as_f64().unwrap() > 0.0);
-    }
-    let c = &v["cheapest"];
-    let k: Vec<&str> = c.as_object().unwrap().keys().map(|k| k.as_str()).collect();
-    assert_eq!(k, keys);
-    assert_eq!(c["id"], "rk4");
-    assert_eq!(c["v_evaluations"].as_u64(), Some(40));
+    let out = stdout(&o);
+    assert!(
+        out.contains("median of 3 samples") && out.contains("spread"),
+        "{out}"
+    );
+    assert!(out.contains("cheapest by median wall time"), "{out}");
+    // either verdict is possible on a busy machine; one of them is always said
+    let within = out.contains("within the noise: the samples overlap");
+    let beyond = out.contains("beyond the noise");
+    assert!(within != beyond, "{out}");
+}
+
+#[test]
+fn timings_within_the_noise_are_told_apart_from_real_differences() {
+    use stepwise::integrate::Stats;
+    use stepwise::study::cost::{Choice, CostRow, Timing};
+    let choice = |timing: Option<Timing>| Choice {
+        row: CostRow {
+            id: "x".into(),
+            name: "x".into(),
+            dt: 0.1,
+            error: 1e-7,
+            v_evaluations: 10,
+            stats: Stats::default(),
+            timing,
+        },
+        cost: 1.0,
+        ratio: 1.0,
+    };
+    let t = |min: f64, max: f64| Timing {
+        median: 0.5 * (min + max),
+        min,
+        max,
+        repeats: 5,
+        runs_per_sample: 1,
+    };
+    let fast = choice(Some(t(1.0, 1.2)));
+    assert!(choice(Some(t(1.1, 3.0))).within_noise_of(&fast));
+    assert!(!choice(Some(t(1.3, 1.4))).within_noise_of(&fast));
+    // v-evaluations are exact: never within the noise
+    assert!(!choice(None).within_noise_of(&choice(None)));
 }
 
 #[test]

@@ -418,12 +418,15 @@ const COST_EXAMPLES: &str = "\
 Examples:
   stability-plot cost                                 # every scheme on vortex, target 1e-6
   stability-plot cost --scheme rk4 --scheme tvd-rk3 --scheme sdirk2 --target-error 1e-8
-  stability-plot cost --problem logistic --by evaluations --json
-  stability-plot cost -o work-precision-timed.svg     # error vs v-evaluations and seconds
+  stability-plot cost --problem logistic --json
+  stability-plot cost --by seconds --repeats 9        # wall time, with the spread
+  stability-plot cost --by seconds -o work-precision-timed.svg  # error vs v-evaluations and seconds
 
-Each level of the Δt ladder is timed --repeats times (each sample at least 2 ms, repeating
-short runs); the median is reported with the spread (max − min)/median. Implicit schemes'
-costs include their Newton iterations, Jacobians and linear solves. A target no scheme
+By default the ranking counts v-evaluations: the same command prints the same table. With
+--by seconds each level of the Δt ladder is timed --repeats times (each sample at least 2 ms,
+repeating short runs); the median is reported with the spread (max − min)/median, and a
+ranking whose samples overlap is said to be within the noise. Implicit schemes' costs include
+their Newton iterations, Jacobians and linear solves. A target no scheme
 reaches exits 1; bad arguments exit 2.";
 
 /// Arguments of `cost` (examples in [`COST_EXAMPLES`]).
@@ -452,22 +455,24 @@ pub struct CostArgs {
         verbatim_doc_comment
     )]
     pub target_error: f64,
-    /// Rank by median wall time or by v-evaluations.
-    #[arg(long, value_enum, default_value_t = CostBy::Seconds)]
+    /// Rank by v-evaluations (deterministic, the default) or by median wall time (each level
+    /// timed --repeats times; the spread is reported and a ranking within the noise is said so).
+    #[arg(long, value_enum, default_value_t = CostBy::Evaluations)]
     pub by: CostBy,
     /// Levels of the Δt ladder, 6..=20.
     /// Example: --levels 10
     #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub levels: usize,
-    /// Timed samples per level (the median is reported), 1..=1000.
+    /// Timed samples per level with --by seconds (the median is reported), 1..=1000.
     /// Example: --repeats 9
     #[arg(long, default_value_t = 5, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub repeats: usize,
-    /// Print {"rows": [{"id", "dt", "error", "v_evaluations", "seconds"}, ...],
-    /// "cheapest": {"id", "dt", "error", "v_evaluations", "seconds"}} instead of tables.
+    /// Print {"by", "rows": [{"id", "dt", "error", "v_evaluations"[, "seconds", "spread"]}, ...],
+    /// "cheapest": {...}[, "within_noise"]} instead of tables (seconds only with --by seconds).
     #[arg(long, verbatim_doc_comment)]
     pub json: bool,
-    /// Also draw error against v-evaluations and against wall time into this SVG file.
+    /// Also draw error against v-evaluations (and, with --by seconds, against wall time) into
+    /// this SVG file.
     /// Example: -o cost.svg
     #[arg(
         short = 'o',

@@ -13,7 +13,12 @@ struct RowJson {
     dt: f64,
     error: f64,
     v_evaluations: u64,
-    seconds: f64,
+    /// Median wall time (with `--by seconds` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    seconds: Option<f64>,
+    /// (max − min)/median of the timed samples (with `--by seconds` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    spread: Option<f64>,
 }
 
 impl From<&CostRow> for RowJson {
@@ -23,15 +28,21 @@ impl From<&CostRow> for RowJson {
             dt: r.dt,
             error: r.error,
             v_evaluations: r.v_evaluations,
-            seconds: r.timing.map_or(f64::NAN, |t| t.median),
+            seconds: r.timing.map(|t| t.median),
+            spread: r.timing.map(|t| t.spread()),
         }
     }
 }
 
 #[derive(Serialize)]
 struct Output {
+    /// `evaluations` or `seconds`.
+    by: &'static str,
     rows: Vec<RowJson>,
     cheapest: Option<RowJson>,
+    /// With `--by seconds`: the cheapest and the runner-up cannot be told apart.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    within_noise: Option<bool>,
 }
 
 /// Seconds in a readable unit.
@@ -69,6 +80,12 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
         .with_convergence(conv)
         .with_repeats(args.repeats);
     let case = resolve_cases(std::slice::from_ref(&args.problem))?.remove(0);
+    let by = match args.by {
+        CostBy::Seconds => CostMeasure::Seconds,
+        CostBy::Evaluations => CostMeasure::Evaluations,
+    };
+    // wall time only when asked for: the default output is deterministic
+    let timed = by == CostMeasure::Seconds;
     let mut progress = Progress::new(schemes.len() as u64, args.json);
     let mut wp = WorkPrecision {
         problem: case.name().to_string(),
@@ -78,51 +95,63 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
         progress.begin(scheme.id());
         wp.rows.extend(
             study
-                .run_scheme(scheme, &case, true)
+                .run_scheme(scheme, &case, timed)
                 .map_err(study_failure)?,
         );
         progress.inc();
     }
     progress.finish();
     if let Some(path) = &args.output {
-        let svg = stepwise::plot::study::work_precision_figure(&wp, true)
+        let svg = stepwise::plot::study::work_precision_figure(&wp, timed)
             .map_err(|e| Failure::Run(e.to_string()))?;
         super::write_on_success(path, &svg)?;
     }
-    let by = match args.by {
-        CostBy::Seconds => CostMeasure::Seconds,
-        CostBy::Evaluations => CostMeasure::Evaluations,
-    };
     let ranking = rank(&wp, args.target_error, by).map_err(study_failure);
+    let noise = ranking.as_ref().ok().and_then(|r| {
+        let (first, next) = (r.first()?, r.get(1)?);
+        timed.then(|| next.within_noise_of(first))
+    });
     if args.json {
         print_json(&Output {
+            by: if timed { "seconds" } else { "evaluations" },
             rows: wp.rows.iter().map(RowJson::from).collect(),
             cheapest: ranking.as_ref().ok().map(|r| RowJson::from(&r[0].row)),
+            within_noise: noise,
         })?;
         return ranking.map(|_| ());
     }
-    let mut text = format!(
-        "work-precision on {} (error: max norm over {} frame times; seconds: median of {} samples, spread = (max − min)/median)\n",
-        wp.problem,
-        case.frames(),
-        args.repeats
-    );
+    let secs = |r: &CostRow| fmt_secs(r.timing.map_or(f64::NAN, |t| t.median));
+    let mut text = if timed {
+        format!(
+            "work-precision on {} (error: max norm over {} frame times; seconds: median of {} samples, spread = (max − min)/median)\n",
+            wp.problem,
+            case.frames(),
+            args.repeats
+        )
+    } else {
+        format!(
+            "work-precision on {} (error: max norm over {} frame times; cost: v-evaluations, deterministic; --by seconds for wall time)\n",
+            wp.problem,
+            case.frames(),
+        )
+    };
+    let time_head = if timed {
+        format!(" {:>12} {:>7}", "seconds", "spread")
+    } else {
+        String::new()
+    };
     text.push_str(&format!(
-        "{:<30} {:>12} {:>11} {:>9} {:>9} {:>8} {:>12} {:>7}\n",
-        "scheme", "Δt", "error", "v-evals", "Newton", "solves", "seconds", "spread"
+        "{:<30} {:>12} {:>11} {:>9} {:>9} {:>8}{time_head}\n",
+        "scheme", "Δt", "error", "v-evals", "Newton", "solves"
     ));
     for r in &wp.rows {
-        let t = r.timing.expect("timed");
+        let time = match r.timing {
+            Some(t) => format!(" {:>12} {:>6.0}%", fmt_secs(t.median), 100.0 * t.spread()),
+            None => String::new(),
+        };
         text.push_str(&format!(
-            "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>9} {:>8} {:>12} {:>6.0}%\n",
-            r.id,
-            r.dt,
-            r.error,
-            r.v_evaluations,
-            r.stats.newton_iterations,
-            r.stats.linear_solves,
-            fmt_secs(t.median),
-            100.0 * t.spread()
+            "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>9} {:>8}{time}\n",
+            r.id, r.dt, r.error, r.v_evaluations, r.stats.newton_iterations, r.stats.linear_solves,
         ));
     }
     if let Ok(ranking) = &ranking {
@@ -131,34 +160,62 @@ pub fn run(args: CostArgs) -> Result<(), Failure> {
             CostMeasure::Seconds => "median wall time",
             CostMeasure::Evaluations => "v-evaluations",
         };
+        let time = if timed {
+            format!(", {}", secs(&c.row))
+        } else {
+            String::new()
+        };
         text.push_str(&format!(
-                "\ntarget error {:e}: cheapest by {measure} is {} (Δt = {:.6e}, error {:.3e}, {} v-evaluations, {})\n",
-                args.target_error,
-                c.row.id,
-                c.row.dt,
-                c.row.error,
-                c.row.v_evaluations,
-                fmt_secs(c.row.timing.map_or(f64::NAN, |t| t.median)),
-            ));
+            "\ntarget error {:e}: cheapest by {measure} is {} (Δt = {:.6e}, error {:.3e}, {} v-evaluations{time})\n",
+            args.target_error, c.row.id, c.row.dt, c.row.error, c.row.v_evaluations,
+        ));
         if let Some(next) = ranking.get(1) {
             text.push_str(&format!(
-                "  {:.2}× cheaper than the runner-up, {}\n",
+                "  {:.2}× cheaper than the runner-up, {}",
                 next.ratio, next.row.id
             ));
+            if noise == Some(true) {
+                let (a, b) = (
+                    c.row.timing.expect("timed"),
+                    next.row.timing.expect("timed"),
+                );
+                text.push_str(&format!(
+                    " — within the noise: the samples overlap ({}: {} to {}; {}: {} to {}), so the order may change from run to run; --by evaluations is exact",
+                    c.row.id,
+                    fmt_secs(a.min),
+                    fmt_secs(a.max),
+                    next.row.id,
+                    fmt_secs(b.min),
+                    fmt_secs(b.max)
+                ));
+            } else if noise == Some(false) {
+                text.push_str(" (beyond the noise: the timed samples do not overlap)");
+            }
+            text.push('\n');
         }
+        let time_head = if timed {
+            format!(" {:>12}", "seconds")
+        } else {
+            String::new()
+        };
         text.push_str(&format!(
-            "{:<30} {:>12} {:>11} {:>9} {:>12} {:>7}\n",
-            "scheme", "Δt", "error", "v-evals", "seconds", "× cost"
+            "{:<30} {:>12} {:>11} {:>9}{time_head} {:>7}\n",
+            "scheme", "Δt", "error", "v-evals", "× cost"
         ));
         for ch in ranking {
+            let time = if timed {
+                format!(" {:>12}", secs(&ch.row))
+            } else {
+                String::new()
+            };
+            let mark = if std::ptr::eq(ch, c) || !ch.within_noise_of(c) {
+                ""
+            } else {
+                "  ≈ (within the noise of the cheapest)"
+            };
             text.push_str(&format!(
-                "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>12} {:>7.2}\n",
-                ch.row.id,
-                ch.row.dt,
-                ch.row.error,
-                ch.row.v_evaluations,
-                fmt_secs(ch.row.timing.map_or(f64::NAN, |t| t.median)),
-                ch.ratio
+                "{:<30} {:>12.6e} {:>11.3e} {:>9}{time} {:>7.2}{mark}\n",
+                ch.row.id, ch.row.dt, ch.row.error, ch.row.v_evaluations, ch.ratio
             ));
         }
         let missing: Vec<&str> = schemes

@@ -1,11 +1,12 @@
 //! `stability-plot simulate`: a built-in problem stepped frame by frame.
 
-use super::{Failure, fmt_num, print_json};
+use super::{Failure, fmt_num, print_json, print_text};
 use crate::cli::SimulateArgs;
 use serde::Serialize;
+use stepwise::analysis::StableDt;
 use stepwise::error::StepError;
 use stepwise::integrate::frames::check_step_budget;
-use stepwise::integrate::{DtPolicy, ImplicitSolve, Stats, StepParams, Stepper};
+use stepwise::integrate::{DtPolicy, Frame, FrameSteps, ImplicitSolve, Stats, StepParams, Stepper};
 use stepwise::study::problems::Problem;
 
 #[derive(Serialize)]
@@ -14,12 +15,22 @@ struct FrameJson {
     x: Vec<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     error: Option<f64>,
+    /// Accepted steps from the frame before.
+    steps: u64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dt_min: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    dt_max: Option<f64>,
 }
 
 #[derive(Serialize)]
 struct Output {
     scheme: String,
     problem: String,
+    /// The Δt used when every frame took the same steps.
+    dt_used: Option<String>,
+    dt_reason: String,
+    warnings: Vec<String>,
     frames: Vec<FrameJson>,
     stats: Stats,
 }
@@ -82,70 +93,117 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Usage(e.to_string()))?;
     }
     let frame_dt = t_end / args.frames as f64;
-    let mut x = problem.initial_state();
-    let mut frames = Vec::new();
-    if !args.json {
-        println!(
-            "{} on {} to t = {}, {} frames, Δt = {}",
-            scheme.name(),
-            problem.name(),
-            fmt_num(t_end),
-            args.frames,
-            args.dt
-        );
-        let err_head = if problem.exact(0.0).is_some() {
-            "  max |x - exact|"
-        } else {
-            ""
-        };
-        println!("{:>6}  {:>16}  x{err_head}", "frame", "t");
-    }
-    let json = args.json;
-    let result = stepper.run_frames(
+    let mut frames: Vec<Frame> = Vec::with_capacity(args.frames + 1);
+    let mut failure = None;
+    for f in stepper.frames(
         &problem,
         0.0,
-        &mut x,
+        problem.initial_state(),
         frame_dt,
         args.frames,
         policy,
-        |k, t, x| {
-            let error = problem.exact(t).map(|e| {
-                e.iter()
-                    .zip(x)
-                    .map(|(a, b)| (a - b).abs())
-                    .fold(0.0, f64::max)
-            });
-            if json {
-                frames.push(FrameJson {
-                    t,
-                    x: x.to_vec(),
-                    error,
-                });
-            } else {
-                let xs: Vec<String> = x.iter().map(|v| format!("{v:.10e}")).collect();
-                let e = error.map(|e| format!("  {e:.3e}")).unwrap_or_default();
-                println!("{k:>6}  {:>16}  [{}]{e}", fmt_num(t), xs.join(", "));
-            }
-        },
-    );
+    ) {
+        match f {
+            Ok(f) => frames.push(f),
+            Err(e) => failure = Some(e),
+        }
+    }
     let stats = *stepper.stats();
-    if let Err(e) = result {
+    if let Some(e) = failure {
         return Err(match classify(e) {
             Failure::Run(m) => Failure::Run(format!("{} on {}: {m}", scheme.id(), problem.name())),
             other => other,
         });
     }
-    if json {
+    let errors: Vec<Option<f64>> = frames
+        .iter()
+        .map(|f| {
+            problem.exact(f.t).map(|e| {
+                e.iter()
+                    .zip(&f.x)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+        })
+        .collect();
+    let used = dt_used(&frames[1..]);
+    let why = dt_reason(policy, &frames[1..], frame_dt);
+    let warnings = accuracy_warnings(&problem, &frames, &errors, policy);
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    if args.json {
         return print_json(&Output {
             scheme: scheme.id().to_string(),
             problem: problem.name().to_string(),
-            frames,
+            dt_used: used.clone(),
+            dt_reason: why,
+            warnings,
+            frames: frames
+                .iter()
+                .zip(&errors)
+                .map(|(f, &error)| FrameJson {
+                    t: f.t,
+                    x: f.x.clone(),
+                    error,
+                    steps: f.steps.steps,
+                    dt_min: (f.steps.steps > 0).then_some(f.steps.dt_min),
+                    dt_max: (f.steps.steps > 0).then_some(f.steps.dt_max),
+                })
+                .collect(),
             stats,
         });
     }
-    println!(
+    let requested = match policy {
+        DtPolicy::Constant(dt) => fmt_num(dt),
+        _ => "stable".to_string(),
+    };
+    let mut text = format!(
+        "{} on {} to t = {}, {} frames {} apart, Δt = {requested}\n",
+        scheme.name(),
+        problem.name(),
+        fmt_num(t_end),
+        args.frames,
+        fmt_num(frame_dt),
+    );
+    let varies = used.is_none();
+    match &used {
+        Some(u) => text.push_str(&format!("Δt used: {u}\n")),
+        None => text.push_str("Δt used: varies from frame to frame (the steps and Δt columns)\n"),
+    }
+    text.push_str(&format!("  why: {why}\n"));
+    let err_head = if problem.exact(0.0).is_some() {
+        "  max |x - exact|"
+    } else {
+        ""
+    };
+    let step_head = if varies {
+        format!("  {:>5}  {:>23}", "steps", "Δt")
+    } else {
+        String::new()
+    };
+    text.push_str(&format!(
+        "{:>6}  {:>16}{step_head}  x{err_head}\n",
+        "frame", "t"
+    ));
+    for (f, e) in frames.iter().zip(&errors) {
+        let xs: Vec<String> = f.x.iter().map(|v| format!("{v:.10e}")).collect();
+        let e = e.map(|e| format!("  {e:.3e}")).unwrap_or_default();
+        let st = if varies {
+            format!("  {:>5}  {:>23}", f.steps.steps, fmt_range(&f.steps))
+        } else {
+            String::new()
+        };
+        text.push_str(&format!(
+            "{:>6}  {:>16}{st}  [{}]{e}\n",
+            f.index,
+            fmt_num(f.t),
+            xs.join(", ")
+        ));
+    }
+    text.push_str(&format!(
         "steps {}, v-evaluations {}, Jacobians {}, linear solves {}, Newton iterations {}, \
-         line-search backtracks {}, rejected steps {}, halvings {}",
+         line-search backtracks {}, rejected steps {}, halvings {}\n",
         stats.steps,
         stats.v_evaluations,
         stats.jacobian_evaluations,
@@ -154,6 +212,197 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
         stats.line_search_backtracks,
         stats.rejected_steps,
         stats.halvings
-    );
-    Ok(())
+    ));
+    print_text(&text)
+}
+
+/// A frame's steps as `0.1` or `0.05–0.1`; `–` for frame 0.
+fn fmt_range(f: &FrameSteps) -> String {
+    if f.steps == 0 {
+        "–".to_string()
+    } else if same(f.dt_min, f.dt_max) {
+        fmt_num(f.dt_max)
+    } else {
+        format!("{}–{}", fmt_num(f.dt_min), fmt_num(f.dt_max))
+    }
+}
+
+/// Equal to the printed precision (10 significant digits).
+fn same(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-10 * a.abs().max(b.abs())
+}
+
+/// The Δt used, when every frame took the same steps: `0.1 (1 step per frame)`; `None` when it
+/// varies from frame to frame.
+fn dt_used(frames: &[Frame]) -> Option<String> {
+    let first = frames.first()?.steps;
+    let uniform = frames.iter().all(|f| {
+        f.steps.steps == first.steps
+            && same(f.steps.dt_min, first.dt_min)
+            && same(f.steps.dt_max, first.dt_max)
+    });
+    uniform.then(|| {
+        let per = if first.steps == 1 { "step" } else { "steps" };
+        format!("{} ({} {per} per frame)", fmt_range(&first), first.steps)
+    })
+}
+
+/// Why the controller took the Δt it took, from what it recorded.
+fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
+    let all = |p: fn(&FrameSteps) -> bool| frames.iter().all(|f| p(&f.steps));
+    let any = |p: fn(&FrameSteps) -> bool| frames.iter().any(|f| p(&f.steps));
+    let rejected: u64 = frames.iter().map(|f| f.steps.rejected).sum();
+    let mut why = match policy {
+        DtPolicy::Constant(dt) if all(FrameSteps::clamped) && dt > frame_dt => format!(
+            "the fixed Δt = {} is longer than the frame interval {}, so every step is clamped \
+             to land on the frame time: the Δt used is not {}",
+            fmt_num(dt),
+            fmt_num(frame_dt),
+            fmt_num(dt)
+        ),
+        DtPolicy::Constant(dt) if any(FrameSteps::shortened) => format!(
+            "fixed Δt = {}; steps near a frame time are shortened to land on it (the last step \
+             lands on the frame; one that would leave a sliver is split into two halves)",
+            fmt_num(dt)
+        ),
+        DtPolicy::Constant(dt) => format!("fixed Δt = {}, as given", fmt_num(dt)),
+        DtPolicy::FrameFraction(f) => format!("a fraction {} of the frame", fmt_num(f)),
+        DtPolicy::Stable => {
+            // the tightest bound over the run
+            let mut tight: Option<(usize, StableDt)> = None;
+            for f in frames {
+                match (f.steps.bound, tight) {
+                    (
+                        Some(StableDt::Finite { recommended, .. }),
+                        Some((
+                            _,
+                            StableDt::Finite {
+                                recommended: old, ..
+                            },
+                        )),
+                    ) if recommended >= old => {}
+                    (Some(StableDt::Unbounded), Some(_)) => {}
+                    (Some(b), _) => tight = Some((f.index, b)),
+                    (None, _) => {}
+                }
+            }
+            let fudge = frames.first().map_or(f64::NAN, |f| f.steps.fudge);
+            let varies = frames
+                .iter()
+                .any(|f| f.steps.bound != frames[0].steps.bound);
+            match tight {
+                Some((
+                    k,
+                    StableDt::Finite {
+                        dt,
+                        recommended,
+                        limiting,
+                    },
+                )) => {
+                    let mut s = format!(
+                        "stability-based: fudge {} × the largest stable Δt {} along the ray of \
+                         the limiting eigenvalue λ = {} (Gershgorin bound on the Jacobian's \
+                         spectrum at the start of each step) = {}",
+                        fmt_num(fudge),
+                        fmt_num(dt),
+                        fmt_complex(limiting),
+                        fmt_num(recommended)
+                    );
+                    if varies {
+                        s.push_str(&format!(
+                            " (the tightest bound of the run, in frame {k}; it changes with the state)"
+                        ));
+                    }
+                    if any(FrameSteps::shortened) {
+                        s.push_str("; steps near a frame time are shortened to land on it");
+                    }
+                    s
+                }
+                _ => "stability-based: every Δt is stable for this scheme on the Jacobian's \
+                      eigenvalues, so each step runs to the frame time"
+                    .to_string(),
+            }
+        }
+    };
+    if rejected > 0 {
+        why.push_str(&format!(
+            "; {rejected} attempts rejected (Newton failed) and retried at half the Δt"
+        ));
+    }
+    why
+}
+
+/// `a+bi` with 10 significant digits; an imaginary part at round-off level is dropped.
+fn fmt_complex(z: num_complex::Complex64) -> String {
+    if z.im.abs() <= 1e-12 * z.re.abs() {
+        fmt_num(z.re)
+    } else {
+        let sign = if z.im < 0.0 { '−' } else { '+' };
+        format!("{}{sign}{}i", fmt_num(z.re), fmt_num(z.im.abs()))
+    }
+}
+
+/// Relative error above which a run is called inaccurate.
+const INACCURATE: f64 = 0.01;
+/// Growth of |x| above which a run without a known solution is called diverging.
+const DIVERGING: f64 = 1e6;
+
+/// Warnings for a run that succeeded but whose error or growth shows it is inaccurate or
+/// diverging.
+fn accuracy_warnings(
+    problem: &Problem,
+    frames: &[Frame],
+    errors: &[Option<f64>],
+    policy: DtPolicy,
+) -> Vec<String> {
+    let size = |x: &[f64]| x.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+    let reached = frames.iter().map(|f| size(&f.x)).fold(0.0, f64::max);
+    let mut out = Vec::new();
+    let exact_size = frames
+        .iter()
+        .filter_map(|f| problem.exact(f.t))
+        .map(|e| size(&e))
+        .fold(0.0, f64::max);
+    let max_error = errors.iter().flatten().fold(0.0, |m: f64, &e| m.max(e));
+    if errors.iter().any(Option::is_some) && exact_size > 0.0 {
+        if reached > 10.0 * exact_size {
+            out.push(format!(
+                "diverging: |x| reaches {} while the solution stays below {}",
+                fmt_sci(reached),
+                fmt_sci(exact_size)
+            ));
+        } else if max_error > INACCURATE * exact_size {
+            let stable = if policy == DtPolicy::Stable {
+                "stable but "
+            } else {
+                ""
+            };
+            out.push(format!(
+                "{stable}inaccurate: max error {} relative to the solution's size {} ({:.0}%); \
+                 a smaller Δt{} would help",
+                fmt_sci(max_error),
+                fmt_sci(exact_size),
+                100.0 * max_error / exact_size,
+                if policy == DtPolicy::Stable {
+                    " (--fudge, or a fixed --dt)"
+                } else {
+                    ""
+                }
+            ));
+        }
+    } else {
+        let start = size(&frames[0].x);
+        if start > 0.0 && reached > DIVERGING * start {
+            out.push(format!(
+                "diverging: |x| grows from {} to {}",
+                fmt_sci(start),
+                fmt_sci(reached)
+            ));
+        }
+    }
+    out
+}
+
+fn fmt_sci(v: f64) -> String {
+    format!("{v:.3e}")
 }

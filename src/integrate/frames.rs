@@ -107,6 +107,7 @@ pub fn landing_dt(t: f64, t_frame: f64, dt: f64) -> (f64, bool) {
 /// let f = st.frame_steps();
 /// assert_eq!((f.steps, f.dt_max, f.requested), (1, 0.1, 1.0));
 /// assert!(f.clamped()); // every step shorter than the Δt asked for
+/// assert_eq!((f.frame_shortened, f.recovering), (1, 0)); // by the frame, not a Newton failure
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FrameSteps {
@@ -127,6 +128,11 @@ pub struct FrameSteps {
     pub fudge: f64,
     /// Attempts rejected (Newton failed) and retried at half the Δt.
     pub rejected: u64,
+    /// Accepted steps that the frame made shorter than the Δt asked for (the landing on the
+    /// frame time, or the half-remainder rule).
+    pub frame_shortened: u64,
+    /// Accepted steps capped below the Δt asked for after a failed Newton solve.
+    pub recovering: u64,
 }
 
 impl FrameSteps {
@@ -140,6 +146,8 @@ impl FrameSteps {
             bound: None,
             fudge: f64::NAN,
             rejected: 0,
+            frame_shortened: 0,
+            recovering: 0,
         }
     }
 
@@ -170,8 +178,14 @@ impl FrameSteps {
         }
     }
 
-    fn record_step(&mut self, dt: f64) {
+    fn record_step(&mut self, dt: f64, good: f64, recovering: bool) {
         self.steps += 1;
+        if recovering {
+            self.recovering += 1;
+        }
+        if dt < good * (1.0 - 1e-12) {
+            self.frame_shortened += 1;
+        }
         self.dt_min = self.dt_min.min(dt);
         self.dt_max = self.dt_max.max(dt);
     }
@@ -426,7 +440,7 @@ impl Stepper {
             hook.before_step(x);
             if self.attempt(sys, *t, x, dt)? {
                 *t = if lands { t_frame } else { end };
-                self.frame_steps.record_step(dt);
+                self.frame_steps.record_step(dt, good, recovering);
                 run_n += 1.0;
                 steps += 1;
                 if let Some((cap, depth)) = self.recovery {

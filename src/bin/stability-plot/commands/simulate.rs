@@ -249,18 +249,24 @@ fn dt_used(frames: &[Frame]) -> Option<String> {
 
 /// Why the controller took the Δt it took, from what it recorded.
 fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
-    let all = |p: fn(&FrameSteps) -> bool| frames.iter().all(|f| p(&f.steps));
-    let any = |p: fn(&FrameSteps) -> bool| frames.iter().any(|f| p(&f.steps));
     let rejected: u64 = frames.iter().map(|f| f.steps.rejected).sum();
+    let by_frame = |f: &FrameSteps| f.frame_shortened > 0;
     let mut why = match policy {
-        DtPolicy::Constant(dt) if all(FrameSteps::clamped) && dt > frame_dt => format!(
-            "the fixed Δt = {} is longer than the frame interval {}, so every step is clamped \
-             to land on the frame time: the Δt used is not {}",
-            fmt_num(dt),
-            fmt_num(frame_dt),
-            fmt_num(dt)
-        ),
-        DtPolicy::Constant(dt) if any(FrameSteps::shortened) => format!(
+        DtPolicy::Constant(dt)
+            if dt > frame_dt
+                && frames
+                    .iter()
+                    .all(|f| f.steps.frame_shortened == f.steps.steps) =>
+        {
+            format!(
+                "the fixed Δt = {} is longer than the frame interval {}, so every step is \
+                 clamped to land on the frame time: the Δt used is not {}",
+                fmt_num(dt),
+                fmt_num(frame_dt),
+                fmt_num(dt)
+            )
+        }
+        DtPolicy::Constant(dt) if frames.iter().any(|f| by_frame(&f.steps)) => format!(
             "fixed Δt = {}; steps near a frame time are shortened to land on it (the last step \
              lands on the frame; one that would leave a sliver is split into two halves)",
             fmt_num(dt)
@@ -313,7 +319,7 @@ fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
                             " (the tightest bound of the run, in frame {k}; it changes with the state)"
                         ));
                     }
-                    if any(FrameSteps::shortened) {
+                    if frames.iter().any(|f| by_frame(&f.steps)) {
                         s.push_str("; steps near a frame time are shortened to land on it");
                     }
                     s
@@ -326,7 +332,9 @@ fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
     };
     if rejected > 0 {
         why.push_str(&format!(
-            "; {rejected} attempts rejected (Newton failed) and retried at half the Δt"
+            "; {rejected} attempts rejected (Newton failed) and retried at half the Δt, \
+             which then grows back by at most 2× per step ({} steps below the Δt asked for)",
+            frames.iter().map(|f| f.steps.recovering).sum::<u64>()
         ));
     }
     why

@@ -2013,6 +2013,19 @@ fn simulate_says_when_the_frames_clamp_a_fixed_dt() {
         !out.contains("clamped") && !out.contains("shortened"),
         "{out}"
     );
+    // a stable bound longer than the frame: clamped the same way (the spring's is not)
+    let sim = |problem: &str| {
+        let o = run_cli(&["simulate", "--scheme", "rk4", "--problem", problem]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        stdout(&o)
+    };
+    let out = sim("logistic");
+    assert!(out.contains("Δt used: 1 (1 step per frame)"), "{out}");
+    assert!(
+        out.contains("longer than the frame interval 1, so every step is clamped"),
+        "{out}"
+    );
+    assert!(!sim("spring").contains("clamped"));
 }
 
 #[test]

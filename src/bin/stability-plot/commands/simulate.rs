@@ -319,7 +319,17 @@ fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
                             " (the tightest bound of the run, in frame {k}; it changes with the state)"
                         ));
                     }
-                    if frames.iter().any(|f| by_frame(&f.steps)) {
+                    if frames
+                        .iter()
+                        .all(|f| f.steps.frame_shortened == f.steps.steps)
+                        && recommended > frame_dt
+                    {
+                        s.push_str(&format!(
+                            "; longer than the frame interval {}, so every step is clamped to \
+                             land on the frame time",
+                            fmt_num(frame_dt)
+                        ));
+                    } else if frames.iter().any(|f| by_frame(&f.steps)) {
                         s.push_str("; steps near a frame time are shortened to land on it");
                     }
                     s
@@ -391,10 +401,12 @@ fn accuracy_warnings(
                 fmt_sci(max_error),
                 fmt_sci(exact_size),
                 100.0 * max_error / exact_size,
-                if policy == DtPolicy::Stable {
-                    " (--fudge, or a fixed --dt)"
-                } else {
-                    ""
+                match (policy, frames.last().and_then(|f| f.steps.bound)) {
+                    (DtPolicy::Stable, Some(StableDt::Finite { .. })) =>
+                        " (--fudge, or a fixed --dt)",
+                    (DtPolicy::Stable, _) =>
+                        " (a fixed --dt: every Δt is stable here, so the frame sets it)",
+                    _ => "",
                 }
             ));
         }

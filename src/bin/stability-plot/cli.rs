@@ -47,12 +47,16 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Analyse schemes: R(z), order, stability and monotonicity limits, stable Δt.
+    #[command(after_help = INFO_EXAMPLES)]
     Info(InfoArgs),
     /// The lecture's blow-up demo on dx/dt = λx, x(0) = 1, against the exact e^{λt}.
+    #[command(after_help = BLOWUP_EXAMPLES)]
     Blowup(BlowupArgs),
     /// Write the whole lecture figure set (SVG) into a folder.
+    #[command(after_help = FIGURES_EXAMPLES)]
     Figures(FiguresArgs),
     /// Draw (or print as JSON) the stability regions of any schemes, user tableaux included.
+    #[command(after_help = REGION_EXAMPLES)]
     Region(RegionArgs),
     /// Run a built-in problem with a scheme: the state at each frame, the error, the counters.
     #[command(after_help = SIMULATE_EXAMPLES)]
@@ -65,15 +69,12 @@ pub enum Command {
     #[command(after_help = COST_EXAMPLES)]
     Cost(CostArgs),
     /// The interactive stability explorer: a self-contained HTML page (or the book's files).
+    #[command(after_help = EXPLORE_EXAMPLES)]
     Explore(ExploreArgs),
 }
 
 /// Arguments of `figures`.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot figures                  # into figures/
-///   stability-plot figures --out /tmp/figs
 pub struct FiguresArgs {
     /// The folder to write into (created if missing); all figures are replaced together or,
     /// on failure, none.
@@ -91,11 +92,6 @@ pub struct FiguresArgs {
 
 /// Arguments of `explore`.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot explore -o explorer.html        # open it in a browser, offline
-///   stability-plot explore --book book/src/explorer # the book's data, script and snippets
-///   stability-plot explore --json                  # the data: R = P/Q, boundaries, limits
 pub struct ExploreArgs {
     /// The HTML file to write (data, script and style inline; no network).
     /// Example: -o explorer.html
@@ -120,14 +116,6 @@ pub struct ExploreArgs {
 
 /// Arguments of `region`.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot region --scheme rk4 -o rk4.svg
-///   stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3
-///   stability-plot region --scheme all --per-evaluation -o per-eval.svg
-///   stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg
-///   stability-plot region --tableau examples/tableaux/gauss-legendre2.toml --json
-///   stability-plot region --scheme trapezoid --measured -o measured.svg
 pub struct RegionArgs {
     /// Schemes to overlay (at least one --scheme or --tableau).
     #[command(flatten)]
@@ -204,11 +192,6 @@ pub struct SchemeArgs {
 
 /// Arguments of `info`.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot info --scheme rk4
-///   stability-plot info --scheme all --json
-///   stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5
 pub struct InfoArgs {
     /// Schemes to analyse (default: the whole catalogue).
     #[command(flatten)]
@@ -229,12 +212,6 @@ pub struct InfoArgs {
 
 /// Arguments of `blowup`.
 #[derive(Debug, Args)]
-#[command(verbatim_doc_comment)]
-/// Examples:
-///   stability-plot blowup                                # 1, -10, 100, -1000, ...
-///   stability-plot blowup --scheme backward-euler        # stays bounded
-///   stability-plot blowup --scheme trapezoid --dt 11 --steps 8
-///   stability-plot blowup --scheme rk4 --lambda 0+1i --dt 0.5 --steps 20 --json
 pub struct BlowupArgs {
     /// The scheme (a catalogue spec).
     /// Example: --scheme trapezoid
@@ -520,6 +497,21 @@ fn parse_dt(s: &str) -> Result<String, String> {
 fn parse_complex(s: &str) -> Result<Complex64, String> {
     stepwise::numbers::parse_complex(s).map_err(|e| e.to_string())
 }
+
+/// The examples printed after `figures --help` (each is run by tests/it/examples.rs).
+const FIGURES_EXAMPLES: &str = "Examples:\n  stability-plot figures                  # into figures/\n  stability-plot figures --out /tmp/figs";
+
+/// The examples printed after `explore --help` (each is run by tests/it/examples.rs).
+const EXPLORE_EXAMPLES: &str = "Examples:\n  stability-plot explore -o explorer.html        # open it in a browser, offline\n  stability-plot explore --book book/src/explorer # the book's data, script and snippets\n  stability-plot explore --json                  # the data: R = P/Q, boundaries, limits";
+
+/// The examples printed after `region --help` (each is run by tests/it/examples.rs).
+const REGION_EXAMPLES: &str = "Examples:\n  stability-plot region --scheme rk4 -o rk4.svg\n  stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3\n  stability-plot region --scheme all --per-evaluation -o per-eval.svg\n  stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg\n  stability-plot region --tableau examples/tableaux/gauss-legendre2.toml --json\n  stability-plot region --scheme trapezoid --measured -o measured.svg";
+
+/// The examples printed after `info --help` (each is run by tests/it/examples.rs).
+const INFO_EXAMPLES: &str = "Examples:\n  stability-plot info --scheme rk4\n  stability-plot info --scheme all --json\n  stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5";
+
+/// The examples printed after `blowup --help` (each is run by tests/it/examples.rs).
+const BLOWUP_EXAMPLES: &str = "Examples:\n  stability-plot blowup                                # 1, -10, 100, -1000, ...\n  stability-plot blowup --scheme backward-euler        # stays bounded\n  stability-plot blowup --scheme trapezoid --dt 11 --steps 8\n  stability-plot blowup --scheme rk4 --lambda 0+1i --dt 0.5 --steps 20 --json";
 
 #[cfg(test)]
 mod tests {

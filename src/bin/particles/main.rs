@@ -5,6 +5,8 @@
 //! the run succeeded. Every failure prints one line on stderr and exits with status 2 (bad
 //! input, clap's errors included) or 1 (a run that failed).
 
+#[path = "../shared/failure.rs"]
+mod failure;
 #[path = "../shared/plumbing.rs"]
 mod plumbing;
 

@@ -8,37 +8,7 @@ use stepwise::particles::render;
 use stepwise::particles::scene::{SchemeSpec, check_stem};
 use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
-/// Why a run stopped: bad input (exit 2) or a simulation that failed (exit 1).
-#[derive(Debug)]
-pub enum Failure {
-    /// The scene, an argument or an output path is unusable.
-    Usage(String),
-    /// The simulation itself failed.
-    Run(String),
-}
-
-impl Failure {
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            Failure::Usage(_) => 2,
-            Failure::Run(_) => 1,
-        }
-    }
-}
-
-impl std::fmt::Display for Failure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Failure::Usage(m) | Failure::Run(m) => f.write_str(m),
-        }
-    }
-}
-
-impl<E: std::error::Error> From<E> for Failure {
-    fn from(e: E) -> Self {
-        Failure::Usage(e.to_string())
-    }
-}
+pub use crate::failure::Failure;
 
 pub fn run(cli: Cli) -> Result<(), Failure> {
     if cli.list_effects {

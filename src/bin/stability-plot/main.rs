@@ -4,6 +4,8 @@
 //! back until it succeeds; any failure prints one line on stderr (nothing on stdout) and exits
 //! with status 2 for bad input (clap's usage errors included) or 1 for a run that failed.
 
+#[path = "../shared/failure.rs"]
+mod failure;
 #[path = "../shared/plumbing.rs"]
 mod plumbing;
 

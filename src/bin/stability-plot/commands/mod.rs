@@ -12,37 +12,7 @@ mod simulate;
 use crate::cli::{Cli, Command, FiguresArgs};
 use stepwise::scheme::{Scheme, catalogue};
 
-/// A command's failure: bad input (exit 2) or a run that failed (exit 1).
-#[derive(Debug)]
-pub enum Failure {
-    /// The user's input is invalid.
-    Usage(String),
-    /// The computation itself failed.
-    Run(String),
-}
-
-impl Failure {
-    pub fn exit_code(&self) -> u8 {
-        match self {
-            Failure::Usage(_) => 2,
-            Failure::Run(_) => 1,
-        }
-    }
-}
-
-impl std::fmt::Display for Failure {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Failure::Usage(m) | Failure::Run(m) => f.write_str(m),
-        }
-    }
-}
-
-impl<E: std::error::Error> From<E> for Failure {
-    fn from(e: E) -> Self {
-        Failure::Usage(e.to_string())
-    }
-}
+pub use crate::failure::Failure;
 
 /// Files a command writes, moved into place only when the whole command succeeded (see
 /// [`write_on_success`]).

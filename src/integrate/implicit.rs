@@ -92,20 +92,9 @@ impl DiagonallyImplicitRk {
 }
 
 impl Method for DiagonallyImplicitRk {
-    fn id(&self) -> &str {
-        self.scheme.id()
-    }
-    fn clone_box(&self) -> Box<dyn Method> {
-        Box::new(self.clone())
-    }
+    tableau_method_accessors!();
     fn is_implicit(&self) -> bool {
         true
-    }
-    fn stability_function(&self) -> Option<&StabilityFunction> {
-        Some(&self.r)
-    }
-    fn scheme(&self) -> Option<&Scheme> {
-        Some(&self.scheme)
     }
     fn resize(&mut self, n: usize) {
         self.k = vec![vec![0.0; n]; self.scheme.stages()];
@@ -318,20 +307,9 @@ impl FullyImplicitRk {
 }
 
 impl Method for FullyImplicitRk {
-    fn id(&self) -> &str {
-        self.scheme.id()
-    }
-    fn clone_box(&self) -> Box<dyn Method> {
-        Box::new(self.clone())
-    }
+    tableau_method_accessors!();
     fn is_implicit(&self) -> bool {
         true
-    }
-    fn stability_function(&self) -> Option<&StabilityFunction> {
-        Some(&self.r)
-    }
-    fn scheme(&self) -> Option<&Scheme> {
-        Some(&self.scheme)
     }
     fn resize(&mut self, n: usize) {
         let s = self.scheme.stages();

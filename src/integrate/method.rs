@@ -195,18 +195,7 @@ impl ExplicitRk {
 }
 
 impl Method for ExplicitRk {
-    fn id(&self) -> &str {
-        self.scheme.id()
-    }
-    fn clone_box(&self) -> Box<dyn Method> {
-        Box::new(self.clone())
-    }
-    fn stability_function(&self) -> Option<&StabilityFunction> {
-        Some(&self.r)
-    }
-    fn scheme(&self) -> Option<&Scheme> {
-        Some(&self.scheme)
-    }
+    tableau_method_accessors!();
     fn resize(&mut self, n: usize) {
         self.k = vec![vec![0.0; n]; self.scheme.stages()];
         self.y = vec![0.0; n];
@@ -256,18 +245,7 @@ impl ShuOsherRk {
 }
 
 impl Method for ShuOsherRk {
-    fn id(&self) -> &str {
-        self.scheme.id()
-    }
-    fn clone_box(&self) -> Box<dyn Method> {
-        Box::new(self.clone())
-    }
-    fn stability_function(&self) -> Option<&StabilityFunction> {
-        Some(&self.r)
-    }
-    fn scheme(&self) -> Option<&Scheme> {
-        Some(&self.scheme)
-    }
+    tableau_method_accessors!();
     fn resize(&mut self, n: usize) {
         let s = self.scheme.stages();
         self.f = vec![vec![0.0; n]; s];

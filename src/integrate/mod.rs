@@ -31,6 +31,25 @@
 //! # References
 //! R. Bridson, CS533D "Particle Systems" (Newton's method for B.E., time stepping algorithm).
 
+/// The four [`Method`](method::Method) accessors every tableau-backed method has alike, from
+/// its `scheme: Scheme` and `r: StabilityFunction` fields (one definition instead of four copies).
+macro_rules! tableau_method_accessors {
+    () => {
+        fn id(&self) -> &str {
+            self.scheme.id()
+        }
+        fn clone_box(&self) -> Box<dyn Method> {
+            Box::new(self.clone())
+        }
+        fn stability_function(&self) -> Option<&StabilityFunction> {
+            Some(&self.r)
+        }
+        fn scheme(&self) -> Option<&Scheme> {
+            Some(&self.scheme)
+        }
+    };
+}
+
 mod explicit;
 pub mod frames;
 mod implicit;

@@ -1,9 +1,12 @@
 //! Particle-steps per second: first-order motion in the curl-noise field with RK4 through the
 //! effect machinery (`ParticleWorld::step_frame`, the shared `Stepper`) against a plain
-//! hand-written loop over the same field, on one and two rayon threads; a gravity-only world for
-//! the cost ratio (it must not pay for noise); and one campfire frame at 10⁶ live sparks.
+//! hand-written loop over the same field, on one and two rayon threads; a gravity-only world
+//! (the physics costs nothing, so this is the machinery's own overhead) against a hand-written
+//! RK4 loop over the same position and velocity columns; and one campfire frame at 10⁶ live
+//! sparks.
 //!
-//! Run: `cargo bench --bench particles`. Throughput is reported in elements = particle-steps.
+//! Run: `cargo bench --bench particles` (or a group: `cargo bench --bench particles -- gravity`).
+//! Throughput is reported in elements = particle-steps; one frame is one RK4 step.
 
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
@@ -136,11 +139,97 @@ fn curl_noise_rk4(c: &mut Criterion) {
                 },
             );
         }
-        let pool = pool(1);
-        let mut w = world(n, true);
-        g.bench_function(BenchmarkId::new("gravity-only/1-thread", n), |b| {
-            b.iter(|| pool.install(|| w.step_frame().unwrap()))
+    }
+    g.finish();
+}
+
+const G: [f64; 3] = [0.0, -9.81, 0.0];
+
+/// Plain RK4 for `dx/dt = v, dv/dt = g` over the interleaved position and velocity columns,
+/// one particle at a time with every stage in registers, chunks on rayon: what a user would
+/// write by hand for this scene.
+fn hand_gravity_rk4(h: f64, pos: &mut [f64], vel: &mut [f64]) {
+    const CHUNK: usize = 2048;
+    let accel = |_x: f64, _v: f64, c: usize| G[c];
+    pos.par_chunks_mut(3 * CHUNK)
+        .zip(vel.par_chunks_mut(3 * CHUNK))
+        .for_each(|(p, v)| {
+            for (x, u) in p.chunks_exact_mut(3).zip(v.chunks_exact_mut(3)) {
+                for c in 0..3 {
+                    let (x0, v0) = (x[c], u[c]);
+                    let (k1x, k1v) = (v0, accel(x0, v0, c));
+                    let (x2, v2) = (x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v);
+                    let (k2x, k2v) = (v2, accel(x2, v2, c));
+                    let (x3, v3) = (x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v);
+                    let (k3x, k3v) = (v3, accel(x3, v3, c));
+                    let (x4, v4) = (x0 + h * k3x, v0 + h * k3v);
+                    let (k4x, k4v) = (v4, accel(x4, v4, c));
+                    x[c] = x0 + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+                    u[c] = v0 + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+                }
+            }
         });
+}
+
+/// Initial velocities of the gravity scene (the positions are [`positions`]).
+fn velocities(n: usize) -> Vec<f64> {
+    let mut rng = SceneRng::new(1, 0);
+    (0..3 * n).map(|_| rng.range(-2.0, 2.0)).collect()
+}
+
+/// The gravity-only world with `n` particles at [`positions`] and [`velocities`].
+fn gravity_world(n: usize) -> ParticleWorld {
+    let mut w = world(0, true);
+    let (p, v) = (positions(n), velocities(n));
+    for i in 0..n {
+        w.particles.push(|a| match a {
+            Attribute::Position => p[3 * i..3 * i + 3].to_vec(),
+            Attribute::Velocity => v[3 * i..3 * i + 3].to_vec(),
+            _ => vec![0.0; a.width()],
+        });
+    }
+    w
+}
+
+fn gravity_rk4(c: &mut Criterion) {
+    // Both contestants agree (RK4 is exact for a parabola, so only round-off differs).
+    let n = 10_000;
+    let mut w = gravity_world(n);
+    let (mut p, mut v) = (positions(n), velocities(n));
+    for _ in 0..3 {
+        w.step_frame().unwrap();
+        hand_gravity_rk4(DT, &mut p, &mut v);
+    }
+    let got = w.particles.column(Attribute::Position).unwrap();
+    let diff = got
+        .iter()
+        .zip(&p)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(diff < 1e-12, "machinery and hand loop differ by {diff}");
+
+    let mut g = c.benchmark_group("gravity-rk4");
+    g.sample_size(20);
+    for n in [100_000usize, 1_000_000] {
+        g.throughput(Throughput::Elements(n as u64));
+        for threads in [1usize, 2] {
+            let pool = pool(threads);
+            let mut w = gravity_world(n);
+            g.bench_function(
+                BenchmarkId::new(format!("machinery/{threads}-thread"), n),
+                |b| b.iter(|| pool.install(|| w.step_frame().unwrap())),
+            );
+            let (mut p, mut v) = (positions(n), velocities(n));
+            g.bench_function(
+                BenchmarkId::new(format!("hand-written/{threads}-thread"), n),
+                |b| {
+                    b.iter(|| {
+                        pool.install(|| hand_gravity_rk4(DT, &mut p, &mut v));
+                        black_box((&p, &v));
+                    })
+                },
+            );
+        }
     }
     g.finish();
 }
@@ -182,5 +271,5 @@ fn campfire_million(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, curl_noise_rk4, campfire_million);
+criterion_group!(benches, curl_noise_rk4, gravity_rk4, campfire_million);
 criterion_main!(benches);

@@ -60,7 +60,7 @@ impl Attribute {
         }
     }
 
-    fn index(self) -> usize {
+    pub(crate) fn index(self) -> usize {
         self as usize
     }
 }
@@ -181,6 +181,12 @@ impl Particles {
     /// The column of `a`, mutable.
     pub fn column_mut(&mut self, a: Attribute) -> Option<&mut [f64]> {
         self.columns[a.index()].as_deref_mut()
+    }
+
+    /// Every column at once, mutable, indexed like [`Attribute::ALL`] (`None` where not stored),
+    /// so that several columns can be split into the same chunks of particles.
+    pub(crate) fn columns_mut(&mut self) -> [Option<&mut [f64]>; 7] {
+        self.columns.each_mut().map(|c| c.as_deref_mut())
     }
 
     /// Append one particle; `value(a)` gives the `a.width()` floats of every stored attribute.

@@ -187,6 +187,9 @@ pub struct ParticleWorld {
     /// Counters.
     pub stats: Stats,
     stepper: Option<Stepper>,
+    /// One per thread of the explicit chunked integration: a copy of the stepper and the
+    /// chunk's state and scratch, kept from frame to frame (rebuilt with the stepper).
+    workers: Vec<Worker>,
 }
 
 impl ParticleWorld {
@@ -371,6 +374,13 @@ impl ParticleWorld {
     }
 
     /// Advance one frame: emit, integrate, collide, age, kill.
+    ///
+    /// With an explicit scheme the particles are integrated a chunk at a time: each chunk's
+    /// attributes are copied into a small per-thread state (positions, velocities, temperatures
+    /// one after another), stepped over the whole frame through the one controller, and copied
+    /// back with the ages advanced, so no whole-state copy is made and the scratch per thread
+    /// is bounded. On an error the world is left mid-frame (some chunks advanced) and the error
+    /// of the earliest substep (then the first chunk) is returned.
     pub fn step_frame(&mut self) -> Result<(), ParticleError> {
         let t0 = self.time();
         let t1 = (self.frame + 1) as f64 / self.fps;
@@ -383,41 +393,23 @@ impl ParticleWorld {
         }
         births.sort_by(|a, b| a.time.total_cmp(&b.time));
         let n_old = self.particles.len();
-        let mut start = vec![t0; n_old];
         self.particles.reserve(births.len());
+        let mut born = Vec::with_capacity(births.len());
         for b in &births {
             let defaults = self.defaults;
             self.particles.push(|a| b.value(a, &defaults));
-            start.push(b.time.max(t0));
+            born.push(b.time.max(t0));
         }
         self.stats.born += births.len() as u64;
         let n = self.particles.len();
-        let tau: Vec<f64> = start.iter().map(|&s| t1 - s).collect();
+        let times = Times {
+            t0,
+            t1,
+            n_old,
+            born: &born,
+        };
 
-        // 2. Gather the ODE state.
-        let lay = self.layout();
-        let d = lay.block;
-        let mut x = vec![0.0; n * d];
-        {
-            let pos = self
-                .particles
-                .column(Attribute::Position)
-                .expect("always stored");
-            gather::<3>(&mut x, d, 0, pos);
-            if let Some(o) = lay.vel {
-                let vel = self.particles.column(Attribute::Velocity).expect("dynamic");
-                gather::<3>(&mut x, d, o, vel);
-            }
-            if let Some(o) = lay.temp {
-                let temp = self
-                    .particles
-                    .column(Attribute::Temperature)
-                    .expect("cooling");
-                gather::<1>(&mut x, d, o, temp);
-            }
-        }
-
-        // 3. Integrate in s ∈ [0, 1] with collisions after each substep.
+        // 2. Integrate in s ∈ [0, 1] with collisions after each substep.
         if self.stepper.is_none() {
             let params = self.params;
             self.stepper =
@@ -429,12 +421,11 @@ impl ParticleWorld {
                         source,
                     })?,
                 );
+            self.workers.clear();
         }
-        let m = self.substeps.max(1);
-        let mass = self.particles.column(Attribute::Mass);
-        let stepper = self.stepper.as_mut().expect("set above");
+        let lay = self.layout();
         let run = Substeps {
-            substeps: m,
+            substeps: self.substeps.max(1),
             colliders: &self.colliders,
             layout: lay,
             frame: self.frame,
@@ -442,101 +433,37 @@ impl ParticleWorld {
             fps: self.fps,
             scheme: self.scheme.id(),
         };
-        let ode = |first: usize, count: usize| ParticleOde {
+        let effects = Effects {
             fields: &self.fields,
             forces: &self.forces,
             cooling: self.cooling.as_ref(),
             layout: lay,
-            start: &start[first..first + count],
-            tau: &tau[first..first + count],
-            mass: mass.map(|m| &m[first..first + count]),
         };
-        let (counts, collisions) = if stepper.is_implicit() || n <= CHUNK {
-            let before = *stepper.stats();
-            let collisions = run
-                .integrate(stepper, &ode(0, n), &mut x)
-                .map_err(|(_, e)| e)?;
-            (stepper.stats().minus(&before), collisions)
+        let stepper = self.stepper.as_mut().expect("set above");
+        let (counts, collisions) = if stepper.is_implicit() {
+            integrate_whole(stepper, &run, effects, &times, &mut self.particles)?
         } else {
-            // Explicit stages are elementwise and particles independent, so each chunk of
-            // particles can take the whole frame on its own stepper while its state stays in
-            // cache: the same bits as stepping all at once, in one pass over memory instead
-            // of one per stage. (Implicit steps stay global: a failed Newton solve halves Δt
-            // for everyone.)
-            let template = stepper.clone();
-            let results: Vec<_> = x
-                .par_chunks_mut(CHUNK * d)
-                .enumerate()
-                .map_init(
-                    || template.clone(),
-                    |st, (c, xc)| {
-                        let before = *st.stats();
-                        let r = run.integrate(st, &ode(c * CHUNK, xc.len() / d), xc);
-                        r.map(|col| (st.stats().minus(&before), col))
-                    },
-                )
-                .collect();
-            // The error of the earliest substep (then the first chunk), as the global loop
-            // would have met it. Every chunk takes the same steps with the same evaluations of
-            // its part of v: the batch's counts are one chunk's.
-            let mut evaluations = crate::integrate::Stats::default();
-            let mut collisions = 0;
-            let mut first_err: Option<(u32, ParticleError)> = None;
-            for r in results {
-                match r {
-                    Ok((e, col)) => {
-                        evaluations = e;
-                        collisions += col;
-                    }
-                    Err((k, e)) => {
-                        if first_err.as_ref().is_none_or(|(k0, _)| k < *k0) {
-                            first_err = Some((k, e));
-                        }
-                    }
-                }
-            }
-            if let Some((_, e)) = first_err {
-                return Err(e);
-            }
-            (evaluations, collisions)
+            integrate_chunks(
+                stepper,
+                &mut self.workers,
+                &run,
+                effects,
+                &times,
+                &mut self.particles,
+            )?
         };
-        let _ = m;
         self.stats.particle_steps += counts.steps * n as u64;
         self.stats.integration.add(&counts);
         self.stats.collisions += collisions;
 
-        // 4. Scatter back, age, kill.
-        {
-            let pos = self
-                .particles
-                .column_mut(Attribute::Position)
-                .expect("always stored");
-            scatter::<3>(&x, d, 0, pos);
-        }
-        if let Some(o) = lay.vel {
-            let vel = self
-                .particles
-                .column_mut(Attribute::Velocity)
-                .expect("dynamic");
-            scatter::<3>(&x, d, o, vel);
-        }
-        if let Some(o) = lay.temp {
-            let temp = self
-                .particles
-                .column_mut(Attribute::Temperature)
-                .expect("cooling");
-            scatter::<1>(&x, d, o, temp);
-        }
-        if let Some(age) = self.particles.column_mut(Attribute::Age) {
-            for (a, t) in age.iter_mut().zip(&tau) {
-                *a += t;
+        // 3. Kill.
+        if !self.deaths.is_empty() {
+            let mut alive = vec![true; n];
+            for rule in &self.deaths {
+                rule.apply(&self.particles, &mut alive);
             }
+            self.stats.died += self.particles.retain(&alive) as u64;
         }
-        let mut alive = vec![true; n];
-        for rule in &self.deaths {
-            rule.apply(&self.particles, &mut alive);
-        }
-        self.stats.died += self.particles.retain(&alive) as u64;
         self.particles.shrink();
         self.frame += 1;
         self.stats.frames += 1;
@@ -725,11 +652,19 @@ impl WorldBuilder {
             frame: 0,
             stats: Stats::default(),
             stepper: None,
+            workers: Vec::new(),
         })
     }
 }
 
-/// Where each part of a particle's ODE state sits in its block.
+/// Where each part of a particle's ODE state sits: `block` floats per particle, the velocity
+/// (second-order motion) and the temperature (cooling) at these offsets of a particle's block.
+///
+/// Two layouts use these offsets. The whole state (implicit schemes) is one block per particle,
+/// `[x (3), v (3), T]`. A chunk of `n` particles (explicit schemes) holds each part for every
+/// particle, one part after another, the part at offset `o` starting at `o·n`: `[x₀ x₁ … xₙ₋₁,
+/// v₀ … vₙ₋₁, T₀ … Tₙ₋₁]`, so that each part is the slice the effects read and write, and
+/// copying a chunk in and out of the attribute columns is one block copy per part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Layout {
     block: usize,
@@ -737,7 +672,53 @@ struct Layout {
     temp: Option<usize>,
 }
 
-/// The substep loop of one frame, shared by the global and the per-chunk integration.
+impl Layout {
+    /// The parts as `(offset, width)`: position, then velocity and temperature if present.
+    fn parts(self) -> impl Iterator<Item = (usize, usize)> {
+        std::iter::once((0, 3))
+            .chain(self.vel.map(|o| (o, 3)))
+            .chain(self.temp.map(|o| (o, 1)))
+    }
+}
+
+/// When each particle's integration over a frame starts and how long it lasts: the frame
+/// `[t0, t1]` for the particles alive before it, `[max(t_birth, t0), t1]` for the newborns
+/// (stored after them, in `born` order).
+#[derive(Debug, Clone, Copy)]
+struct Times<'a> {
+    t0: f64,
+    t1: f64,
+    n_old: usize,
+    born: &'a [f64],
+}
+
+impl Times<'_> {
+    /// Start times `t₀ᵢ` and durations `τᵢ` of the particles `first..first + count`.
+    fn fill(&self, first: usize, count: usize, start: &mut Vec<f64>, tau: &mut Vec<f64>) {
+        start.clear();
+        tau.clear();
+        for i in first..first + count {
+            let s = if i < self.n_old {
+                self.t0
+            } else {
+                self.born[i - self.n_old]
+            };
+            start.push(s);
+            tau.push(self.t1 - s);
+        }
+    }
+}
+
+/// The effects that make up `v`, shared by every chunk.
+#[derive(Debug, Clone, Copy)]
+struct Effects<'a> {
+    fields: &'a [Box<dyn Field>],
+    forces: &'a [Box<dyn Force>],
+    cooling: Option<&'a Cooling>,
+    layout: Layout,
+}
+
+/// The substep loop of one frame, shared by the whole-state and the per-chunk integration.
 struct Substeps<'a> {
     substeps: u32,
     colliders: &'a [Collider],
@@ -749,29 +730,31 @@ struct Substeps<'a> {
 }
 
 impl Substeps<'_> {
-    /// Integrate `x` (the blocks of `ode`'s particles) over s ∈ [0, 1] with collisions after
-    /// each substep, through the one controller (`m` equal substeps, each ending at exactly
-    /// `k/m`); returns the collision count, or the failing substep and its error.
-    fn integrate(
+    /// Integrate `x` (the state of `ode`'s particles, in the chunk layout when `chunked`, else
+    /// one block per particle) over s ∈ [0, 1] with collisions after each substep, through the
+    /// one controller (`m` equal substeps, each ending at exactly `k/m`); `prev` is the
+    /// collisions' scratch. Returns the collision count, or the failing substep and its error.
+    fn integrate<S: System>(
         &self,
         stepper: &mut Stepper,
-        ode: &ParticleOde<'_>,
+        ode: &S,
         x: &mut [f64],
+        prev: &mut Vec<f64>,
+        chunked: bool,
     ) -> Result<u64, (u32, ParticleError)> {
-        let d = self.layout.block;
-        let n = x.len() / d;
-        let m = self.substeps;
+        let n = x.len() / self.layout.block;
+        if !self.colliders.is_empty() {
+            prev.resize(3 * n, 0.0);
+        }
         let mut hook = Collide {
             colliders: self.colliders,
             layout: self.layout,
-            prev: if self.colliders.is_empty() {
-                Vec::new()
-            } else {
-                vec![0.0; 3 * n]
-            },
+            chunked,
+            prev,
             collisions: 0,
             steps: 0,
         };
+        let m = self.substeps;
         let mut s = 0.0;
         let policy = crate::integrate::DtPolicy::FrameFraction(1.0 / f64::from(m));
         let res = stepper.advance_to_with(ode, &mut s, x, 1.0, 1.0, policy, &mut hook);
@@ -806,14 +789,31 @@ impl Substeps<'_> {
 struct Collide<'a> {
     colliders: &'a [Collider],
     layout: Layout,
-    prev: Vec<f64>,
+    chunked: bool,
+    prev: &'a mut Vec<f64>,
     collisions: u64,
     steps: u32,
+}
+
+impl Collide<'_> {
+    fn resolve(&mut self, p: &[f64], pos: &mut [f64], mut vel: Option<&mut [f64]>) {
+        let p = [p[0], p[1], p[2]];
+        for c in self.colliders {
+            if c.resolve(p, pos, vel.as_deref_mut()) {
+                self.collisions += 1;
+            }
+        }
+    }
 }
 
 impl crate::integrate::StepHook for Collide<'_> {
     fn before_step(&mut self, x: &[f64]) {
         if self.colliders.is_empty() {
+            return;
+        }
+        if self.chunked {
+            let n = self.prev.len();
+            self.prev.copy_from_slice(&x[..n]);
             return;
         }
         let d = self.layout.block;
@@ -827,38 +827,176 @@ impl crate::integrate::StepHook for Collide<'_> {
         if self.colliders.is_empty() {
             return false;
         }
-        let d = self.layout.block;
         let before = self.collisions;
-        for (blk, p) in x.chunks_exact_mut(d).zip(self.prev.chunks_exact(3)) {
-            let p = [p[0], p[1], p[2]];
-            let (pos, rest) = blk.split_at_mut(3);
-            let mut vel = self.layout.vel.map(|_| &mut rest[..3]);
-            for c in self.colliders {
-                if c.resolve(p, pos, vel.as_deref_mut()) {
-                    self.collisions += 1;
-                }
+        let prev = std::mem::take(self.prev);
+        if self.chunked {
+            let (ps, rest) = x.split_at_mut(prev.len());
+            let mut vs = self
+                .layout
+                .vel
+                .map(|_| rest[..prev.len()].chunks_exact_mut(3));
+            for (pos, p) in ps.chunks_exact_mut(3).zip(prev.chunks_exact(3)) {
+                let vel = vs.as_mut().and_then(Iterator::next);
+                self.resolve(p, pos, vel);
+            }
+        } else {
+            for (blk, p) in x
+                .chunks_exact_mut(self.layout.block)
+                .zip(prev.chunks_exact(3))
+            {
+                let (pos, rest) = blk.split_at_mut(3);
+                let vel = self.layout.vel.map(|_| &mut rest[..3]);
+                self.resolve(p, pos, vel);
             }
         }
+        *self.prev = prev;
         self.collisions > before
     }
 }
 
-#[derive(Debug, Default)]
+/// Per-thread scratch of the velocity evaluation, sized once per chunk size.
+#[derive(Debug, Clone, Default)]
 struct Scratch {
+    /// Each particle's time `t₀ᵢ + s τᵢ`.
     t: Vec<f64>,
-    pos: Vec<f64>,
-    vel: Vec<f64>,
+    /// The fields' velocity, when a force needs it.
     flow: Vec<f64>,
-    acc: Vec<f64>,
+    /// Zeros: the flow a force sees when none is needed (never written).
+    zeros: Vec<f64>,
+    /// The whole-state layout's chunk of `x` and `v` in the chunk layout.
+    x: Vec<f64>,
+    out: Vec<f64>,
 }
 
-/// The world's particles as one [`System`] in normalised time (see the module docs).
+/// `dy/ds` for a chunk of particles in normalised time (see the module docs), the state in the
+/// chunk layout: `out = τ v(x, t₀ + s τ)` part by part, effects reading and writing the parts'
+/// slices directly.
+#[allow(clippy::too_many_arguments)]
+fn chunk_velocity(
+    e: &Effects<'_>,
+    start: &[f64],
+    tau: &[f64],
+    mass: Option<&[f64]>,
+    s: f64,
+    x: &[f64],
+    out: &mut [f64],
+    sc: &mut Scratch,
+) {
+    let n = start.len();
+    sc.t.clear();
+    sc.t.extend(start.iter().zip(tau).map(|(t0, tau)| t0 + s * tau));
+    let (xp, xr) = x.split_at(3 * n);
+    let (op, or) = out.split_at_mut(3 * n);
+    let (xt, ot) = match e.layout.vel {
+        None => {
+            op.fill(0.0);
+            for f in e.fields {
+                f.add_velocity(&sc.t, xp, op);
+            }
+            scale(op, tau);
+            (xr, or)
+        }
+        Some(_) => {
+            let (xv, xt) = xr.split_at(3 * n);
+            let (ov, ot) = or.split_at_mut(3 * n);
+            for ((o, v), t) in op.chunks_exact_mut(3).zip(xv.chunks_exact(3)).zip(tau) {
+                o[0] = t * v[0];
+                o[1] = t * v[1];
+                o[2] = t * v[2];
+            }
+            let flow: &[f64] = if !e.fields.is_empty() && e.forces.iter().any(|f| f.needs_flow()) {
+                sc.flow.clear();
+                sc.flow.resize(3 * n, 0.0);
+                for f in e.fields {
+                    f.add_velocity(&sc.t, xp, &mut sc.flow);
+                }
+                &sc.flow
+            } else {
+                if sc.zeros.len() < 3 * n {
+                    sc.zeros.resize(3 * n, 0.0);
+                }
+                &sc.zeros[..3 * n]
+            };
+            ov.fill(0.0);
+            let input = ForceInput {
+                t: &sc.t,
+                position: xp,
+                velocity: xv,
+                flow,
+                mass,
+            };
+            for f in e.forces {
+                f.add_acceleration(&input, ov);
+            }
+            scale(ov, tau);
+            (xt, ot)
+        }
+    };
+    if let Some(cool) = e.cooling {
+        for ((o, &temp), t) in ot.iter_mut().zip(xt).zip(tau) {
+            *o = t * cool.rate_of_change(temp);
+        }
+    }
+}
+
+/// `v ← τᵢ v` for every particle's three components.
+fn scale(v: &mut [f64], tau: &[f64]) {
+    for (o, t) in v.chunks_exact_mut(3).zip(tau) {
+        o[0] *= t;
+        o[1] *= t;
+        o[2] *= t;
+    }
+}
+
+/// A chunk of particles as one [`System`] in normalised time, its state in the chunk layout
+/// (explicit schemes; see [`Layout`]).
+struct ChunkOde<'a> {
+    effects: Effects<'a>,
+    start: &'a [f64],
+    tau: &'a [f64],
+    mass: Option<&'a [f64]>,
+    scratch: std::cell::RefCell<&'a mut Scratch>,
+}
+
+impl System for ChunkOde<'_> {
+    fn dim(&self) -> usize {
+        self.start.len() * self.effects.layout.block
+    }
+
+    /// Second-order motion: all positions, then all velocities (one block).
+    fn partition(&self) -> Option<crate::integrate::Partition> {
+        let n = self.start.len();
+        self.effects
+            .layout
+            .vel
+            .map(|_| crate::integrate::Partition {
+                block: self.dim(),
+                position: 0,
+                velocity: 3 * n,
+                width: 3 * n,
+            })
+    }
+
+    fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
+        let mut sc = self.scratch.borrow_mut();
+        chunk_velocity(
+            &self.effects,
+            self.start,
+            self.tau,
+            self.mass,
+            s,
+            x,
+            out,
+            &mut sc,
+        );
+    }
+}
+
+/// The world's particles as one [`System`] in normalised time, one block per particle
+/// (implicit schemes: Newton solves per block).
 #[derive(Debug)]
 pub(crate) struct ParticleOde<'a> {
-    fields: &'a [Box<dyn Field>],
-    forces: &'a [Box<dyn Force>],
-    cooling: Option<&'a Cooling>,
-    layout: Layout,
+    effects: Effects<'a>,
     start: &'a [f64],
     tau: &'a [f64],
     mass: Option<&'a [f64]>,
@@ -866,19 +1004,20 @@ pub(crate) struct ParticleOde<'a> {
 
 impl System for ParticleOde<'_> {
     fn dim(&self) -> usize {
-        self.start.len() * self.layout.block
+        self.start.len() * self.effects.layout.block
     }
 
     /// Particles do not interact: ∂v/∂x has one block per particle, so implicit schemes solve
     /// only those blocks and finite differences need `block` evaluations, not `n`.
     fn jacobian_block_size(&self) -> Option<usize> {
-        Some(self.layout.block)
+        Some(self.effects.layout.block)
     }
 
     /// Second-order motion: `[x (3), v (3), …]` blocks.
     fn partition(&self) -> Option<crate::integrate::Partition> {
-        self.layout.vel.map(|velocity| crate::integrate::Partition {
-            block: self.layout.block,
+        let lay = self.effects.layout;
+        lay.vel.map(|velocity| crate::integrate::Partition {
+            block: lay.block,
             position: 0,
             velocity,
             width: 3,
@@ -886,25 +1025,54 @@ impl System for ParticleOde<'_> {
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
-        let d = self.layout.block;
-        let n = self.start.len();
-        if n <= CHUNK {
-            self.velocity_chunk(s, 0, x, out, &mut Scratch::default());
-            return;
-        }
+        let d = self.effects.layout.block;
         // Particles are independent: chunks run on rayon's pool, each writing only its own
         // part of `out`, so the result is the same bits whatever the number of threads.
         out.par_chunks_mut(CHUNK * d)
             .zip(x.par_chunks(CHUNK * d))
             .enumerate()
             .for_each_init(Scratch::default, |sc, (k, (o, xc))| {
-                self.velocity_chunk(s, k * CHUNK, xc, o, sc);
+                let (a, b) = (k * CHUNK, k * CHUNK + xc.len() / d);
+                let lay = self.effects.layout;
+                let (mut cx, mut co) = (std::mem::take(&mut sc.x), std::mem::take(&mut sc.out));
+                cx.resize(xc.len(), 0.0);
+                co.resize(xc.len(), 0.0);
+                to_chunk_layout(lay, xc, &mut cx);
+                let mass = self.mass.map(|m| &m[a..b]);
+                let (start, tau) = (&self.start[a..b], &self.tau[a..b]);
+                chunk_velocity(&self.effects, start, tau, mass, s, &cx, &mut co, sc);
+                to_block_layout(lay, &co, o);
+                (sc.x, sc.out) = (cx, co);
             });
     }
 }
 
-/// Particles per parallel work item.
+/// Particles per chunk (the unit of parallel work, and of the explicit integration).
 const CHUNK: usize = 2048;
+
+/// One block per particle (`blocks`) into the chunk layout (`chunk`): a pure permutation.
+fn to_chunk_layout(lay: Layout, blocks: &[f64], chunk: &mut [f64]) {
+    let d = lay.block;
+    let n = blocks.len() / d;
+    for (o, w) in lay.parts() {
+        let part = &mut chunk[o * n..(o + w) * n];
+        for (blk, c) in blocks.chunks_exact(d).zip(part.chunks_exact_mut(w)) {
+            c.copy_from_slice(&blk[o..o + w]);
+        }
+    }
+}
+
+/// The inverse of [`to_chunk_layout`].
+fn to_block_layout(lay: Layout, chunk: &[f64], blocks: &mut [f64]) {
+    let d = lay.block;
+    let n = blocks.len() / d;
+    for (o, w) in lay.parts() {
+        let part = &chunk[o * n..(o + w) * n];
+        for (blk, c) in blocks.chunks_exact_mut(d).zip(part.chunks_exact(w)) {
+            blk[o..o + w].copy_from_slice(c);
+        }
+    }
+}
 
 /// Copy the `W` floats per particle of `col` into offset `o` of each `d`-float block of `x`,
 /// chunks of particles in parallel (a pure copy: the same bits on any number of threads).
@@ -929,81 +1097,252 @@ fn scatter<const W: usize>(x: &[f64], d: usize, o: usize, col: &mut [f64]) {
         });
 }
 
-impl ParticleOde<'_> {
-    /// `v` for the particles `first..first + x.len() / block`.
-    fn velocity_chunk(&self, s: f64, first: usize, x: &[f64], out: &mut [f64], sc: &mut Scratch) {
-        let d = self.layout.block;
-        let n = x.len() / d;
-        let start = &self.start[first..first + n];
-        let tau = &self.tau[first..first + n];
-        sc.t.clear();
-        sc.t.extend(start.iter().zip(tau).map(|(t0, tau)| t0 + s * tau));
-        if d == 3 && self.layout.vel.is_none() {
-            // First-order motion alone: the state is the positions, so the fields read `x` and
-            // add straight into `out` (no copies); `out = τ Σ u` as below, the same bits.
-            out.fill(0.0);
-            for f in self.fields {
-                f.add_velocity(&sc.t, x, out);
-            }
-            for (o, t) in out.chunks_exact_mut(3).zip(tau) {
-                for v in o {
-                    *v *= t;
-                }
-            }
-            return;
+/// The columns of a run of particles `first..first + len` that the integration reads or
+/// writes (velocity and temperature only when they are part of the ODE state).
+struct Columns<'a> {
+    first: usize,
+    len: usize,
+    position: &'a mut [f64],
+    velocity: Option<&'a mut [f64]>,
+    temperature: Option<&'a mut [f64]>,
+    age: Option<&'a mut [f64]>,
+    mass: Option<&'a [f64]>,
+}
+
+impl<'a> Columns<'a> {
+    fn of(p: &'a mut Particles, lay: Layout) -> Self {
+        let len = p.len();
+        let mut cols = p.columns_mut();
+        let mut take = |a: Attribute| cols[a.index()].take();
+        Columns {
+            first: 0,
+            len,
+            position: take(Attribute::Position).expect("always stored"),
+            velocity: take(Attribute::Velocity).filter(|_| lay.vel.is_some()),
+            temperature: take(Attribute::Temperature).filter(|_| lay.temp.is_some()),
+            age: take(Attribute::Age),
+            mass: take(Attribute::Mass).map(shared),
         }
-        sc.pos.resize(3 * n, 0.0);
-        for i in 0..n {
-            sc.pos[3 * i..3 * i + 3].copy_from_slice(&x[i * d..i * d + 3]);
+    }
+
+    /// The first `k` particles, removed from `self`.
+    fn split_off(&mut self, k: usize) -> Columns<'a> {
+        fn cut<'a>(c: &mut &'a mut [f64], k: usize) -> &'a mut [f64] {
+            let (a, b) = std::mem::take(c).split_at_mut(k);
+            *c = b;
+            a
         }
-        let need_flow = !self.fields.is_empty()
-            && (self.layout.vel.is_none() || self.forces.iter().any(|f| f.needs_flow()));
-        sc.flow.clear();
-        sc.flow.resize(3 * n, 0.0);
-        if need_flow {
-            for f in self.fields {
-                f.add_velocity(&sc.t, &sc.pos, &mut sc.flow);
+        let mass = self.mass.map(|m| m.split_at(k));
+        self.mass = mass.map(|(_, b)| b);
+        let head = Columns {
+            first: self.first,
+            len: k,
+            position: cut(&mut self.position, 3 * k),
+            velocity: self.velocity.as_mut().map(|c| cut(c, 3 * k)),
+            temperature: self.temperature.as_mut().map(|c| cut(c, k)),
+            age: self.age.as_mut().map(|c| cut(c, k)),
+            mass: mass.map(|(a, _)| a),
+        };
+        self.first += k;
+        self.len -= k;
+        head
+    }
+}
+
+/// A mutable column, read only.
+fn shared(c: &mut [f64]) -> &[f64] {
+    c
+}
+
+/// One thread's part of the chunked integration: its copy of the stepper (stage buffers for
+/// one chunk), the chunk's state and times, and the velocity and collision scratch. Kept from
+/// frame to frame, so a frame allocates nothing per chunk.
+#[derive(Debug, Clone)]
+struct Worker {
+    stepper: Stepper,
+    x: Vec<f64>,
+    start: Vec<f64>,
+    tau: Vec<f64>,
+    prev: Vec<f64>,
+    scratch: Scratch,
+}
+
+/// What a worker did: the counters of one chunk (every chunk takes the same steps with the
+/// same evaluations of its part of v), the collisions, and the earliest failure.
+#[derive(Debug, Default)]
+struct ChunkRuns {
+    counts: Option<crate::integrate::Stats>,
+    collisions: u64,
+    failure: Option<(u32, ParticleError)>,
+}
+
+impl ChunkRuns {
+    /// Keep the failure of the earliest substep (ties: the one met first).
+    fn fail(&mut self, k: u32, e: ParticleError) {
+        if self.failure.as_ref().is_none_or(|(k0, _)| k < *k0) {
+            self.failure = Some((k, e));
+        }
+    }
+}
+
+impl Worker {
+    /// Integrate `cols` chunk by chunk: copy each chunk's parts in, take the whole frame, copy
+    /// them back and advance the ages. A failed chunk is left as it was.
+    fn run(
+        &mut self,
+        mut cols: Columns<'_>,
+        run: &Substeps<'_>,
+        effects: Effects<'_>,
+        times: &Times<'_>,
+    ) -> ChunkRuns {
+        let lay = effects.layout;
+        let mut out = ChunkRuns::default();
+        loop {
+            let m = cols.len.min(CHUNK);
+            let c = cols.split_off(m);
+            times.fill(c.first, m, &mut self.start, &mut self.tau);
+            self.x.resize(lay.block * m, 0.0);
+            self.x[..3 * m].copy_from_slice(c.position);
+            if let (Some(o), Some(v)) = (lay.vel, &c.velocity) {
+                self.x[o * m..(o + 3) * m].copy_from_slice(v);
             }
-        }
-        match self.layout.vel {
-            None => {
-                for i in 0..n {
-                    for c in 0..3 {
-                        out[i * d + c] = tau[i] * sc.flow[3 * i + c];
+            if let (Some(o), Some(temp)) = (lay.temp, &c.temperature) {
+                self.x[o * m..(o + 1) * m].copy_from_slice(temp);
+            }
+            // a chunk is a new state for the method (no slope carried over from another)
+            self.stepper.state_changed();
+            let before = *self.stepper.stats();
+            let ode = ChunkOde {
+                effects,
+                start: &self.start,
+                tau: &self.tau,
+                mass: c.mass,
+                scratch: std::cell::RefCell::new(&mut self.scratch),
+            };
+            match run.integrate(&mut self.stepper, &ode, &mut self.x, &mut self.prev, true) {
+                Ok(collisions) => {
+                    out.counts = Some(self.stepper.stats().minus(&before));
+                    out.collisions += collisions;
+                    c.position.copy_from_slice(&self.x[..3 * m]);
+                    if let (Some(o), Some(v)) = (lay.vel, c.velocity) {
+                        v.copy_from_slice(&self.x[o * m..(o + 3) * m]);
+                    }
+                    if let (Some(o), Some(temp)) = (lay.temp, c.temperature) {
+                        temp.copy_from_slice(&self.x[o * m..(o + 1) * m]);
+                    }
+                    if let Some(age) = c.age {
+                        for (a, t) in age.iter_mut().zip(&self.tau) {
+                            *a += t;
+                        }
                     }
                 }
+                Err((k, e)) => out.fail(k, e),
             }
-            Some(o) => {
-                sc.vel.resize(3 * n, 0.0);
-                for i in 0..n {
-                    sc.vel[3 * i..3 * i + 3].copy_from_slice(&x[i * d + o..i * d + o + 3]);
-                }
-                sc.acc.clear();
-                sc.acc.resize(3 * n, 0.0);
-                let input = ForceInput {
-                    t: &sc.t,
-                    position: &sc.pos,
-                    velocity: &sc.vel,
-                    flow: &sc.flow,
-                    mass: self.mass.map(|m| &m[first..first + n]),
-                };
-                for f in self.forces {
-                    f.add_acceleration(&input, &mut sc.acc);
-                }
-                for i in 0..n {
-                    for c in 0..3 {
-                        out[i * d + c] = tau[i] * sc.vel[3 * i + c];
-                        out[i * d + o + c] = tau[i] * sc.acc[3 * i + c];
-                    }
-                }
-            }
-        }
-        if let (Some(o), Some(cool)) = (self.layout.temp, self.cooling) {
-            for i in 0..n {
-                out[i * d + o] = tau[i] * cool.rate_of_change(x[i * d + o]);
+            if cols.len == 0 {
+                return out;
             }
         }
     }
+}
+
+/// The explicit integration: the particles split into runs of whole chunks, one run per
+/// rayon thread (each with its [`Worker`]); every particle gets the same bits on any number
+/// of threads, since explicit stages are elementwise and particles independent.
+fn integrate_chunks(
+    template: &Stepper,
+    workers: &mut Vec<Worker>,
+    run: &Substeps<'_>,
+    effects: Effects<'_>,
+    times: &Times<'_>,
+    particles: &mut Particles,
+) -> Result<(crate::integrate::Stats, u64), ParticleError> {
+    let n = particles.len();
+    let chunks = n.div_ceil(CHUNK);
+    let runs = rayon::current_num_threads().clamp(1, chunks.max(1));
+    if workers.len() < runs {
+        workers.resize_with(runs, || Worker {
+            stepper: template.clone(),
+            x: Vec::new(),
+            start: Vec::new(),
+            tau: Vec::new(),
+            prev: Vec::new(),
+            scratch: Scratch::default(),
+        });
+    }
+    let mut rest = Columns::of(particles, effects.layout);
+    let parts: Vec<Columns<'_>> = (0..runs)
+        .map(|r| {
+            let end = ((r + 1) * chunks / runs * CHUNK).min(n);
+            rest.split_off(end - rest.first)
+        })
+        .collect();
+    let results: Vec<ChunkRuns> = parts
+        .into_par_iter()
+        .zip(workers[..runs].par_iter_mut())
+        .map(|(cols, w)| w.run(cols, run, effects, times))
+        .collect();
+    let mut all = ChunkRuns::default();
+    for r in results {
+        all.counts = all.counts.or(r.counts);
+        all.collisions += r.collisions;
+        if let Some((k, e)) = r.failure {
+            all.fail(k, e);
+        }
+    }
+    match all.failure {
+        Some((_, e)) => Err(e),
+        None => Ok((all.counts.unwrap_or_default(), all.collisions)),
+    }
+}
+
+/// The implicit integration: the whole state at once, one block per particle (a failed Newton
+/// solve halves Δt for every particle).
+fn integrate_whole(
+    stepper: &mut Stepper,
+    run: &Substeps<'_>,
+    effects: Effects<'_>,
+    times: &Times<'_>,
+    particles: &mut Particles,
+) -> Result<(crate::integrate::Stats, u64), ParticleError> {
+    let lay = effects.layout;
+    let (n, d) = (particles.len(), lay.block);
+    let (mut start, mut tau) = (Vec::new(), Vec::new());
+    times.fill(0, n, &mut start, &mut tau);
+    let mut x = vec![0.0; n * d];
+    let before = *stepper.stats();
+    let collisions = {
+        let mut cols = Columns::of(particles, lay);
+        gather::<3>(&mut x, d, 0, cols.position);
+        if let (Some(o), Some(v)) = (lay.vel, &cols.velocity) {
+            gather::<3>(&mut x, d, o, v);
+        }
+        if let (Some(o), Some(temp)) = (lay.temp, &cols.temperature) {
+            gather::<1>(&mut x, d, o, temp);
+        }
+        let ode = ParticleOde {
+            effects,
+            start: &start,
+            tau: &tau,
+            mass: cols.mass,
+        };
+        let collisions = run
+            .integrate(stepper, &ode, &mut x, &mut Vec::new(), false)
+            .map_err(|(_, e)| e)?;
+        scatter::<3>(&x, d, 0, cols.position);
+        if let (Some(o), Some(v)) = (lay.vel, cols.velocity.as_deref_mut()) {
+            scatter::<3>(&x, d, o, v);
+        }
+        if let (Some(o), Some(temp)) = (lay.temp, cols.temperature.as_deref_mut()) {
+            scatter::<1>(&x, d, o, temp);
+        }
+        if let Some(age) = cols.age.as_deref_mut() {
+            for (a, t) in age.iter_mut().zip(&tau) {
+                *a += t;
+            }
+        }
+        collisions
+    };
+    Ok((stepper.stats().minus(&before), collisions))
 }
 
 /// The result of [`simulate`]: one snapshot per frame and, if asked, the CSV dump.

@@ -35,6 +35,9 @@ pub struct StabilityFunction {
     q: Polynomial,
     exact: Option<(ExactPoly, ExactPoly)>,
     stages: Option<std::sync::Arc<ExplicitStages>>,
+    /// The exact diagonal of a diagonally implicit tableau: `Q = Π (1 − a_ii z)`, so the poles
+    /// of R are known exactly (used by the certified threshold factor).
+    diagonal: Option<Vec<Exact>>,
 }
 
 /// Above this many stages an explicit method's R is evaluated through its stages (see
@@ -83,6 +86,7 @@ impl StabilityFunction {
             q,
             exact: None,
             stages: None,
+            diagonal: None,
         }
     }
 
@@ -93,6 +97,7 @@ impl StabilityFunction {
             q: q.to_float(),
             exact: Some((p, q)),
             stages: None,
+            diagonal: None,
         }
     }
 
@@ -114,6 +119,13 @@ impl StabilityFunction {
     /// ```
     pub fn from_tableau(t: &ButcherTableau) -> Self {
         let mut r = Self::from_tableau_coefficients(t);
+        if r.exact.is_some()
+            && !t.is_explicit()
+            && t.is_diagonally_implicit()
+            && let Some(e) = t.exact()
+        {
+            r.diagonal = Some((0..t.stages()).map(|i| e.a[i][i].clone()).collect());
+        }
         if t.is_explicit() && t.stages() > STAGE_EVALUATION_ABOVE {
             r.stages = Some(std::sync::Arc::new(ExplicitStages {
                 rows: t
@@ -137,6 +149,12 @@ impl StabilityFunction {
     /// [`STAGE_EVALUATION_ABOVE`] stages rather than from P's coefficients.
     pub fn has_stage_evaluation(&self) -> bool {
         self.stages.is_some()
+    }
+
+    /// The exact diagonal of A when the tableau is exact and diagonally implicit
+    /// (`Q = Π (1 − a_ii z)`).
+    pub(crate) fn exact_diagonal(&self) -> Option<&[Exact]> {
+        self.diagonal.as_deref()
     }
 
     /// The number of stages behind the stage evaluation, if any.
@@ -311,7 +329,9 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             .map(|r| r.iter().filter(|v| !v.is_zero()).count())
             .sum();
         if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
-            return None;
+            return explicit_integer_path(e, nnz).map(|p| {
+                StabilityFunction::from_exact(p, ExactPoly::constant(Exact::one()))
+            });
         }
         let mut v = vec![Exact::one(); s];
         let mut p = vec![Exact::one()];
@@ -335,6 +355,66 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
         exact_det_i_minus_zm(&m_p),
         exact_det_i_minus_zm(a),
     ))
+}
+
+/// The most stages for which an explicit rational tableau beyond [`MAX_EXACT_WORK`] still gets
+/// its exact P, by integer arithmetic on a common denominator (see [`explicit_integer_path`]).
+pub const MAX_INTEGER_PATH_STAGES: usize = 128;
+
+/// `p_k = bᵀA^{k−1}𝟙` for a rational explicit tableau of at most [`MAX_INTEGER_PATH_STAGES`]
+/// stages whose common denominators fit in 64 bits: with `A = Â/D`, `b = b̂/E` (integer Â, b̂),
+/// `v_k = Â v_{k−1}` are integer vectors and `p_k = b̂ᵀ v_{k−1} / (E D^{k−1})`; no gcd is taken
+/// on the way (a 100-stage dense tableau costs s·nnz ≈ 5·10⁵ integer multiply-adds).
+fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<ExactPoly> {
+    use num_bigint::BigInt;
+    use num_integer::Integer;
+    use num_rational::BigRational;
+    let s = e.b.len();
+    if e.field != 1 || s > MAX_INTEGER_PATH_STAGES || nnz > s * s {
+        return None;
+    }
+    let lcm = |vals: &mut dyn Iterator<Item = &Exact>| -> Option<BigInt> {
+        let mut l = BigInt::from(1);
+        for v in vals {
+            let r = v.as_rational()?;
+            l = l.lcm(r.denom());
+            if l.bits() > 64 {
+                return None;
+            }
+        }
+        Some(l)
+    };
+    let d = lcm(&mut e.a.iter().flatten())?;
+    let eb = lcm(&mut e.b.iter())?;
+    let int = |v: &Exact, k: &BigInt| -> BigInt {
+        let r = v.as_rational().expect("rational");
+        r.numer() * (k / r.denom())
+    };
+    let rows: Vec<Vec<(usize, BigInt)>> = e
+        .a
+        .iter()
+        .map(|row| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_zero())
+                .map(|(j, v)| (j, int(v, &d)))
+                .collect()
+        })
+        .collect();
+    let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &eb)).collect();
+    let mut v: Vec<BigInt> = vec![BigInt::from(1); s];
+    let mut p = vec![Exact::one()];
+    let mut den = eb.clone();
+    for _ in 0..s {
+        let num: BigInt = bh.iter().zip(&v).map(|(x, y)| x * y).sum();
+        p.push(Exact::rational(BigRational::new(num, den.clone())));
+        v = rows
+            .iter()
+            .map(|row| row.iter().map(|(j, a)| a * &v[*j]).sum())
+            .collect();
+        den *= &d;
+    }
+    Some(ExactPoly::new(p))
 }
 
 fn dot(x: &[Exact], y: &[Exact]) -> Exact {

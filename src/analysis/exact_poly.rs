@@ -219,6 +219,50 @@ impl ExactPoly {
     }
 }
 
+impl ExactPoly {
+    /// `p(a + b·u)` as a polynomial in u.
+    pub fn compose_linear(&self, a: &Exact, b: &Exact) -> Self {
+        let lin = Self::new(vec![a.clone(), b.clone()]);
+        self.c.iter().rev().fold(Self::new(vec![]), |acc, v| {
+            acc.mul(&lin)
+                .add_scaled(&Self::constant(v.clone()), &Exact::one())
+        })
+    }
+
+    /// The number of distinct real roots in `(0, ∞)`, of any multiplicity (Sturm on the
+    /// square-free part).
+    pub fn count_positive_roots(&self) -> usize {
+        if self.degree().is_none_or(|d| d == 0) {
+            return 0;
+        }
+        let g = self.gcd(&self.derivative());
+        let h = self.div_rem(&g).0;
+        if h.degree().is_none_or(|d| d == 0) {
+            return 0;
+        }
+        let s = Sturm::new(&h);
+        let at_zero = s.at(&BigRational::zero());
+        // A root at 0 itself is not counted: variations drop only past it.
+        at_zero.saturating_sub(s.at_infinity())
+    }
+}
+
+/// The first `n` Taylor coefficients of `p/q` at 0 (`q(0) ≠ 0`), exactly.
+pub fn series_quotient_exact(p: &ExactPoly, q: &ExactPoly, n: usize) -> Vec<Exact> {
+    let q0 = q.c[0].inv().expect("q(0) ≠ 0");
+    let mut r: Vec<Exact> = Vec::with_capacity(n);
+    for k in 0..n {
+        let mut v = p.c.get(k).cloned().unwrap_or_else(Exact::zero);
+        for j in 1..=k.min(q.c.len().saturating_sub(1)) {
+            if !q.c[j].is_zero() {
+                v = &v - &(&q.c[j] * &r[k - j]);
+            }
+        }
+        r.push(&v * &q0);
+    }
+    r
+}
+
 /// The Sturm sequence of a square-free polynomial: `S₀ = h`, `S₁ = h'`, `S_{k+1} = −rem(S_{k−1}, S_k)`,
 /// each scaled by a positive constant.
 struct Sturm {

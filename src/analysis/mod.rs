@@ -137,9 +137,11 @@ pub struct Analysis {
     /// The order claimed by the literature or declared in the tableau file, if known.
     pub nominal_order: Option<u32>,
     /// True when R's coefficients are exact and every limit below is certified: a lower bound of
-    /// its exact value within 1e-12 relative (the threshold factor of a rational R excepted: its
-    /// Taylor test is in floating point). False for float tableaux and for tableaux too large for
-    /// exact arithmetic.
+    /// its exact value within 1e-12 relative. The threshold factor of a rational R is certified
+    /// when R has no positive real pole (it is then 0) or the tableau is diagonally implicit
+    /// (exact partial fractions); for other rational R (e.g. three-stage Radau IIA) it is a
+    /// floating-point Taylor test and this is false. False also for float tableaux and for
+    /// tableaux too large for exact arithmetic.
     pub certified: bool,
     /// Diagnoses for the user (a declared order that disagrees, decimals that are not exact).
     pub warnings: Vec<String>,
@@ -218,11 +220,13 @@ pub fn analyze(
     let real = real_stability_limit(&r);
     let imag = imag_stability_limit(&r);
     let monotone = monotonicity::monotone_limit_within(&r, real);
-    let threshold = monotonicity::threshold_factor_given(&r, Some(monotone));
+    let (threshold, threshold_certified) =
+        monotonicity::threshold_factor_certified(&r, Some(monotone));
     let a_stable = stability::is_a_stable_given(&r, imag);
     let certified = r.exact().is_some()
         && r.exact_ray_margin(Complex64::new(0.0, 1.0)).is_some()
-        && t.stages() <= monotonicity::MAX_EXACT_SSP_STAGES;
+        && t.stages() <= monotonicity::MAX_EXACT_SSP_STAGES
+        && threshold_certified;
     Ok(Analysis {
         id: scheme.id().to_string(),
         name: scheme.name().to_string(),

@@ -30,6 +30,8 @@ use num_traits::{One, Zero};
 
 use nalgebra::DMatrix;
 
+mod rational;
+
 /// The largest r with `0 ≤ R(x) ≤ 1` for all `x ∈ [−r, 0]`.
 ///
 /// ```
@@ -174,6 +176,15 @@ pub fn threshold_factor(r: &StabilityFunction) -> Limit {
 
 /// [`threshold_factor`], reusing the monotone limit when the caller has it.
 pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Limit>) -> Limit {
+    threshold_factor_certified(r, monotone).0
+}
+
+/// [`threshold_factor`] and whether it is certified (a lower bound of the exact value within
+/// 2⁻⁴⁶ relative, decided in exact arithmetic).
+pub(crate) fn threshold_factor_certified(
+    r: &StabilityFunction,
+    monotone: Option<Limit>,
+) -> (Limit, bool) {
     let deg_p = r.numerator().degree().unwrap_or(0);
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
     if let Some((p, q)) = exact_small(r) {
@@ -184,10 +195,27 @@ pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Lim
             .map(|n| first_sign_change(n).limit())
             .fold(Limit::Unbounded, Limit::min);
         if r.is_polynomial() {
-            return bound;
+            return (bound, true);
         }
         const TERMS: usize = 200;
-        return largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+        let float = || largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+        if let Some(l) = rational::certified_threshold(r, p, q, bound, float) {
+            return (l, true);
+        }
+        return (float(), false);
+    }
+    if let Some((p, q)) = r.exact()
+        && r.is_polynomial()
+        && let Some(p) = rational::IntegerPoly::new(p, q)
+    {
+        // Many stages, exact: R is absolutely monotonic at −x exactly when every Taylor
+        // coefficient of P at −x is ≥ 0, decided by an integer Taylor shift (O(s²)).
+        let bound = monotone.unwrap_or_else(|| monotone_limit(r));
+        let start = match bound {
+            Limit::Finite(b) => b,
+            Limit::Unbounded => 1.0,
+        };
+        return (certify_largest_good(start, |x| p.shift_nonnegative(x)), true);
     }
     if let Some(s) = r.stage_count() {
         // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
@@ -197,7 +225,7 @@ pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Lim
             r.stage_taylor(-rad, s + 1)
                 .is_some_and(|c| nonnegative_coefficients(&c))
         };
-        return largest_good(bound, good);
+        return (largest_good(bound, good), false);
     }
     let bound = derivative_numerators(r, k_max)
         .iter()
@@ -207,10 +235,13 @@ pub(crate) fn threshold_factor_given(r: &StabilityFunction, monotone: Option<Lim
     let q = r.denominator().scale_argument(-1.0);
     let bound = bound.min(nonneg_extent(&q, &q.abs()));
     if r.is_polynomial() {
-        return bound;
+        return (bound, false);
     }
     const TERMS: usize = 200;
-    largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS))
+    (
+        largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS)),
+        false,
+    )
 }
 
 /// The largest r ≤ `bound` with `good(r)`, for a predicate that holds on an interval `[0, C]`:
@@ -482,5 +513,17 @@ fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> L
             hi = mid;
         }
     }
-    Limit::Finite(floor_f64(&lo))
+    // Then the largest good double in [lo, hi): a bisection on the bit patterns of the doubles
+    // between them (ordered like the values for x ≥ 0), so a limit such as 2.4 comes out as the
+    // double nearest below 12/5 rather than some ulps lower.
+    let (mut a, mut b) = (floor_f64(&lo).to_bits(), floor_f64(&hi).to_bits());
+    let good_bits = |bits: u64| BigRational::from_float(f64::from_bits(bits)).is_some_and(|x| good(&x));
+    if b > a && good_bits(b) {
+        return Limit::Finite(f64::from_bits(b));
+    }
+    while b > a + 1 {
+        let m = a + (b - a) / 2;
+        if good_bits(m) { a = m } else { b = m }
+    }
+    Limit::Finite(f64::from_bits(a))
 }

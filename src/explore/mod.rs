@@ -2,10 +2,13 @@
 //!
 //! [`explorer_data`] gathers, for every catalogue scheme, `R = P/Q` as coefficients, the polished
 //! boundary of the stability region `|R(z)| ≤ 1` and its filled rings (from
-//! [`crate::analysis::region`]), and the stability limits; modified Euler as a family over α
-//! (the whole analysis at each α of [`FAMILY_ALPHAS`]); and the `z = λΔt` eigenvalues of the
-//! shipped particle scenes. The page ([`page`]) only evaluates `P/Q` at the reader's point and
-//! draws: it does no analysis of its own.
+//! [`crate::analysis::region`]), and the stability limits; modified Euler as a family over a
+//! continuous α (its R's coefficients as functions of α, [`FamilyData`]); and the `z = λΔt`
+//! eigenvalues of the shipped particle scenes. For the catalogue schemes the page ([`page`])
+//! only evaluates `P/Q` at the reader's point and draws; for the family, at the reader's α, it
+//! also traces `|R| = 1` itself (marching squares on `ln|R|`, each crossing bisected onto the
+//! curve) and finds the axis limits by marching and bisection — the browser test checks both
+//! against the library.
 //!
 //! ```
 //! let data = stepwise::explore::explorer_data().unwrap();
@@ -43,30 +46,15 @@ pub const THIN_TOLERANCE: f64 = 8.0 / 40_000.0;
 /// Boundary coordinates are written with this many decimals (10⁻⁶ is below 10⁻⁴ of a pixel).
 pub const DECIMALS: i32 = 6;
 
-/// The α values at which modified Euler is analysed: 0.05, 0.10, …, 1 and the default 2/3.
-pub const FAMILY_ALPHAS: [f64; 21] = [
-    0.05,
-    0.1,
-    0.15,
-    0.2,
-    0.25,
-    0.3,
-    0.35,
-    0.4,
-    0.45,
-    0.5,
-    0.55,
-    0.6,
-    0.65,
-    2.0 / 3.0,
-    0.7,
-    0.75,
-    0.8,
-    0.85,
-    0.9,
-    0.95,
-    1.0,
-];
+/// The α range of the modified Euler slider: the family is defined for 0 < α ≤ 1.
+pub const FAMILY_RANGE: [f64; 2] = [0.01, 1.0];
+
+/// The default α of modified Euler (the catalogue's `modified-euler`).
+pub const FAMILY_DEFAULT: f64 = 2.0 / 3.0;
+
+/// Grid cells along the longer side of [`VIEW`] on which the page traces the family's boundary
+/// `|R| = 1` itself (each crossing is bisected onto the curve along its grid edge).
+pub const FAMILY_RESOLUTION: usize = 160;
 
 /// The shipped scenes whose eigenvalues the particle chapter's explorer shows.
 const SCENES: [(&str, &str); 1] = [(
@@ -106,7 +94,8 @@ pub struct SchemeData {
     pub rings: Vec<Vec<[f64; 2]>>,
 }
 
-/// Modified Euler over α: the whole [`SchemeData`] at each α.
+/// Modified Euler over α, for any α: R's coefficients as functions of α, from which the page
+/// evaluates `R(z)`, traces `|R| = 1` and finds the axis limits at the reader's α.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FamilyData {
     /// The family's catalogue id (`modified-euler`).
@@ -115,19 +104,17 @@ pub struct FamilyData {
     pub name: String,
     /// The parameter's name (`alpha`).
     pub parameter: String,
-    /// Index into `members` of the default α = 2/3.
-    pub default_index: usize,
-    /// One member per α of [`FAMILY_ALPHAS`], in increasing α.
-    pub members: Vec<FamilyMember>,
-}
-
-/// One α of the family.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FamilyMember {
-    /// The parameter value.
-    pub alpha: f64,
-    /// The scheme at this α.
-    pub scheme: SchemeData,
+    /// The slider's range ([`FAMILY_RANGE`]).
+    pub range: [f64; 2],
+    /// The default α ([`FAMILY_DEFAULT`]).
+    pub default: f64,
+    /// P's coefficients as affine functions of α: coefficient k is `c[k][0] + c[k][1]·α`
+    /// (from the library's exact R at α = 1/2 and α = 1, checked at α = 2/3).
+    pub numerator: Vec<[f64; 2]>,
+    /// Q's coefficients (the family is explicit: `[1]`).
+    pub denominator: Vec<f64>,
+    /// Grid cells for the page's own trace of `|R| = 1` ([`FAMILY_RESOLUTION`]).
+    pub resolution: usize,
 }
 
 /// A particle scene's eigenvalues λ (per second) and frame Δt.
@@ -223,28 +210,48 @@ pub fn scheme_data(scheme: &Scheme) -> Result<SchemeData, Error> {
     })
 }
 
-/// Modified Euler at every α of [`FAMILY_ALPHAS`].
+/// Modified Euler's R as affine functions of α, from the library's exact R.
 pub fn family_data() -> Result<FamilyData, Error> {
-    let members = FAMILY_ALPHAS
-        .iter()
-        .map(|&alpha| {
-            let s = crate::scheme::modified_euler(alpha)?;
-            Ok(FamilyMember {
-                alpha,
-                scheme: scheme_data(&s)?,
-            })
+    use crate::scheme::exact::Exact;
+    let exact_p = |alpha: Exact| -> Result<Vec<Exact>, Error> {
+        let s = crate::scheme::modified_euler_exact(alpha)?;
+        let r = StabilityFunction::from_tableau(s.tableau());
+        let (p, q) = r
+            .exact()
+            .ok_or_else(|| Error::Input("modified Euler: no exact R".into()))?;
+        if q.degree() != Some(0) {
+            return Err(Error::Input("modified Euler: R is not a polynomial".into()));
+        }
+        Ok(p.coeffs().to_vec())
+    };
+    let (half, one) = (exact_p(Exact::frac(1, 2))?, exact_p(Exact::one())?);
+    let n = half.len().max(one.len());
+    let at = |v: &[Exact], k: usize| v.get(k).cloned().unwrap_or_else(Exact::zero);
+    // c(α) = c(1/2) + 2 (c(1) − c(1/2)) (α − 1/2) = (2 c(1/2) − c(1)) + 2 (c(1) − c(1/2)) α.
+    let affine: Vec<(Exact, Exact)> = (0..n)
+        .map(|k| {
+            let (h, o) = (at(&half, k), at(&one, k));
+            let slope = &Exact::int(2) * &(&o - &h);
+            (&(&Exact::int(2) * &h) - &o, slope)
         })
-        .collect::<Result<Vec<_>, Error>>()?;
-    let default_index = FAMILY_ALPHAS
-        .iter()
-        .position(|&a| (a - 2.0 / 3.0).abs() < 1e-15)
-        .unwrap_or(0);
+        .collect();
+    let check = exact_p(Exact::frac(2, 3))?;
+    for (k, (c0, c1)) in affine.iter().enumerate() {
+        if &(c0 + &(c1 * &Exact::frac(2, 3))) != &at(&check, k) {
+            return Err(Error::Input(
+                "modified Euler: R is not affine in α".into(),
+            ));
+        }
+    }
     Ok(FamilyData {
         id: "modified-euler".into(),
         name: "Modified Euler".into(),
         parameter: "alpha".into(),
-        default_index,
-        members,
+        range: FAMILY_RANGE,
+        default: FAMILY_DEFAULT,
+        numerator: affine.iter().map(|(a, b)| [a.to_f64(), b.to_f64()]).collect(),
+        denominator: vec![1.0],
+        resolution: FAMILY_RESOLUTION,
     })
 }
 

@@ -691,6 +691,84 @@ mod certified {
         assert!(a.warnings.iter().any(|w| w.contains("declared order 4")));
     }
 
+    /// Rational R: the threshold factor is decided exactly (no positive real pole: 0, by
+    /// Pringsheim; diagonally implicit: exact partial fractions), so it is certified, equal to
+    /// the double just below the exact value (TR-BDF2's 12/5 is the double 2.4, not 1 ulp
+    /// above), and `certified` says so.
+    #[test]
+    fn rational_threshold_factors_are_exact() {
+        let want = [
+            ("backward-euler", Limit::Unbounded),
+            ("trapezoid", Limit::Finite(2.0)),
+            ("implicit-midpoint", Limit::Finite(2.0)),
+            ("trbdf2.toml", Limit::Finite(2.4)),
+            ("gauss2.toml", Limit::Finite(0.0)),
+            ("sdirk3.toml", Limit::Finite(0.0)),
+            ("lobatto-iiic2.toml", Limit::Finite(0.0)),
+            ("../../examples/tableaux/radau-iia2.toml", Limit::Finite(0.0)),
+        ];
+        for (name, limit) in want {
+            let a = analyze(&load(name), &[], 0.9).unwrap();
+            assert_eq!(a.threshold_factor, limit, "{name}");
+            assert!(a.certified, "{name}");
+        }
+        // 1 + √2 (SDIRK2 and TR-BDF2 with γ = 2 − √2): the largest double below it.
+        let root2 = &Exact::one() + &parse_exact("sqrt(2)").unwrap();
+        for name in ["sdirk2", "trbdf2-sqrt2.toml"] {
+            let a = analyze(&load(name), &[], 0.9).unwrap();
+            let got = a.threshold_factor.finite().unwrap();
+            assert!(Exact::from_f64(got).unwrap() < root2, "{name}");
+            assert!(Exact::from_f64(got.next_up()).unwrap() > root2, "{name}: {got}");
+            assert!(a.certified, "{name}");
+        }
+    }
+
+    /// SSPRK(s,2) with exact entries `a_ij = 1/(s−1)` (j < i) and `b_j = 1/s` (the Butcher
+    /// form of Ketcheson's Shu–Osher form in `ssprk_s2_has_ssp_coefficient_s_minus_1`):
+    /// `R = 1/s + (s−1)/s (1 + z/(s−1))^s`, whose threshold factor is s − 1 exactly
+    /// (Kraaijevanger 1986, Theorem 5.1). Past 20 stages the margins are beyond Sturm's degree
+    /// limit; the threshold factor is then decided by one exact integer Taylor shift per radius.
+    #[test]
+    fn ssprk_s2_threshold_is_s_minus_1_up_to_100_stages() {
+        for s in [2usize, 3, 5, 8, 16, 21, 32, 41, 64, 100] {
+            let row = |i: usize| -> String {
+                let cells: Vec<String> = (0..s)
+                    .map(|j| {
+                        if j < i {
+                            format!("\"1/{}\"", s - 1)
+                        } else {
+                            "0".to_string()
+                        }
+                    })
+                    .collect();
+                format!("[{}]", cells.join(","))
+            };
+            let a: Vec<String> = (0..s).map(row).collect();
+            let b: Vec<String> = (0..s).map(|_| format!("\"1/{s}\"")).collect();
+            let text = format!("a = [{}]\nb = [{}]\n", a.join(","), b.join(","));
+            let scheme = stepwise::scheme::from_toml_str(&text, "ssprk-s2").unwrap();
+            let r = sf(&scheme);
+            assert!(r.exact().is_some(), "s = {s}: exact P");
+            assert_eq!(
+                threshold_factor(&r),
+                Limit::Finite((s - 1) as f64),
+                "s = {s}"
+            );
+            // P's exact coefficients: p_k = (s−1)^{1−k} C(s, k)/s for k ≥ 1.
+            let (p, _) = r.exact().unwrap();
+            let binom = |n: usize, k: usize| -> BigInt {
+                (0..k).fold(BigInt::one(), |acc, i| acc * (n - i) / (i + 1))
+            };
+            for k in 1..=s {
+                let want = BigRational::new(
+                    binom(s, k),
+                    BigInt::from(s) * BigInt::from(s - 1).pow(k as u32 - 1),
+                );
+                assert_eq!(p.coeffs()[k], Exact::rational(want), "s = {s}, k = {k}");
+            }
+        }
+    }
+
     #[test]
     fn backward_euler_on_growth_says_where_stability_resumes() {
         let be = analyze(&scheme::backward_euler(), &[Complex64::new(1.0, 0.0)], 0.9).unwrap();

@@ -41,7 +41,7 @@ fn library_abs(spec: &str, z: Complex64) -> f64 {
 fn book_explorer_files_are_fresh() {
     let dir = root().join("book/src/explorer");
     let files = page::book_files(&data()).unwrap();
-    let hint = "run `cargo run --release --bin stability-plot -- explore --book book/src/explorer`";
+    let hint = "run `cargo run --release --bin stability-plot` (the default figure command)";
     for (name, fresh) in &files {
         let old = std::fs::read_to_string(dir.join(name))
             .unwrap_or_else(|_| panic!("book/src/explorer/{name} is missing: {hint}"));
@@ -140,39 +140,131 @@ fn data_is_the_library_analysis() {
 }
 
 #[test]
-fn modified_euler_family_matches_its_closed_form() {
-    // x* = x + αΔt v, x⁺ = x + Δt v(x*): R = 1 + z + αz². On the real axis R = 1 at z = −1/α, and
-    // R = −1 has real roots only for α ≤ 1/8; on the imaginary axis |R|² = 1 + (α² y² − 2α + 1)y².
+fn modified_euler_family_is_the_library_at_every_alpha() {
+    // x* = x + αΔt v, x⁺ = x + Δt v(x*): R = 1 + z + αz², affine in α.
     let fam = data().family;
-    assert_eq!(fam.members.len(), stepwise::explore::FAMILY_ALPHAS.len());
-    assert_eq!(fam.members[fam.default_index].alpha, 2.0 / 3.0);
-    assert_eq!(fam.members[fam.default_index].scheme.id, "modified-euler");
-    let mut last = 0.0;
-    for m in &fam.members {
-        let a = m.alpha;
-        assert!(a > last);
-        last = a;
-        let s = &m.scheme;
-        check_scheme(s, &s.id);
-        assert_eq!(s.numerator.len(), 3);
-        assert!((s.numerator[0] - 1.0).abs() < 1e-15 && (s.numerator[1] - 1.0).abs() < 1e-15);
-        assert_rel(s.numerator[2], a, 1e-14);
-        let real = if a > 0.125 {
-            1.0 / a
-        } else {
-            (1.0 - (1.0 - 8.0 * a).sqrt()) / (2.0 * a)
-        };
-        assert_rel(s.real_stability_limit.finite().unwrap(), real, LIMIT_RTOL);
-        let imag = if a >= 0.5 {
-            (2.0 * a - 1.0).sqrt() / a
-        } else {
-            0.0
-        };
-        let got = s.imag_stability_limit.finite().unwrap();
+    assert_eq!(fam.range, stepwise::explore::FAMILY_RANGE);
+    assert_eq!(fam.default, 2.0 / 3.0);
+    assert_eq!(fam.numerator, vec![[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]);
+    assert_eq!(fam.denominator, vec![1.0]);
+    for alpha in [0.01, 0.1, 0.125, 0.3, 0.5, 2.0 / 3.0, 0.9, 1.0] {
+        let s = stepwise::scheme::modified_euler(alpha).unwrap();
+        let r = StabilityFunction::from_tableau(s.tableau());
+        let p: Vec<f64> = fam.numerator.iter().map(|c| c[0] + c[1] * alpha).collect();
+        assert_eq!(p, r.numerator().coeffs(), "α = {alpha}");
+    }
+}
+
+/// The closed-form axis limits of R = 1 + z + αz²: on the real axis R = 1 at z = −1/α, and
+/// R = −1 has real roots only for α ≤ 1/8; on the imaginary axis
+/// |R|² = 1 + (α² y² − 2α + 1) y².
+fn modified_euler_limits(a: f64) -> (f64, f64) {
+    let real = if a > 0.125 {
+        1.0 / a
+    } else {
+        (1.0 - (1.0 - 8.0 * a).sqrt()) / (2.0 * a)
+    };
+    let imag = if a >= 0.5 {
+        (2.0 * a - 1.0).sqrt() / a
+    } else {
+        0.0
+    };
+    (real, imag)
+}
+
+#[test]
+fn modified_euler_limits_match_their_closed_form() {
+    for a in [0.05, 0.1, 0.125, 0.3, 0.5, 0.6, 2.0 / 3.0, 0.9, 1.0] {
+        let r = StabilityFunction::from_tableau(
+            stepwise::scheme::modified_euler(a).unwrap().tableau(),
+        );
+        let (real, imag) = modified_euler_limits(a);
+        assert_rel(real_stability_limit(&r).finite().unwrap(), real, LIMIT_RTOL);
+        let got = imag_stability_limit(&r).finite().unwrap();
         assert!(
             (got - imag).abs() <= LIMIT_RTOL * imag.max(1e-300),
             "α={a}: {got} vs {imag}"
         );
+    }
+}
+
+/// The distance from `p` to the segment `a`–`b`.
+fn to_segment(p: Complex64, a: Complex64, b: Complex64) -> f64 {
+    let ab = b - a;
+    let t = if ab.norm_sqr() > 0.0 {
+        (((p - a) * ab.conj()).re / ab.norm_sqr()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
+/// The page's own trace of modified Euler at α = 0.3 (the self-test's `alpha-continuous` step):
+/// every point on |R| = 1 by the library's R, the library's boundary within 10⁻³ of the page's
+/// segments and back, and the page's axis limits the library's to 1e-9.
+fn check_family_trace(name: &str, step: &Value) {
+    use stepwise::analysis::region::{Bounds, stability_region};
+    let alpha = step["alpha"].as_f64().unwrap();
+    assert_eq!(alpha, 0.3, "{name}");
+    let fam = &step["family"];
+    assert_eq!(fam["id"], "modified-euler:alpha=0.3", "{name}");
+    let r = StabilityFunction::from_tableau(
+        stepwise::scheme::by_spec("modified-euler:alpha=0.3")
+            .unwrap()
+            .tableau(),
+    );
+    let (real, imag) = (
+        real_stability_limit(&r).finite().unwrap(),
+        imag_stability_limit(&r).finite().unwrap(),
+    );
+    let js_real = fam["real"].as_f64().unwrap();
+    let js_imag = fam["imag"].as_f64().unwrap();
+    assert!((js_real - real).abs() <= 1e-9 * real, "{name}: real {js_real} vs {real}");
+    assert!((js_imag - imag).abs() <= 1e-9, "{name}: imag {js_imag} vs {imag}");
+    assert_rel(real, modified_euler_limits(0.3).0, LIMIT_RTOL);
+    let pts: Vec<Complex64> = fam["boundary"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| Complex64::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect();
+    assert!(pts.len() > 100, "{name}: {} points", pts.len());
+    assert!(fam["cells"].as_u64().unwrap() > 100, "{name}: no filled cells");
+    for z in &pts {
+        let off = (r.amplification(*z).norm() - 1.0).abs();
+        assert!(off < 1e-10, "{name}: |R({z})| − 1 = {off:e}");
+    }
+    let segs: Vec<(Complex64, Complex64)> = pts.chunks(2).map(|c| (c[0], c[1])).collect();
+    let v = stepwise::explore::VIEW;
+    let lib = stability_region(
+        |z| r.amplification(z),
+        Bounds::new((v.0[0], v.0[1]), (v.1[0], v.1[1])).unwrap(),
+        stepwise::explore::RESOLUTION,
+    );
+    let lib_pts: Vec<Complex64> = lib.boundary.iter().flat_map(|c| c.points.clone()).collect();
+    assert!(lib_pts.len() > 100);
+    for p in &lib_pts {
+        let d = segs
+            .iter()
+            .map(|(a, b)| to_segment(*p, *a, *b))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-3, "{name}: library point {p} is {d} from the page's curve");
+    }
+    let lib_segs: Vec<(Complex64, Complex64)> = lib
+        .boundary
+        .iter()
+        .flat_map(|c| {
+            let n = c.points.len();
+            let m = if c.closed { n } else { n - 1 };
+            (0..m).map(move |k| (c.points[k], c.points[(k + 1) % n]))
+        })
+        .collect();
+    for p in &pts {
+        let d = lib_segs
+            .iter()
+            .map(|(a, b)| to_segment(*p, *a, *b))
+            .fold(f64::INFINITY, f64::min);
+        assert!(d < 1e-3, "{name}: page point {p} is {d} from the library's curve");
     }
 }
 
@@ -220,7 +312,7 @@ fn explore_command_writes_a_self_contained_deterministic_page() {
     let o = run_cli(&["explore", "--json"]);
     assert!(o.status.success());
     let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(v["family"]["members"].as_array().unwrap().len(), 21);
+    assert_eq!(v["family"]["numerator"].as_array().unwrap().len(), 3);
     // --book writes the book's file set.
     let book = tmp.path().join("book-files");
     let o = run_cli(&["explore", "--book", book.to_str().unwrap()]);
@@ -231,6 +323,33 @@ fn explore_command_writes_a_self_contained_deterministic_page() {
             "{name}"
         );
     }
+}
+
+#[test]
+fn the_default_figure_command_refreshes_the_explorer_files() {
+    let bin = env!("CARGO_BIN_EXE_stability-plot");
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::create_dir_all(tmp.path().join("book/src")).unwrap();
+    let o = Command::new(bin).current_dir(tmp.path()).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("explorer files into book/src/explorer"),
+        "{}",
+        stdout(&o)
+    );
+    for (name, contents) in page::book_files(&data()).unwrap() {
+        let path = tmp.path().join("book/src/explorer").join(&name);
+        assert!(
+            std::fs::read_to_string(&path).unwrap() == contents,
+            "{name}"
+        );
+    }
+    assert!(tmp.path().join("figures").is_dir());
+    // Outside a repository (no book/src) only the figures are written.
+    let bare = tempfile::tempdir().unwrap();
+    let o = Command::new(bin).current_dir(bare.path()).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!bare.path().join("book").exists());
 }
 
 #[test]
@@ -443,7 +562,15 @@ fn check_selftest(name: &str, result: &Value, console: &[String], scene: bool) {
     let labels: Vec<&str> = steps.iter().map(|s| s["label"].as_str().unwrap()).collect();
     assert_eq!(
         labels,
-        ["initial", "pointer", "keyboard", "alpha", "dt", "lambda"],
+        [
+            "initial",
+            "pointer",
+            "keyboard",
+            "alpha",
+            "alpha-continuous",
+            "dt",
+            "lambda"
+        ],
         "{name}"
     );
     let mut checked = 0;
@@ -524,16 +651,17 @@ fn check_selftest(name: &str, result: &Value, console: &[String], scene: bool) {
         alpha_ids.iter().all(|id| *id == "modified-euler:alpha=1"),
         "{name}: {alpha_ids:?}"
     );
+    check_family_trace(name, &steps[4]);
     // The Δt slider changed z along its ray.
-    let zd = z_of(&steps[4]);
+    let zd = z_of(&steps[5]);
     assert!(
         (zd - zk).norm() > 1e-3,
         "{name}: the Δt slider did not move z"
     );
     assert!((zd.arg() - zk.arg()).abs() < 1e-12, "{name}: Δt changed λ");
     // λ typed in: z = λΔt at the same Δt; a scene's λ cannot be changed.
-    let zl = z_of(&steps[5]);
-    let dt: f64 = steps[5]["dt"].as_str().unwrap().parse().unwrap();
+    let zl = z_of(&steps[6]);
+    let dt: f64 = steps[6]["dt"].as_str().unwrap().parse().unwrap();
     if scene {
         assert_eq!(zl, zd, "{name}: the scene's λ was changed");
     } else {

@@ -38,7 +38,8 @@ use std::path::PathBuf;
     verbatim_doc_comment
 )]
 pub struct Cli {
-    /// What to do (default: write every lecture figure into figures/).
+    /// What to do (default: write every lecture figure into figures/ and refresh
+    /// book/src/explorer when run in the repository).
     #[command(subcommand)]
     pub command: Option<Command>,
 }

@@ -1,8 +1,10 @@
 //! `stability-plot`: the lecture's figures and analyses from the command line.
 //!
-//! With no arguments it writes every lecture figure into `figures/`. A command's stdout is held
-//! back until it succeeds; any failure prints one line on stderr (nothing on stdout) and exits
-//! with status 2 for bad input (clap's usage errors included) or 1 for a run that failed.
+//! With no arguments it writes every lecture figure into `figures/` and, inside the repository
+//! (where `book/src` exists), refreshes the book's explorer files in `book/src/explorer`. A
+//! command's stdout is held back until it succeeds; any failure prints one line on stderr
+//! (nothing on stdout) and exits with status 2 for bad input (clap's usage errors included) or 1
+//! for a run that failed.
 
 #[path = "../shared/failure.rs"]
 mod failure;

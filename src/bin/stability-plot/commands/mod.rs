@@ -52,9 +52,17 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Convergence(args)) => convergence::run(args),
         Some(Command::Cost(args)) => cost::run(args),
         Some(Command::Explore(args)) => explore::run(args),
-        None => figures::run(FiguresArgs {
-            out: "figures".into(),
-        }),
+        None => {
+            // The default figure command: the lecture figures, and (in the repository, where
+            // book/src exists) the book's explorer files, so both stay fresh together.
+            figures::run(FiguresArgs {
+                out: "figures".into(),
+            })?;
+            if std::path::Path::new("book/src").is_dir() {
+                explore::write_book_files(std::path::Path::new("book/src/explorer"))?;
+            }
+            Ok(())
+        }
     }
 }
 

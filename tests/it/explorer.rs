@@ -156,10 +156,10 @@ fn modified_euler_family_is_the_library_at_every_alpha() {
 }
 
 /// The closed-form axis limits of R = 1 + z + αz²: on the real axis R = 1 at z = −1/α, and
-/// R = −1 has real roots only for α ≤ 1/8; on the imaginary axis
-/// |R|² = 1 + (α² y² − 2α + 1) y².
+/// R = −1 has real roots only for α ≤ 1/8 (at α = 1/8 a double root, where R touches −1 and
+/// stays stable); on the imaginary axis |R|² = 1 + (α² y² − 2α + 1) y².
 fn modified_euler_limits(a: f64) -> (f64, f64) {
-    let real = if a > 0.125 {
+    let real = if a >= 0.125 {
         1.0 / a
     } else {
         (1.0 - (1.0 - 8.0 * a).sqrt()) / (2.0 * a)

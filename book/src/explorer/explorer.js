@@ -1,6 +1,10 @@
 // stepwise stability explorer. The data (window.STEPWISE_EXPLORER) comes from the Rust analysis:
-// R = P/Q as coefficients, polished region boundaries and filled rings, limits. This script only
-// evaluates P/Q at the reader's point and draws. No network, no framework.
+// R = P/Q as coefficients, polished region boundaries and filled rings, limits. For those schemes
+// this script only evaluates P/Q at the reader's point and draws. For the α family (modified
+// Euler) the data gives R's coefficients as functions of α, and at the reader's α the script
+// traces |R| = 1 itself (marching squares on ln|R|, each crossing bisected onto the curve along
+// its grid edge) and finds the axis limits by marching along the axis and bisecting.
+// No network, no framework.
 (function () {
   "use strict";
   if (window.StepwiseExplorer) {
@@ -49,6 +53,156 @@
     return Math.hypot(a[0], a[1]);
   }
 
+  // ---- the α family: R at any α, its region and axis limits ------------------------------------
+  function familyId(fam, alpha) {
+    return alpha === fam["default"] ? fam.id : fam.id + ":" + fam.parameter + "=" + String(alpha);
+  }
+  // ln|R| + 1e-13, clamped: a node is stable when this is < 0 (as the Rust region code).
+  function level(s, z) {
+    var v = Math.log(cabs(amplification(s, z))) + 1e-13;
+    return isNaN(v) ? 50 : Math.max(-50, Math.min(50, v));
+  }
+  // The crossing of ln|R| + 1e-13 = 0 on the segment from a (stable) to b (not): bisection to
+  // the last bit of the parameter.
+  function polish(s, a, b) {
+    var lo = 0, hi = 1;
+    for (var k = 0; k < 60; k++) {
+      var m = 0.5 * (lo + hi);
+      if (m <= lo || m >= hi) break;
+      if (level(s, [a[0] + m * (b[0] - a[0]), a[1] + m * (b[1] - a[1])]) < 0) lo = m;
+      else hi = m;
+    }
+    return [a[0] + lo * (b[0] - a[0]), a[1] + lo * (b[1] - a[1])];
+  }
+  // Marching squares over the view: boundary segments (stable side on the left) and, per cell,
+  // the stable part as a counter-clockwise polygon (filled together with the non-zero rule).
+  function trace(s, view, n) {
+    var w = view.re[1] - view.re[0], h = view.im[1] - view.im[0];
+    var nx = w >= h ? n : Math.max(2, Math.round((n * w) / h));
+    var ny = w >= h ? Math.max(2, Math.round((n * h) / w)) : n;
+    var hx = w / nx, hy = h / ny;
+    var node = function (i, j) {
+      return [i === nx ? view.re[1] : view.re[0] + i * hx, j === ny ? view.im[1] : view.im[0] + j * hy];
+    };
+    var f = [];
+    for (var j = 0; j <= ny; j++) {
+      var row = [];
+      for (var i = 0; i <= nx; i++) row.push(level(s, node(i, j)));
+      f.push(row);
+    }
+    var cache = {};
+    // Edge k of cell (i, j): 0 bottom, 1 right, 2 top, 3 left; one key per grid edge.
+    var edgeKey = function (i, j, k) {
+      if (k === 0) return "h" + (j * nx + i);
+      if (k === 2) return "h" + ((j + 1) * nx + i);
+      if (k === 1) return "v" + (j * (nx + 1) + i + 1);
+      return "v" + (j * (nx + 1) + i);
+    };
+    var boundary = [], cells = [];
+    for (j = 0; j < ny; j++) {
+      for (i = 0; i < nx; i++) {
+        var zc = [node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)];
+        var fc = [f[j][i], f[j][i + 1], f[j + 1][i + 1], f[j + 1][i]];
+        var c = fc.map(function (v) { return v < 0; });
+        var inside = c.filter(function (v) { return v; }).length;
+        if (inside === 0) continue;
+        if (inside === 4) {
+          cells.push(zc);
+          continue;
+        }
+        var cross = function (k) {
+          var key = edgeKey(i, j, k);
+          if (!(key in cache)) {
+            var a = k, b = (k + 1) % 4;
+            cache[key] = c[a] ? polish(s, zc[a], zc[b]) : polish(s, zc[b], zc[a]);
+          }
+          return cache[key];
+        };
+        var starts = [], ends = [];
+        for (var k = 0; k < 4; k++) {
+          if (c[k] && !c[(k + 1) % 4]) starts.push(k);
+          if (!c[k] && c[(k + 1) % 4]) ends.push(k);
+        }
+        var joined = true;
+        if (starts.length === 1) {
+          boundary.push([cross(starts[0]), cross(ends[0])]);
+        } else {
+          // A saddle: the centre decides whether the two stable corners connect.
+          joined = level(s, [zc[0][0] + 0.5 * hx, zc[0][1] + 0.5 * hy]) < 0;
+          starts.forEach(function (st) {
+            boundary.push([cross(st), cross(joined ? (st + 1) % 4 : (st + 3) % 4)]);
+          });
+        }
+        if (joined) {
+          var poly = [];
+          for (k = 0; k < 4; k++) {
+            if (c[k]) poly.push(zc[k]);
+            if (c[k] !== c[(k + 1) % 4]) poly.push(cross(k));
+          }
+          cells.push(poly);
+        } else {
+          for (k = 0; k < 4; k++) if (c[k]) cells.push([cross((k + 3) % 4), zc[k], cross(k)]);
+        }
+      }
+    }
+    return { boundary: boundary, cells: cells };
+  }
+  // The largest t with |R(d t')| ≤ 1 (to 1e-14) on [0, t] of a polynomial R: 0 when the margin
+  // |Q(dt)|² − |P(dt)|² starts negative; else a march with steps of 0.1 % (from 10⁻³) and a
+  // bisection of the first unstable step.
+  function axisLimit(s, d) {
+    var mod2 = function (c) {
+      var out = [];
+      for (var j = 0; j < c.length; j++) {
+        for (var k = 0; k < c.length; k++) {
+          var dj = [1, 0], dk = [1, 0];
+          for (var m = 0; m < j; m++) dj = cmul(dj, d);
+          for (m = 0; m < k; m++) dk = cmul(dk, [d[0], -d[1]]);
+          var t = c[j] * c[k] * cmul(dj, dk)[0];
+          out[j + k] = (out[j + k] || 0) + t;
+        }
+      }
+      return out;
+    };
+    var q = mod2(s.denominator), p = mod2(s.numerator), margin = [];
+    for (var k = 0; k < Math.max(p.length, q.length); k++) margin.push((q[k] || 0) - (p[k] || 0));
+    for (k = 1; k < margin.length; k++) {
+      if (Math.abs(margin[k]) > 1e-13) {
+        if (margin[k] < 0) return 0;
+        break;
+      }
+    }
+    var bad = function (t) { return cabs(amplification(s, [d[0] * t, d[1] * t])) > 1 + 1e-14; };
+    var lo = 0, t = 1e-3;
+    while (!bad(t)) {
+      if (t > 1e6) return null;
+      lo = t;
+      t = Math.max(t * 1.001, t + 1e-3);
+    }
+    var hi = t;
+    for (k = 0; k < 200 && hi - lo > 1e-16 * hi; k++) {
+      var mid = 0.5 * (lo + hi);
+      if (bad(mid)) hi = mid;
+      else lo = mid;
+    }
+    return lo;
+  }
+  function familyAt(data, alpha) {
+    var fam = data.family;
+    var s = {
+      id: familyId(fam, alpha),
+      name: fam.name,
+      numerator: fam.numerator.map(function (c) { return c[0] + c[1] * alpha; }),
+      denominator: fam.denominator.slice()
+    };
+    var t = trace(s, data.view, fam.resolution);
+    s.boundary = t.boundary;
+    s.rings = t.cells;
+    s.real_stability_limit = axisLimit(s, [-1, 0]);
+    s.imag_stability_limit = axisLimit(s, [0, 1]);
+    return s;
+  }
+
   // ---- formatting ------------------------------------------------------------------------------
   function fmt(v, digits) {
     if (!isFinite(v)) return v > 0 ? "∞" : v < 0 ? "−∞" : "NaN";
@@ -79,11 +233,12 @@
       return { id: s.id, name: s.name, family: false, scheme: s };
     });
     // The family goes after the explicit second-order schemes (catalogue order).
-    var famEntry = { id: fam.id, name: fam.name, family: true, scheme: fam.members[fam.default_index].scheme };
+    var famEntry = { id: fam.id, name: fam.name, family: true, scheme: null };
     var at = 0;
     for (var i = 0; i < this.entries.length; i++) if (this.entries[i].id === "heun") at = i + 1;
     this.entries.splice(at, 0, famEntry);
-    this.alphaIndex = fam.default_index;
+    this.alpha = fam["default"];
+    this.familyCache = null;
     var wanted = (root.getAttribute("data-schemes") || "forward-euler").split(",");
     this.entries.forEach(function (e) {
       e.selected = wanted.indexOf(e.id) >= 0;
@@ -154,17 +309,20 @@
     controls.appendChild(fs);
 
     var params = el("div", { class: "sx-params" });
-    // α slider over the precomputed family.
+    // α slider: any α of the family's range (the page traces the region at each).
     var fam = this.data.family;
     var alphaLab = el("label", { class: "sx-row" });
     this.alphaRow = alphaLab;
     alphaLab.appendChild(el("span", { class: "sx-name" }, "α (modified Euler)"));
-    this.alphaInput = el("input", { type: "range", min: "0", max: String(fam.members.length - 1), step: "1", class: "sx-alpha" });
-    this.alphaInput.value = String(this.alphaIndex);
+    this.alphaInput = el("input", { type: "range", min: String(fam.range[0]), max: String(fam.range[1]), step: "0.001", class: "sx-alpha", "aria-label": "α" });
+    this.alphaInput.value = String(this.alpha);
     this.alphaOut = el("output", { class: "sx-value" });
     this.alphaInput.addEventListener("input", function () {
-      self.alphaIndex = Number(self.alphaInput.value);
-      self.update();
+      var a = Number(self.alphaInput.value);
+      if (isFinite(a) && a > 0) {
+        self.alpha = a;
+        self.update();
+      }
     });
     alphaLab.appendChild(this.alphaInput);
     alphaLab.appendChild(this.alphaOut);
@@ -354,7 +512,11 @@
   };
 
   Explorer.prototype.schemeOf = function (e) {
-    return e.family ? this.data.family.members[this.alphaIndex].scheme : e.scheme;
+    if (!e.family) return e.scheme;
+    if (!this.familyCache || this.familyCache.alpha !== this.alpha) {
+      this.familyCache = { alpha: this.alpha, scheme: familyAt(this.data, this.alpha) };
+    }
+    return this.familyCache.scheme;
   };
   Explorer.prototype.selected = function () {
     return this.entries.filter(function (e) { return e.selected; });
@@ -364,8 +526,8 @@
     var self = this;
     var z = this.z();
     var fam = this.data.family;
-    var alpha = fam.members[this.alphaIndex].alpha;
-    this.alphaOut.textContent = Math.abs(alpha - 2 / 3) < 1e-12 ? "2/3" : String(alpha);
+    var alpha = this.alpha;
+    this.alphaOut.textContent = alpha === fam["default"] && Math.abs(alpha - 2 / 3) < 1e-15 ? "2/3" : String(+alpha.toPrecision(4));
     var famShown = this.entries.some(function (e) { return e.family && e.selected; });
     this.alphaRow.style.display = famShown ? "" : "none";
     var lo = Math.log(this.dtRange[0]), hi = Math.log(this.dtRange[1]);
@@ -465,9 +627,12 @@
       var s = self.schemeOf(e);
       ctx.strokeStyle = e.color;
       ctx.lineWidth = 2;
+      ctx.lineCap = "round";
+      ctx.lineJoin = "round";
       ctx.beginPath();
       s.boundary.forEach(function (c) { path(ctx, self, c); });
       ctx.stroke();
+      ctx.lineCap = "butt";
       // Limits on the axes: ticks at −real limit and ±imaginary limit.
       ctx.lineWidth = 3;
       ctx.beginPath();
@@ -684,9 +849,19 @@
     var moved = ex.z()[0] !== zKeys[0] || ex.z()[1] !== zKeys[1];
     steps.push(state(ex, "keyboard", { step: ex.keyStep(false), keys: "Left Left Up Shift+Down", focused: document.activeElement === ex.plane, reached_document: reached, other_keys_moved: moved }));
     var fam = ex.data.family;
-    ex.alphaInput.value = String(fam.members.length - 1);
+    ex.alphaInput.value = String(fam.range[1]);
     ex.alphaInput.dispatchEvent(new Event("input", { bubbles: true }));
-    steps.push(state(ex, "alpha", { alpha: fam.members[ex.alphaIndex].alpha }));
+    steps.push(state(ex, "alpha", { alpha: ex.alpha }));
+    // An α between any grid: the page's own region and limits, for the test to check.
+    ex.alphaInput.value = "0.3";
+    ex.alphaInput.dispatchEvent(new Event("input", { bubbles: true }));
+    var traced = familyAt(ex.data, ex.alpha);
+    var points = [];
+    traced.boundary.forEach(function (seg) { points.push(seg[0], seg[1]); });
+    steps.push(state(ex, "alpha-continuous", {
+      alpha: ex.alpha,
+      family: { id: traced.id, real: traced.real_stability_limit, imag: traced.imag_stability_limit, boundary: points, cells: traced.rings.length }
+    }));
     ex.dtInput.value = "420";
     ex.dtInput.dispatchEvent(new Event("input", { bubbles: true }));
     steps.push(state(ex, "dt"));

@@ -329,9 +329,8 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             .map(|r| r.iter().filter(|v| !v.is_zero()).count())
             .sum();
         if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
-            return explicit_integer_path(e, nnz).map(|p| {
-                StabilityFunction::from_exact(p, ExactPoly::constant(Exact::one()))
-            });
+            return explicit_integer_path(e, nnz)
+                .map(|p| StabilityFunction::from_exact(p, ExactPoly::constant(Exact::one())));
         }
         let mut v = vec![Exact::one(); s];
         let mut p = vec![Exact::one()];
@@ -390,17 +389,16 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
         let r = v.as_rational().expect("rational");
         r.numer() * (k / r.denom())
     };
-    let rows: Vec<Vec<(usize, BigInt)>> = e
-        .a
-        .iter()
-        .map(|row| {
-            row.iter()
-                .enumerate()
-                .filter(|(_, v)| !v.is_zero())
-                .map(|(j, v)| (j, int(v, &d)))
-                .collect()
-        })
-        .collect();
+    let rows: Vec<Vec<(usize, BigInt)>> =
+        e.a.iter()
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, v)| !v.is_zero())
+                    .map(|(j, v)| (j, int(v, &d)))
+                    .collect()
+            })
+            .collect();
     let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &eb)).collect();
     let mut v: Vec<BigInt> = vec![BigInt::from(1); s];
     let mut p = vec![Exact::one()];

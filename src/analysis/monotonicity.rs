@@ -215,7 +215,10 @@ pub(crate) fn threshold_factor_certified(
             Limit::Finite(b) => b,
             Limit::Unbounded => 1.0,
         };
-        return (certify_largest_good(start, |x| p.shift_nonnegative(x)), true);
+        return (
+            certify_largest_good(start, |x| p.shift_nonnegative(x)),
+            true,
+        );
     }
     if let Some(s) = r.stage_count() {
         // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
@@ -517,7 +520,8 @@ fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> L
     // between them (ordered like the values for x ≥ 0), so a limit such as 2.4 comes out as the
     // double nearest below 12/5 rather than some ulps lower.
     let (mut a, mut b) = (floor_f64(&lo).to_bits(), floor_f64(&hi).to_bits());
-    let good_bits = |bits: u64| BigRational::from_float(f64::from_bits(bits)).is_some_and(|x| good(&x));
+    let good_bits =
+        |bits: u64| BigRational::from_float(f64::from_bits(bits)).is_some_and(|x| good(&x));
     if b > a && good_bits(b) {
         return Limit::Finite(f64::from_bits(b));
     }

@@ -237,10 +237,8 @@ pub fn family_data() -> Result<FamilyData, Error> {
         .collect();
     let check = exact_p(Exact::frac(2, 3))?;
     for (k, (c0, c1)) in affine.iter().enumerate() {
-        if &(c0 + &(c1 * &Exact::frac(2, 3))) != &at(&check, k) {
-            return Err(Error::Input(
-                "modified Euler: R is not affine in α".into(),
-            ));
+        if (c0 + &(c1 * &Exact::frac(2, 3))) != at(&check, k) {
+            return Err(Error::Input("modified Euler: R is not affine in α".into()));
         }
     }
     Ok(FamilyData {
@@ -249,7 +247,10 @@ pub fn family_data() -> Result<FamilyData, Error> {
         parameter: "alpha".into(),
         range: FAMILY_RANGE,
         default: FAMILY_DEFAULT,
-        numerator: affine.iter().map(|(a, b)| [a.to_f64(), b.to_f64()]).collect(),
+        numerator: affine
+            .iter()
+            .map(|(a, b)| [a.to_f64(), b.to_f64()])
+            .collect(),
         denominator: vec![1.0],
         resolution: FAMILY_RESOLUTION,
     })

@@ -705,7 +705,10 @@ mod certified {
             ("gauss2.toml", Limit::Finite(0.0)),
             ("sdirk3.toml", Limit::Finite(0.0)),
             ("lobatto-iiic2.toml", Limit::Finite(0.0)),
-            ("../../examples/tableaux/radau-iia2.toml", Limit::Finite(0.0)),
+            (
+                "../../examples/tableaux/radau-iia2.toml",
+                Limit::Finite(0.0),
+            ),
         ];
         for (name, limit) in want {
             let a = analyze(&load(name), &[], 0.9).unwrap();
@@ -718,7 +721,10 @@ mod certified {
             let a = analyze(&load(name), &[], 0.9).unwrap();
             let got = a.threshold_factor.finite().unwrap();
             assert!(Exact::from_f64(got).unwrap() < root2, "{name}");
-            assert!(Exact::from_f64(got.next_up()).unwrap() > root2, "{name}: {got}");
+            assert!(
+                Exact::from_f64(got.next_up()).unwrap() > root2,
+                "{name}: {got}"
+            );
             assert!(a.certified, "{name}");
         }
     }

@@ -175,9 +175,8 @@ fn modified_euler_limits(a: f64) -> (f64, f64) {
 #[test]
 fn modified_euler_limits_match_their_closed_form() {
     for a in [0.05, 0.1, 0.125, 0.3, 0.5, 0.6, 2.0 / 3.0, 0.9, 1.0] {
-        let r = StabilityFunction::from_tableau(
-            stepwise::scheme::modified_euler(a).unwrap().tableau(),
-        );
+        let r =
+            StabilityFunction::from_tableau(stepwise::scheme::modified_euler(a).unwrap().tableau());
         let (real, imag) = modified_euler_limits(a);
         assert_rel(real_stability_limit(&r).finite().unwrap(), real, LIMIT_RTOL);
         let got = imag_stability_limit(&r).finite().unwrap();
@@ -219,8 +218,14 @@ fn check_family_trace(name: &str, step: &Value) {
     );
     let js_real = fam["real"].as_f64().unwrap();
     let js_imag = fam["imag"].as_f64().unwrap();
-    assert!((js_real - real).abs() <= 1e-9 * real, "{name}: real {js_real} vs {real}");
-    assert!((js_imag - imag).abs() <= 1e-9, "{name}: imag {js_imag} vs {imag}");
+    assert!(
+        (js_real - real).abs() <= 1e-9 * real,
+        "{name}: real {js_real} vs {real}"
+    );
+    assert!(
+        (js_imag - imag).abs() <= 1e-9,
+        "{name}: imag {js_imag} vs {imag}"
+    );
     assert_rel(real, modified_euler_limits(0.3).0, LIMIT_RTOL);
     let pts: Vec<Complex64> = fam["boundary"]
         .as_array()
@@ -229,7 +234,10 @@ fn check_family_trace(name: &str, step: &Value) {
         .map(|p| Complex64::new(p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
         .collect();
     assert!(pts.len() > 100, "{name}: {} points", pts.len());
-    assert!(fam["cells"].as_u64().unwrap() > 100, "{name}: no filled cells");
+    assert!(
+        fam["cells"].as_u64().unwrap() > 100,
+        "{name}: no filled cells"
+    );
     for z in &pts {
         let off = (r.amplification(*z).norm() - 1.0).abs();
         assert!(off < 1e-10, "{name}: |R({z})| − 1 = {off:e}");
@@ -248,7 +256,10 @@ fn check_family_trace(name: &str, step: &Value) {
             .iter()
             .map(|(a, b)| to_segment(*p, *a, *b))
             .fold(f64::INFINITY, f64::min);
-        assert!(d < 1e-3, "{name}: library point {p} is {d} from the page's curve");
+        assert!(
+            d < 1e-3,
+            "{name}: library point {p} is {d} from the page's curve"
+        );
     }
     let lib_segs: Vec<(Complex64, Complex64)> = lib
         .boundary
@@ -264,7 +275,10 @@ fn check_family_trace(name: &str, step: &Value) {
             .iter()
             .map(|(a, b)| to_segment(*p, *a, *b))
             .fold(f64::INFINITY, f64::min);
-        assert!(d < 1e-3, "{name}: page point {p} is {d} from the library's curve");
+        assert!(
+            d < 1e-3,
+            "{name}: page point {p} is {d} from the library's curve"
+        );
     }
 }
 

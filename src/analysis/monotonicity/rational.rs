@@ -57,9 +57,7 @@ impl IntegerPoly {
             .iter()
             .map(|v| v.as_rational().map(|r| r / &q0))
             .collect::<Option<_>>()?;
-        let l = rats
-            .iter()
-            .fold(BigInt::one(), |l, r| l.lcm(r.denom()));
+        let l = rats.iter().fold(BigInt::one(), |l, r| l.lcm(r.denom()));
         Some(Self {
             c: rats.iter().map(|r| r.numer() * (&l / r.denom())).collect(),
         })
@@ -127,9 +125,11 @@ impl PartialFractions {
         }
         let one = Exact::one();
         let factor = |alpha: &Exact| ExactPoly::new(vec![one.clone(), -alpha]);
-        let product = distinct.iter().fold(ExactPoly::constant(one.clone()), |acc, (al, m)| {
-            (0..*m).fold(acc, |acc, _| acc.mul(&factor(al)))
-        });
+        let product = distinct
+            .iter()
+            .fold(ExactPoly::constant(one.clone()), |acc, (al, m)| {
+                (0..*m).fold(acc, |acc, _| acc.mul(&factor(al)))
+            });
         if &product != q {
             return None;
         }

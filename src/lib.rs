@@ -47,6 +47,7 @@ pub mod numbers;
 pub mod particles;
 pub mod plot;
 pub mod scheme;
+pub mod simd;
 pub mod study;
 
 pub use error::Error;

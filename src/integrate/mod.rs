@@ -50,6 +50,7 @@ macro_rules! tableau_method_accessors {
     };
 }
 
+pub mod block;
 mod explicit;
 pub mod frames;
 mod implicit;
@@ -105,6 +106,13 @@ pub trait System {
     /// (partitioned methods such as symplectic Euler or velocity Verlet need it). Default
     /// `None`: a plain first-order system.
     fn partition(&self) -> Option<Partition> {
+        None
+    }
+
+    /// The block kernel of a system of independent particles evaluated a block of
+    /// particles at a time ([`block::Particles`] hands it out), which the block-wise explicit
+    /// stepper [`block::BlockRk`] needs. Default `None`.
+    fn blocks(&self) -> Option<&dyn block::BlockStep> {
         None
     }
 }

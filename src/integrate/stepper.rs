@@ -80,6 +80,9 @@ impl<S: System + ?Sized> System for AsDyn<'_, S> {
     fn partition(&self) -> Option<super::Partition> {
         self.0.partition()
     }
+    fn blocks(&self) -> Option<&dyn super::block::BlockStep> {
+        self.0.blocks()
+    }
 }
 
 /// Call `f` with `sys` as `&dyn System`.

@@ -19,10 +19,44 @@
 
 use super::attributes::Attribute;
 use super::emit::SceneRng;
+use crate::simd::{F64x8, LANES, cos_fast};
 use std::f64::consts::TAU;
 use std::fmt::Debug;
 
 /// A prescribed velocity field `u(x, t)` (m/s).
+///
+/// A field is evaluated a block of [`LANES`] particles at a time: the batch methods
+/// ([`add_velocity`](Self::add_velocity), [`add_velocity_soa`](Self::add_velocity_soa)) gather
+/// the particles into [`F64x8`] lanes and call [`velocity_lanes`](Self::velocity_lanes) inside
+/// [`simd::dispatch`](crate::simd::dispatch), so a field that implements `velocity_lanes` with
+/// `F64x8` arithmetic (and the vectorised `sin`/`cos`/`exp` of [`crate::simd`]) runs as wide
+/// as the CPU allows. A simple field implements [`velocity_at`](Self::velocity_at) only: the
+/// default `velocity_lanes` calls it lane by lane.
+///
+/// ```
+/// use stepwise::particles::Field;
+/// use stepwise::simd::F64x8;
+/// /// A shear flow u = (sin y, 0, 0).
+/// #[derive(Debug)]
+/// struct Shear;
+/// impl Field for Shear {
+///     fn name(&self) -> &'static str { "shear" }
+///     fn velocity_at(&self, x: [f64; 3], _t: f64) -> [f64; 3] {
+///         [stepwise::simd::sin_cos(x[1]).0, 0.0, 0.0]
+///     }
+///     fn jacobian_bound(&self) -> f64 { 1.0 }
+///     #[inline(always)]
+///     fn velocity_lanes(&self, _t: F64x8, x: [F64x8; 3]) -> [F64x8; 3] {
+///         [x[1].sin(), F64x8::ZERO, F64x8::ZERO]
+///     }
+/// }
+/// let pos: Vec<f64> = (0..30).map(|i| 0.1 * i as f64).collect();
+/// let mut out = vec![0.0; 30];
+/// Shear.add_velocity(&[0.0; 10], &pos, &mut out);
+/// for i in 0..10 {
+///     assert_eq!(out[3 * i], Shear.velocity_at([pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]], 0.0)[0]);
+/// }
+/// ```
 pub trait Field: Debug + Send + Sync {
     /// The effect's name in scene files.
     fn name(&self) -> &'static str;
@@ -33,15 +67,70 @@ pub trait Field: Debug + Send + Sync {
     /// A bound on the spectral norm of `∂u/∂x` over all `x`, `t` (1/s), for the stable Δt.
     fn jacobian_bound(&self) -> f64;
 
-    /// Add `u(xᵢ, tᵢ)` into `out` for a batch (`pos` and `out` interleaved xyz, one `t` per
-    /// particle). Called once per batch, so the per-particle loop is statically dispatched.
-    fn add_velocity(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
-        for (i, &ti) in t.iter().enumerate() {
-            let u = self.velocity_at([pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]], ti);
-            out[3 * i] += u[0];
-            out[3 * i + 1] += u[1];
-            out[3 * i + 2] += u[2];
+    /// `u` at [`LANES`] points at once: lane `l` of `x[c]` is component `c` of point `l`, lane
+    /// `l` of `t` its time; returns the components the same way. The default calls
+    /// [`velocity_at`](Self::velocity_at) lane by lane (the same bits as point by point).
+    /// Mark an implementation `#[inline(always)]` so it compiles for the instruction set
+    /// [`simd::dispatch`](crate::simd::dispatch) selects.
+    #[inline(always)]
+    fn velocity_lanes(&self, t: F64x8, x: [F64x8; 3]) -> [F64x8; 3] {
+        let mut u = [F64x8::ZERO; 3];
+        for l in 0..LANES {
+            let v = self.velocity_at([x[0].0[l], x[1].0[l], x[2].0[l]], t.0[l]);
+            for c in 0..3 {
+                u[c].0[l] = v[c];
+            }
         }
+        u
+    }
+
+    /// Add `u(xᵢ, tᵢ)` into `out` for a batch (`pos` and `out` interleaved xyz, one `t` per
+    /// particle): [`velocity_lanes`](Self::velocity_lanes) a block at a time in the widest
+    /// instruction set. Called once per batch, so the per-block calls are statically
+    /// dispatched.
+    fn add_velocity(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
+        crate::simd::dispatch(
+            #[inline(always)]
+            || {
+                for (b, tb) in t.chunks(LANES).enumerate() {
+                    let first = b * LANES;
+                    let live = tb.len();
+                    let tl = F64x8::from_fn(|l| tb[l.min(live - 1)]);
+                    let x = std::array::from_fn(|c| {
+                        F64x8::from_fn(|l| pos[3 * (first + l.min(live - 1)) + c])
+                    });
+                    let u = self.velocity_lanes(tl, x);
+                    for l in 0..live {
+                        for c in 0..3 {
+                            out[3 * (first + l) + c] += u[c].0[l];
+                        }
+                    }
+                }
+            },
+        )
+    }
+
+    /// [`add_velocity`](Self::add_velocity) for coordinates stored as three arrays
+    /// (structure of arrays): `out[c][i] += u_c(x[·][i], t[i])`.
+    fn add_velocity_soa(&self, t: &[f64], x: [&[f64]; 3], out: [&mut [f64]; 3]) {
+        let [ox, oy, oz] = out;
+        crate::simd::dispatch(
+            #[inline(always)]
+            || {
+                for (b, tb) in t.chunks(LANES).enumerate() {
+                    let first = b * LANES;
+                    let live = tb.len();
+                    let tl = F64x8::from_fn(|l| tb[l.min(live - 1)]);
+                    let xl = x.map(|xc| F64x8::from_fn(|l| xc[first + l.min(live - 1)]));
+                    let u = self.velocity_lanes(tl, xl);
+                    for l in 0..live {
+                        ox[first + l] += u[0].0[l];
+                        oy[first + l] += u[1].0[l];
+                        oz[first + l] += u[2].0[l];
+                    }
+                }
+            },
+        )
     }
 
     /// The attributes the field reads (position).
@@ -154,38 +243,7 @@ struct Mode {
 const BLOCK: usize = 64;
 
 /// Particles per inner group of [`CurlNoise::lanes`] (a multiple divides [`BLOCK`]).
-const LANES: usize = 4;
-
-/// `cos θ` without a library call, so that loops over many θ vectorise: θ = qπ + r with q the
-/// nearest integer to θ/π (a two-part Cody–Waite reduction, exact in its first product for
-/// |q| < 2²⁰), then `(−1)^q cos r` by a degree-7 polynomial in r² on |r| ≤ π/2. The error is
-/// below 3·10⁻¹⁵ for |θ| ≲ 10⁵ (the jump where q changes is as small, so the field stays smooth
-/// to that level); every operation is an IEEE add, multiply or bit operation, so the result is
-/// the same bits on every x86-64.
-#[inline(always)]
-fn cos_fast(theta: f64) -> f64 {
-    // 1.5·2⁵²: adding it rounds to an integer, whose low bits land in the mantissa.
-    const MAGIC: f64 = 6_755_399_441_055_744.0;
-    // π = PI_HI + PI_LO, PI_HI with 33 significant bits (fdlibm's 2·pio2_1, 2·pio2_1t).
-    const PI_HI: f64 = f64::from_bits(0x4009_21fb_5440_0000);
-    const PI_LO: f64 = f64::from_bits(0x3de0_b461_1a62_6331);
-    let yq = theta * std::f64::consts::FRAC_1_PI + MAGIC;
-    let q = yq - MAGIC;
-    let r = (theta - q * PI_HI) - q * PI_LO;
-    let z = r * r;
-    // cos r ≈ P(r²), P of degree 7 fitted to cos √z on [0, π²/4] (Chebyshev, near-minimax:
-    // |P(r²) − cos r| < 2.2·10⁻¹⁵), Horner from the top.
-    let mut p = -1.100_795_657_303_451_9e-11;
-    p = p * z + 2.085_831_802_290_141e-9;
-    p = p * z - 2.755_693_543_158_211_7e-7;
-    p = p * z + 2.480_158_287_037_298_5e-5;
-    p = p * z - 1.388_888_886_108_718_3e-3;
-    p = p * z + 4.166_666_666_580_973e-2;
-    p = p * z - 4.999_999_999_998_993_6e-1;
-    p = p * z + 9.999_999_999_999_981e-1;
-    // (2⁵¹ + q) sits in the low mantissa bits of yq, so its lowest bit is the parity of q.
-    f64::from_bits(p.to_bits() ^ (yq.to_bits() << 63))
-}
+const CURL_LANES: usize = 4;
 
 /// Curl-noise turbulence: `u = ∇ × ψ`, ψ a smooth random vector potential (Bridson et al. 2007).
 ///
@@ -302,14 +360,14 @@ impl CurlNoise {
                 x[2][i] = p[2];
             }
             let mut u = [[0.0; BLOCK]; 3];
-            for g in (0..BLOCK).step_by(LANES) {
-                let tg: &[f64; LANES] = tt[g..g + LANES].try_into().expect("LANES");
+            for g in (0..BLOCK).step_by(CURL_LANES) {
+                let tg: &[f64; CURL_LANES] = tt[g..g + CURL_LANES].try_into().expect("CURL_LANES");
                 let xg = std::array::from_fn(|c| {
-                    <[f64; LANES]>::try_from(&x[c][g..g + LANES]).expect("LANES")
+                    <[f64; CURL_LANES]>::try_from(&x[c][g..g + CURL_LANES]).expect("CURL_LANES")
                 });
                 let ug = self.lanes(tg, &xg);
                 for c in 0..3 {
-                    u[c][g..g + LANES].copy_from_slice(&ug[c]);
+                    u[c][g..g + CURL_LANES].copy_from_slice(&ug[c]);
                 }
             }
             for (i, o) in out[3 * first..3 * (first + nb)]
@@ -321,14 +379,6 @@ impl CurlNoise {
                 o[2] += u[2][i];
             }
         }
-    }
-
-    /// [`add_velocity_blocks`](Self::add_velocity_blocks) compiled for AVX2 (4 lanes instead of
-    /// SSE2's 2). No fused multiply-add is enabled, so the bits equal the baseline build's.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    fn add_velocity_avx2(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
-        self.add_velocity_blocks(t, pos, out);
     }
 }
 
@@ -343,14 +393,17 @@ impl Field for CurlNoise {
     fn jacobian_bound(&self) -> f64 {
         self.bound
     }
+    #[inline(always)]
+    fn velocity_lanes(&self, t: F64x8, x: [F64x8; 3]) -> [F64x8; 3] {
+        self.lanes(&t.0, &x.map(|c| c.0)).map(F64x8)
+    }
     fn add_velocity(&self, t: &[f64], pos: &[f64], out: &mut [f64]) {
-        #[cfg(target_arch = "x86_64")]
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { self.add_velocity_avx2(t, pos, out) };
-            return;
-        }
-        self.add_velocity_blocks(t, pos, out);
+        // the widest instruction set; no fused multiply-add is formed, so the bits equal the
+        // baseline build's
+        crate::simd::dispatch(
+            #[inline(always)]
+            || self.add_velocity_blocks(t, pos, out),
+        );
     }
 }
 
@@ -391,16 +444,6 @@ mod tests {
                 assert!((u[k] - curl[k]).abs() < 1e-6, "{u:?} vs {curl:?}");
             }
         }
-    }
-
-    #[test]
-    fn cos_fast_matches_the_library_cosine() {
-        let mut worst: f64 = 0.0;
-        for i in -200_000..200_000 {
-            let th = f64::from(i) * 1.000_37e-3 + 0.25 * f64::from(i % 7);
-            worst = worst.max((cos_fast(th) - th.cos()).abs());
-        }
-        assert!(worst < 1e-14, "{worst}");
     }
 
     #[test]

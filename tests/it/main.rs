@@ -3,6 +3,7 @@
 mod common;
 
 mod analysis;
+mod block;
 mod book;
 mod book_exercises;
 mod book_experiments;

@@ -19,88 +19,9 @@
 #[path = "../examples/abc-advection/field.rs"]
 mod field;
 
-use field::{Abc, DT, initial_positions, rk4_scalar, velocity_lanes};
-use rayon::prelude::*;
+use field::{DT, initial_positions, step_lanes, step_plain, step_stepper};
 use std::hint::black_box;
 use std::time::Instant;
-use stepwise::integrate::block::{BlockRk, Particles};
-use stepwise::integrate::{DtPolicy, StepParams, Stepper};
-use stepwise::simd::{F64x8, LANES, dispatch};
-
-fn run_stepper(x: &mut [f64], steps: usize, block: bool) {
-    let scheme = stepwise::scheme::rk4();
-    let mut st = if block {
-        Stepper::with_method(
-            Box::new(BlockRk::new(&scheme).unwrap()),
-            StepParams::default(),
-        )
-    } else {
-        Stepper::new(&scheme, StepParams::default())
-    }
-    .unwrap();
-    let sys = Particles::new(Abc, x.len() / 3);
-    let end = steps as f64 * DT;
-    let mut t = 0.0;
-    st.advance_to(&sys, &mut t, x, end, end, DtPolicy::Constant(DT))
-        .unwrap();
-    assert_eq!(st.stats().steps, steps as u64);
-}
-
-fn run_plain(x: &mut [f64], steps: usize) {
-    for s in 0..steps {
-        let t = s as f64 * DT;
-        x.par_chunks_mut(3 * 1024).for_each(|c| {
-            for p in c.chunks_exact_mut(3) {
-                let q = rk4_scalar(t, DT, [p[0], p[1], p[2]]);
-                p.copy_from_slice(&q);
-            }
-        });
-    }
-}
-
-#[inline(always)]
-fn lanes_chunk(t: f64, c: [&mut [f64]; 3]) {
-    let [cx, cy, cz] = c;
-    let n = cx.len();
-    let h = DT;
-    for b in (0..n).step_by(LANES) {
-        let live = LANES.min(n - b);
-        let load = |v: &[f64]| F64x8::from_fn(|l| v[b + l.min(live - 1)]);
-        let p = [load(cx), load(cy), load(cz)];
-        let add = |q: [F64x8; 3], s: f64, k: [F64x8; 3]| {
-            [q[0] + s * k[0], q[1] + s * k[1], q[2] + s * k[2]]
-        };
-        let k1 = velocity_lanes(t, p);
-        let k2 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k1));
-        let k3 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k2));
-        let k4 = velocity_lanes(t + h, add(p, h, k3));
-        let out: [F64x8; 3] = std::array::from_fn(|i| {
-            p[i] + h / 6.0 * k1[i] + h / 3.0 * k2[i] + h / 3.0 * k3[i] + h / 6.0 * k4[i]
-        });
-        for l in 0..live {
-            cx[b + l] = out[0].0[l];
-            cy[b + l] = out[1].0[l];
-            cz[b + l] = out[2].0[l];
-        }
-    }
-}
-
-/// Structure-of-arrays coordinates, stepped in lanes (the conversion is outside the timing).
-fn run_lanes(soa: &mut [Vec<f64>; 3], steps: usize) {
-    for s in 0..steps {
-        let t = s as f64 * DT;
-        let [sx, sy, sz] = soa;
-        sx.par_chunks_mut(1024)
-            .zip(sy.par_chunks_mut(1024))
-            .zip(sz.par_chunks_mut(1024))
-            .for_each(|((cx, cy), cz)| {
-                dispatch(
-                    #[inline(always)]
-                    || lanes_chunk(t, [cx, cy, cz]),
-                )
-            });
-    }
-}
 
 /// Particle-steps per second of one timed run of `name`.
 fn rate(name: &str, n: usize, steps: usize, threads: usize) -> f64 {
@@ -115,10 +36,10 @@ fn rate(name: &str, n: usize, steps: usize, threads: usize) -> f64 {
     let mut soa: [Vec<f64>; 3] = std::array::from_fn(|c| (0..n).map(|i| x[3 * i + c]).collect());
     let start = Instant::now();
     pool.install(|| match name {
-        "block" => run_stepper(&mut x, steps, true),
-        "stepper" => run_stepper(&mut x, steps, false),
-        "plain" => run_plain(&mut x, steps),
-        "lanes" => run_lanes(&mut soa, steps),
+        "block" => step_stepper(&mut x, steps, true).unwrap(),
+        "stepper" => step_stepper(&mut x, steps, false).unwrap(),
+        "plain" => step_plain(&mut x, steps),
+        "lanes" => step_lanes(&mut soa, steps),
         _ => unreachable!(),
     });
     let secs = start.elapsed().as_secs_f64();

@@ -30,6 +30,9 @@
 //!   1 ulp from the library value for normal results, overflow to `+∞` above ≈ 709.78, and
 //!   gradual underflow (one rounding into the subnormal range) down to 0 below ≈ −745.13.
 
+// Lane loops index by lane on purpose: that is the shape LLVM vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
 /// Lanes of [`F64x8`]: particles evaluated together in one block.
@@ -169,7 +172,7 @@ impl F64x8 {
             let (a, b) = sin_cos_reduced(self.0[i]);
             s[i] = a;
             c[i] = b;
-            out_of_range |= !(self.0[i].abs() <= REDUCTION_LIMIT);
+            out_of_range |= beyond_reduction(self.0[i]);
         }
         if out_of_range {
             library_sin_cos(&self.0, &mut s, &mut c);
@@ -199,6 +202,12 @@ impl F64x8 {
 /// The largest `|x|` reduced by the branch-free Cody–Waite path: the quadrant count `q` stays
 /// below 2²⁰, so `q` times each 33-bit part of π/2 is exact. Larger arguments use the library.
 pub const REDUCTION_LIMIT: f64 = 1_572_864.0; // 1.5 · 2²⁰
+
+/// `|x| > REDUCTION_LIMIT` or NaN: the lanes the library computes.
+#[inline(always)]
+fn beyond_reduction(x: f64) -> bool {
+    x.abs() > REDUCTION_LIMIT || x.is_nan()
+}
 
 /// 1.5·2⁵²: adding it rounds a double of magnitude below 2⁵¹ to an integer, whose low bits
 /// land in the low mantissa bits.
@@ -285,7 +294,7 @@ fn sin_cos_reduced(x: f64) -> (f64, f64) {
 #[inline(never)]
 fn library_sin_cos(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES]) {
     for i in 0..LANES {
-        if !(x[i].abs() <= REDUCTION_LIMIT) {
+        if beyond_reduction(x[i]) {
             (s[i], c[i]) = x[i].sin_cos();
         }
     }
@@ -294,10 +303,10 @@ fn library_sin_cos(x: &[f64; LANES], s: &mut [f64; LANES], c: &mut [f64; LANES])
 /// `(sin x, cos x)` for one `f64`: the same bits as one lane of [`F64x8::sin_cos`].
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() <= REDUCTION_LIMIT {
-        sin_cos_reduced(x)
-    } else {
+    if beyond_reduction(x) {
         x.sin_cos()
+    } else {
+        sin_cos_reduced(x)
     }
 }
 
@@ -525,11 +534,14 @@ mod tests {
         .sin_cos();
         assert_eq!(s.0[0].to_bits(), 0.0f64.to_bits());
         assert_eq!(s.0[1].to_bits(), (-0.0f64).to_bits());
-        assert_eq!((c.0[0], c.0[1]), (1.0, 1.0));
+        assert_eq!(
+            (c.0[0].to_bits(), c.0[1].to_bits()),
+            (1f64.to_bits(), 1f64.to_bits())
+        );
         for i in 2..5 {
             assert!(s.0[i].is_nan() && c.0[i].is_nan());
         }
-        assert_eq!(s.0[5], 1e300f64.sin());
+        assert_eq!(s.0[5].to_bits(), 1e300f64.sin().to_bits());
         assert_eq!(s.0[6].to_bits(), (-5e-324f64).to_bits());
     }
 
@@ -557,10 +569,10 @@ mod tests {
         ] {
             assert!(ulps(exp(v), v.exp()) <= 1, "exp({v})");
         }
-        assert_eq!(exp(710.0), f64::INFINITY);
-        assert_eq!(exp(f64::INFINITY), f64::INFINITY);
-        assert_eq!(exp(-746.0), 0.0);
-        assert_eq!(exp(f64::NEG_INFINITY), 0.0);
+        assert_eq!(exp(710.0).to_bits(), f64::INFINITY.to_bits());
+        assert_eq!(exp(f64::INFINITY).to_bits(), f64::INFINITY.to_bits());
+        assert_eq!(exp(-746.0).to_bits(), 0);
+        assert_eq!(exp(f64::NEG_INFINITY).to_bits(), 0);
         assert!(exp(f64::NAN).is_nan());
         assert!(worst <= 1);
         let lanes = F64x8::from_fn(|i| i as f64 - 3.5).exp();

@@ -16,8 +16,10 @@
 
 #![allow(dead_code)] // each of the three users needs a different part
 
-use stepwise::integrate::block::ParticleVelocity;
-use stepwise::simd::{F64x8, sin_cos};
+use rayon::prelude::*;
+use stepwise::integrate::block::{BlockRk, ParticleVelocity, Particles};
+use stepwise::integrate::{DtPolicy, StepParams, Stepper};
+use stepwise::simd::{F64x8, LANES, dispatch, sin_cos};
 
 /// Number of modes.
 pub const MODES: usize = 4;
@@ -116,4 +118,86 @@ pub fn rk4_scalar(t: f64, dt: f64, p: [f64; 3]) -> [f64; 3] {
 /// The sum of all coordinates (the example's checksum).
 pub fn checksum(x: &[f64]) -> f64 {
     x.iter().sum()
+}
+
+/// The plain loop: every particle stepped by scalar RK4 with the library's `sin_cos`, on
+/// rayon's threads.
+pub fn step_plain(x: &mut [f64], steps: usize) {
+    for s in 0..steps {
+        let t = s as f64 * DT;
+        x.par_chunks_mut(3 * 1024).for_each(|c| {
+            for p in c.chunks_exact_mut(3) {
+                let q = rk4_scalar(t, DT, [p[0], p[1], p[2]]);
+                p.copy_from_slice(&q);
+            }
+        });
+    }
+}
+
+/// The hand-vectorised loop: RK4 on [`F64x8`] lanes of structure-of-arrays coordinates, in
+/// the widest instruction set, on rayon's threads.
+pub fn step_lanes(soa: &mut [Vec<f64>; 3], steps: usize) {
+    for s in 0..steps {
+        let t = s as f64 * DT;
+        let [sx, sy, sz] = soa;
+        sx.par_chunks_mut(1024)
+            .zip(sy.par_chunks_mut(1024))
+            .zip(sz.par_chunks_mut(1024))
+            .for_each(|((cx, cy), cz)| {
+                dispatch(
+                    #[inline(always)]
+                    || lanes_chunk(t, [cx, cy, cz]),
+                )
+            });
+    }
+}
+
+#[inline(always)]
+fn lanes_chunk(t: f64, mut c: [&mut [f64]; 3]) {
+    let n = c[0].len();
+    let h = DT;
+    for b in (0..n).step_by(LANES) {
+        let live = LANES.min(n - b);
+        let load = |v: &[f64]| F64x8::from_fn(|l| v[b + l.min(live - 1)]);
+        let p = [load(c[0]), load(c[1]), load(c[2])];
+        let add = |q: [F64x8; 3], s: f64, k: [F64x8; 3]| {
+            [q[0] + s * k[0], q[1] + s * k[1], q[2] + s * k[2]]
+        };
+        let k1 = velocity_lanes(t, p);
+        let k2 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k1));
+        let k3 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k2));
+        let k4 = velocity_lanes(t + h, add(p, h, k3));
+        let out: [F64x8; 3] = std::array::from_fn(|i| {
+            p[i] + h / 6.0 * k1[i] + h / 3.0 * k2[i] + h / 3.0 * k3[i] + h / 6.0 * k4[i]
+        });
+        for (cc, o) in c.iter_mut().zip(out) {
+            cc[b..b + live].copy_from_slice(&o.0[..live]);
+        }
+    }
+}
+
+/// Through the public API: `Particles<Abc>` stepped by [`BlockRk`] (`block`) or the ordinary
+/// explicit RK4 method (whole-state stage buffers) under the `Stepper`'s frame controller, one
+/// frame of `steps` steps of Δt. Checks the step count.
+pub fn step_stepper(x: &mut [f64], steps: usize, block: bool) -> Result<(), String> {
+    let scheme = stepwise::scheme::rk4();
+    let mut st = if block {
+        let m = BlockRk::new(&scheme).map_err(|e| e.to_string())?;
+        Stepper::with_method(Box::new(m), StepParams::default())
+    } else {
+        Stepper::new(&scheme, StepParams::default())
+    }
+    .map_err(|e| e.to_string())?;
+    let sys = Particles::new(Abc, x.len() / 3);
+    let end = steps as f64 * DT;
+    let mut t = 0.0;
+    st.advance_to(&sys, &mut t, x, end, end, DtPolicy::Constant(DT))
+        .map_err(|e| e.to_string())?;
+    if st.stats().steps != steps as u64 {
+        return Err(format!(
+            "took {} steps instead of {steps}",
+            st.stats().steps
+        ));
+    }
+    Ok(())
 }

@@ -17,13 +17,9 @@
 mod field;
 
 use clap::{Parser, ValueEnum};
-use field::{Abc, DT, checksum, initial_positions, rk4_scalar, velocity_lanes};
-use rayon::prelude::*;
+use field::{checksum, initial_positions, step_lanes, step_plain, step_stepper};
 use std::process::ExitCode;
 use std::time::Instant;
-use stepwise::integrate::block::{BlockRk, Particles};
-use stepwise::integrate::{DtPolicy, StepParams, Stepper};
-use stepwise::simd::{F64x8, LANES, dispatch};
 
 /// The most particles a run may ask for (≈ 1 GB of state and its copy).
 const MAX_N: usize = 20_000_000;
@@ -58,94 +54,6 @@ struct Args {
     /// Which implementation steps the particles.
     #[arg(long, value_enum, default_value_t = Method::Block)]
     method: Method,
-}
-
-/// The plain loop: every particle stepped by scalar RK4 with the library's `sin_cos`.
-fn plain(x: &mut [f64], steps: usize) {
-    for s in 0..steps {
-        let t = s as f64 * DT;
-        x.par_chunks_mut(3 * 1024).for_each(|c| {
-            for p in c.chunks_exact_mut(3) {
-                let q = rk4_scalar(t, DT, [p[0], p[1], p[2]]);
-                p.copy_from_slice(&q);
-            }
-        });
-    }
-}
-
-/// The hand-vectorised loop: RK4 on [`F64x8`] lanes of structure-of-arrays coordinates.
-fn lanes(x: &mut [f64], steps: usize) {
-    let n = x.len() / 3;
-    let mut soa: [Vec<f64>; 3] = std::array::from_fn(|c| (0..n).map(|i| x[3 * i + c]).collect());
-    for s in 0..steps {
-        let t = s as f64 * DT;
-        let [sx, sy, sz] = &mut soa;
-        sx.par_chunks_mut(1024)
-            .zip(sy.par_chunks_mut(1024))
-            .zip(sz.par_chunks_mut(1024))
-            .for_each(|((cx, cy), cz)| {
-                dispatch(
-                    #[inline(always)]
-                    || lanes_chunk(t, [cx, cy, cz]),
-                )
-            });
-    }
-    for i in 0..n {
-        for c in 0..3 {
-            x[3 * i + c] = soa[c][i];
-        }
-    }
-}
-
-#[inline(always)]
-fn lanes_chunk(t: f64, c: [&mut [f64]; 3]) {
-    let [cx, cy, cz] = c;
-    let n = cx.len();
-    let h = DT;
-    for b in (0..n).step_by(LANES) {
-        let live = LANES.min(n - b);
-        let load = |v: &[f64]| F64x8::from_fn(|l| v[b + l.min(live - 1)]);
-        let p = [load(cx), load(cy), load(cz)];
-        let add = |q: [F64x8; 3], s: f64, k: [F64x8; 3]| {
-            [q[0] + s * k[0], q[1] + s * k[1], q[2] + s * k[2]]
-        };
-        let k1 = velocity_lanes(t, p);
-        let k2 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k1));
-        let k3 = velocity_lanes(t + 0.5 * h, add(p, 0.5 * h, k2));
-        let k4 = velocity_lanes(t + h, add(p, h, k3));
-        let out: [F64x8; 3] = std::array::from_fn(|i| {
-            p[i] + h / 6.0 * k1[i] + h / 3.0 * k2[i] + h / 3.0 * k3[i] + h / 6.0 * k4[i]
-        });
-        for l in 0..live {
-            cx[b + l] = out[0].0[l];
-            cy[b + l] = out[1].0[l];
-            cz[b + l] = out[2].0[l];
-        }
-    }
-}
-
-/// Through the `Stepper`'s controller: one frame of `steps` steps of Δt.
-fn stepper(x: &mut [f64], steps: usize, block: bool) -> Result<(), String> {
-    let scheme = stepwise::scheme::rk4();
-    let mut st = if block {
-        let m = BlockRk::new(&scheme).map_err(|e| e.to_string())?;
-        Stepper::with_method(Box::new(m), StepParams::default())
-    } else {
-        Stepper::new(&scheme, StepParams::default())
-    }
-    .map_err(|e| e.to_string())?;
-    let sys = Particles::new(Abc, x.len() / 3);
-    let end = steps as f64 * DT;
-    let mut t = 0.0;
-    st.advance_to(&sys, &mut t, x, end, end, DtPolicy::Constant(DT))
-        .map_err(|e| e.to_string())?;
-    if st.stats().steps != steps as u64 {
-        return Err(format!(
-            "took {} steps instead of {steps}",
-            st.stats().steps
-        ));
-    }
-    Ok(())
 }
 
 /// Peak resident memory in bytes (Linux `VmHWM`), if known.
@@ -185,20 +93,34 @@ fn main() -> ExitCode {
         }
     };
     let mut x = initial_positions(args.n);
+    let n = args.n;
+    // the hand-vectorised loop keeps its coordinates as three arrays (converted untimed)
+    let mut soa: [Vec<f64>; 3] = if args.method == Method::Lanes {
+        std::array::from_fn(|c| (0..n).map(|i| x[3 * i + c]).collect())
+    } else {
+        Default::default()
+    };
     let start = Instant::now();
     let run = pool.install(|| match args.method {
-        Method::Block => stepper(&mut x, args.steps, true),
-        Method::Stepper => stepper(&mut x, args.steps, false),
+        Method::Block => step_stepper(&mut x, args.steps, true),
+        Method::Stepper => step_stepper(&mut x, args.steps, false),
         Method::Plain => {
-            plain(&mut x, args.steps);
+            step_plain(&mut x, args.steps);
             Ok(())
         }
         Method::Lanes => {
-            lanes(&mut x, args.steps);
+            step_lanes(&mut soa, args.steps);
             Ok(())
         }
     });
     let secs = start.elapsed().as_secs_f64();
+    if args.method == Method::Lanes {
+        for i in 0..n {
+            for c in 0..3 {
+                x[3 * i + c] = soa[c][i];
+            }
+        }
+    }
     if let Err(e) = run {
         eprintln!("abc-advection: {e}");
         return ExitCode::from(1);

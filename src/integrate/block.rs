@@ -50,6 +50,9 @@
 //! assert_eq!(st.stats().v_evaluations, 400); // 100 steps × 4 stages
 //! ```
 
+// Lane and component loops index on purpose: that is the shape LLVM vectorises.
+#![allow(clippy::needless_range_loop)]
+
 use super::System;
 use super::method::{Method, StepContext, StepFailure, StepReport};
 use crate::analysis::StabilityFunction;

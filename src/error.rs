@@ -186,6 +186,37 @@ pub enum StepError {
         /// The cap.
         limit: u64,
     },
+    /// An error-based run used up its step cap (`StepParams::max_steps` accepted plus rejected
+    /// attempts) before its end time.
+    #[error(
+        "at t = {t}: the error-based Δt ({dt:e} at rtol = {rtol:e}, atol = {atol:e}) used up the step cap of {limit:e} attempts ({attempts} accepted + rejected) before t = {end}; loosen the tolerances, use an implicit pair (tr-bdf2) if the problem is stiff, or raise the cap"
+    )]
+    StepCapReached {
+        /// The time reached.
+        t: f64,
+        /// The controller's Δt there.
+        dt: f64,
+        /// The relative tolerance.
+        rtol: f64,
+        /// The absolute tolerance.
+        atol: f64,
+        /// The run's end time.
+        end: f64,
+        /// Attempts made (accepted + rejected).
+        attempts: u64,
+        /// The cap.
+        limit: u64,
+    },
+    /// The error-based Δt fell below the resolution of t: the error estimate cannot be met.
+    #[error(
+        "at t = {t}: the error-based Δt fell to {dt:e}, below the resolution of t; the tolerances cannot be met here (a singularity, or tolerances below round-off?)"
+    )]
+    StepTooSmall {
+        /// The time reached.
+        t: f64,
+        /// The Δt the controller asked for.
+        dt: f64,
+    },
     /// Δt must be positive and finite.
     #[error("time step Δt must be positive and finite, got {dt}")]
     BadDt {

@@ -166,6 +166,82 @@ pub struct Analysis {
     /// Stable Δt for the requested eigenvalues, when some were given.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub max_stable_dt: Option<StableDtJson>,
+    /// The embedded weights b̂ of a pair, when the scheme has them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub embedded: Option<EmbeddedAnalysis>,
+}
+
+/// What the analysis says of the embedded weights b̂ of a pair (the `embedded` object of
+/// `info --json`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EmbeddedAnalysis {
+    /// The order of `(A, b̂, c)` from the order conditions.
+    pub order: u32,
+    /// True when those conditions were decided in exact arithmetic.
+    pub order_exact: bool,
+    /// The order claimed for b̂ by the literature or the tableau file, if known.
+    pub nominal_order: Option<u32>,
+    /// The order of the error estimate `x_{n+1} − x̂_{n+1}` minus one: `min(p, p̂)`; the
+    /// error controller's exponent is `1/(this + 1)`.
+    pub estimate_order: u32,
+    /// First same as last: the last stage is the next step's first (one v-evaluation saved per
+    /// accepted step).
+    pub fsal: bool,
+    /// The full analysis of the embedded method (its stability function and limits), when asked
+    /// for ([`analyze_embedded`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub analysis: Option<Box<Analysis>>,
+}
+
+/// [`analyze`], and for a pair also the embedded method's own analysis (stability function,
+/// limits) in [`EmbeddedAnalysis::analysis`].
+///
+/// ```
+/// # use stepwise::analysis::analyze_embedded;
+/// let a = analyze_embedded(&stepwise::scheme::bogacki_shampine(), &[], 0.9).unwrap();
+/// let e = a.embedded.unwrap();
+/// assert_eq!((a.order, e.order, e.estimate_order, e.fsal), (3, 2, 2, true));
+/// assert_eq!(e.analysis.unwrap().stability_order, 2);
+/// ```
+pub fn analyze_embedded(
+    scheme: &Scheme,
+    eigenvalues: &[Complex64],
+    fudge: f64,
+) -> Result<Analysis, AnalysisError> {
+    let mut a = analyze(scheme, eigenvalues, fudge)?;
+    if let (Some(e), Some(inner)) = (a.embedded.as_mut(), scheme.embedded_scheme()) {
+        e.analysis = Some(Box::new(analyze(&inner, eigenvalues, fudge)?));
+    }
+    Ok(a)
+}
+
+/// The embedded part of [`analyze`]: b̂'s order from the order conditions.
+fn embedded_analysis(
+    scheme: &Scheme,
+    order: u32,
+    warnings: &mut Vec<String>,
+) -> Option<EmbeddedAnalysis> {
+    let t = scheme.tableau();
+    let inner = t.embedded()?;
+    let report = order_report(&inner);
+    let nominal = t.embedded_order();
+    if let Some(declared) = nominal
+        && declared != report.order
+    {
+        warnings.push(format!(
+            "{}: declared embedded order {declared}, but the order conditions of b̂ give {}",
+            scheme.id(),
+            report.order
+        ));
+    }
+    Some(EmbeddedAnalysis {
+        order: report.order,
+        order_exact: report.exact,
+        nominal_order: nominal,
+        estimate_order: order.min(report.order),
+        fsal: t.is_fsal(),
+        analysis: None,
+    })
 }
 
 /// Analyse a scheme; with eigenvalues, also the stable Δt after `fudge`.
@@ -210,6 +286,7 @@ pub fn analyze(
             if order.exact { "exactly" } else { "to 1e-12" }
         ));
     }
+    let embedded = embedded_analysis(scheme, order.order, &mut warnings);
     let exact_strings = |p: Option<&exact_poly::ExactPoly>| {
         p.map(|p| p.coeffs().iter().map(|c| c.to_string()).collect::<Vec<_>>())
     };
@@ -250,6 +327,7 @@ pub fn analyze(
         a_stable,
         l_stable: stability::is_l_stable_given(&r, a_stable),
         max_stable_dt,
+        embedded,
     })
 }
 

@@ -186,7 +186,9 @@ pub(super) fn update_in_place<'a>(
 }
 
 /// The stages of an explicit Butcher step from `(t, x)`: slopes into `k` (the update
-/// `x + Δt Σ b_i K_i` is left to the caller).
+/// `x + Δt Σ b_i K_i` is left to the caller). With `first_known`, `k[0]` already holds
+/// `v(x, t)` (first same as last) and is not evaluated again. `y` is left holding the last
+/// stage's state.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn butcher_stages<S: System + ?Sized>(
     sys: &S,
@@ -197,9 +199,10 @@ pub(super) fn butcher_stages<S: System + ?Sized>(
     k: &mut [Vec<f64>],
     y: &mut [f64],
     stats: &mut Stats,
+    first_known: bool,
 ) {
     let (a, c) = (tab.a(), tab.c());
-    for i in 0..tab.stages() {
+    for i in usize::from(first_known)..tab.stages() {
         let (done, rest) = k.split_at_mut(i);
         let row = &a[i][..i];
         let ti = t + c[i] * dt;
@@ -219,6 +222,35 @@ pub(super) fn butcher_stages<S: System + ?Sized>(
         }
         stats.v_evaluations += 1;
     }
+}
+
+/// The local error estimate `e = Δt Σ dᵢ Kᵢ` (`d = b − b̂`) into `out`.
+pub(super) fn error_vector(dt: f64, d: &[f64], k: &[Vec<f64>], out: &mut [f64]) {
+    lincomb(
+        out,
+        d.iter()
+            .zip(k)
+            .filter(|(di, _)| **di != 0.0)
+            .map(|(&di, ki)| (dt * di, ki.as_slice())),
+    );
+}
+
+/// The weighted RMS norm of an error estimate,
+/// `√(mean_e (err_e / (atol + rtol·max(|x_e|, |x̂_e|)))²)` (Hairer–Nørsett–Wanner II.4 (4.11),
+/// SciPy's `solve_ivp`); ≤ 1 means "within tolerance". NaN is reported as +∞.
+pub(super) fn weighted_rms(err: &[f64], x_old: &[f64], x_new: &[f64], rtol: f64, atol: f64) -> f64 {
+    let n = err.len();
+    if n == 0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for e in 0..n {
+        let scale = atol + rtol * x_old[e].abs().max(x_new[e].abs());
+        let r = err[e] / scale;
+        sum += r * r;
+    }
+    let v = (sum / n as f64).sqrt();
+    if v.is_nan() { f64::INFINITY } else { v }
 }
 
 /// The stages of a Shu–Osher step: `f[j] = v(y_j)` and the intermediate states

@@ -29,14 +29,36 @@
 //! (up to [`StepParams::max_halvings`] halvings deep), instead of returning to the full Δt at
 //! once and failing on the same fast transition again.
 //!
+//! **Error-based Δt** ([`DtPolicy::Adaptive`]). The "good Δt" is the error controller's
+//! proposal. A method with an error estimate (an embedded pair, [`Method::error_order`] = q)
+//! reports the weighted RMS norm `err = √(mean_e (e_e / (atol + rtol·max(|x_e|, |x̂_e|)))²)` of
+//! its estimate; a step with `err ≤ 1` is accepted, one with `err > 1` is rejected (the state is
+//! put back, counted in [`Stats::rejected_steps`](super::Stats::rejected_steps)) and retried at
+//! `Δt·max(0.2, 0.9·err^{−1/(q+1)})`. After an accepted step the next proposal is the PI
+//! controller of Gustafsson and Söderlind,
+//! `Δt·clamp(0.9·err_n^{−0.7/(q+1)}·err_{n−1}^{0.4/(q+1)}, 0.2, 5)` (no growth right after a
+//! rejection). A failed Newton solve is handled by the same controller: it is a rejection whose
+//! retry is at half the Δt (also counted in [`Stats::halvings`](super::Stats::halvings)); more
+//! than [`StepParams::max_halvings`] in a row stop the run. The first proposal is Hairer's
+//! starting step (SciPy's `select_initial_step`; two v-evaluations).
+//!
+//! The landing rule above clamps the proposal near a frame; a step the frame made shorter does
+//! not feed the controller, so after the frame the run resumes from the controller's own
+//! proposal, not from the clamped step. The proposal is kept from one
+//! [`advance_to`](Stepper::advance_to) to the next (a new [`run_frames`](Stepper::run_frames)
+//! or [`frames`](Stepper::frames) run starts afresh, and so do new tolerances). The step cap
+//! counts attempts (accepted + rejected): reaching [`StepParams::max_steps`] stops with
+//! [`StepError::StepCapReached`]; a proposal below the resolution of t stops with
+//! [`StepError::StepTooSmall`].
+//!
 //! **Budget.** Before every step the controller projects the steps still needed to the run's
 //! end at the current Δt; more than [`StepParams::max_steps`] stops the run at once with
 //! [`StepError::TooManySteps`] naming the time, the Δt and why it was chosen — for every policy,
 //! so a stability-based Δt of 10⁻¹⁰ fails in microseconds instead of running for hours.
 
 #[allow(unused_imports)]
-use super::StepParams;
-use super::{Stepper, System};
+use super::{Method, StepParams};
+use super::{Stats, Stepper, System};
 use crate::analysis::StableDt;
 use crate::error::StepError;
 
@@ -56,6 +78,51 @@ pub enum DtPolicy {
     /// jump) can still go unstable, and eigenvalues with a positive real part (growing physics)
     /// are treated as if on the imaginary axis. Costs one v-evaluation and one Jacobian per step.
     Stable,
+    /// Error-based: the error controller's Δt for a method with an error estimate (an embedded
+    /// pair: `dormand-prince`, `bogacki-shampine`, `tsitouras5`, `heun-euler`, `tr-bdf2`, or a
+    /// tableau with `b_hat`), keeping the weighted RMS error of each step within
+    /// `atol + rtol·|x|` (see the [module docs](self)).
+    Adaptive {
+        /// Relative tolerance, in [0, 1).
+        rtol: f64,
+        /// Absolute tolerance (state units), positive.
+        atol: f64,
+    },
+}
+
+/// The tolerances of an error-based Δt, as a method sees them ([`StepContext::tolerance`](super::StepContext::tolerance)).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerance {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+}
+
+/// Safety factor of the error controller: the proposal aims at 0.9 of the tolerance.
+pub const SAFETY: f64 = 0.9;
+/// Largest growth of Δt from one accepted step to the next.
+pub const MAX_GROWTH: f64 = 5.0;
+/// Largest shrink of Δt after an accepted or rejected step.
+pub const MIN_SHRINK: f64 = 0.2;
+/// The PI controller's exponents, `α/(q+1)` on the current error and `β/(q+1)` on the previous
+/// (Gustafsson's 0.7 and 0.4; Hairer–Wanner II §IV.2).
+pub const PI_ALPHA: f64 = 0.7;
+/// See [`PI_ALPHA`].
+pub const PI_BETA: f64 = 0.4;
+
+/// The error controller's memory between steps (and frames).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct AdaptiveState {
+    tol: Tolerance,
+    /// The next proposal.
+    h: f64,
+    /// The previous accepted step's error (≥ 10⁻⁴), for the PI term.
+    err_prev: f64,
+    /// The last attempt was rejected: the next accepted step does not grow Δt.
+    rejected: bool,
+    /// Newton failures in a row.
+    newton_failures: u32,
 }
 
 impl DtPolicy {
@@ -67,6 +134,22 @@ impl DtPolicy {
                 Err(StepError::BadFrames {
                     what: "frame fraction",
                     value: f,
+                })
+            }
+            DtPolicy::Adaptive { rtol, .. }
+                if !(rtol.is_finite() && (0.0..1.0).contains(&rtol)) =>
+            {
+                Err(StepError::BadParameter {
+                    name: "rtol",
+                    value: rtol,
+                    expected: "in [0, 1)",
+                })
+            }
+            DtPolicy::Adaptive { atol, .. } if !(atol > 0.0 && atol.is_finite()) => {
+                Err(StepError::BadParameter {
+                    name: "atol",
+                    value: atol,
+                    expected: "positive and finite",
                 })
             }
             _ => Ok(()),
@@ -244,6 +327,7 @@ fn reason(policy: DtPolicy, recovering: bool) -> &'static str {
         DtPolicy::Constant(_) => "fixed",
         DtPolicy::FrameFraction(_) => "a fraction of the frame",
         DtPolicy::Stable => "stability-based",
+        DtPolicy::Adaptive { .. } => "error-based",
     }
 }
 
@@ -272,11 +356,24 @@ pub fn check_step_budget(t0: f64, end: f64, dt: f64, max_steps: u64) -> Result<(
 }
 
 /// The step budget of one run: at most `max_steps` accepted steps from `start_steps` on, to
-/// the run's end time `horizon`.
+/// the run's end time `horizon` (for an error-based Δt: accepted plus rejected attempts, from
+/// `start_rejected` on).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Budget {
     pub horizon: f64,
     pub start_steps: u64,
+    pub start_rejected: u64,
+}
+
+impl Budget {
+    /// A run to `horizon` counted from the counters `stats`.
+    pub fn new(horizon: f64, stats: &Stats) -> Self {
+        Self {
+            horizon,
+            start_steps: stats.steps,
+            start_rejected: stats.rejected_steps,
+        }
+    }
 }
 
 impl Stepper {
@@ -326,7 +423,211 @@ impl Stepper {
                     _ => (f64::INFINITY, Some(b)),
                 }
             }
+            DtPolicy::Adaptive { .. } => (self.adaptive.map_or(f64::INFINITY, |a| a.h), None),
         })
+    }
+
+    /// The error controller's current proposal for the next step (`None` before the first
+    /// error-based step of a run).
+    pub fn adaptive_dt(&self) -> Option<f64> {
+        self.adaptive.map(|a| a.h)
+    }
+
+    /// Hairer's starting step for an error estimate of order `q` (Hairer–Nørsett–Wanner I
+    /// §II.4; SciPy's `select_initial_step`), at most `span`. Two v-evaluations.
+    fn initial_step(
+        &mut self,
+        sys: &dyn System,
+        t: f64,
+        x: &[f64],
+        tol: Tolerance,
+        q: u32,
+        span: f64,
+    ) -> Result<f64, StepError> {
+        let n = x.len();
+        let rms = |v: &mut dyn Iterator<Item = f64>| -> f64 {
+            let (sum, count) = v.fold((0.0, 0usize), |(s, c), r| (s + r * r, c + 1));
+            if count == 0 {
+                0.0
+            } else {
+                (sum / count as f64).sqrt()
+            }
+        };
+        let scale = |e: usize| tol.atol + tol.rtol * x[e].abs();
+        sys.velocity(t, x, &mut self.v0);
+        self.stats.v_evaluations += 1;
+        if !super::explicit::all_finite(&self.v0) {
+            return Err(StepError::NonFiniteState {
+                step: self.step_index,
+                t,
+            });
+        }
+        let d0 = rms(&mut (0..n).map(|e| x[e] / scale(e)));
+        let d1 = rms(&mut (0..n).map(|e| self.v0[e] / scale(e)));
+        let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+            1e-6
+        } else {
+            0.01 * d0 / d1
+        }
+        .min(span);
+        for e in 0..n {
+            self.x_save[e] = x[e] + h0 * self.v0[e];
+        }
+        let mut f1 = vec![0.0; n];
+        sys.velocity(t + h0, &self.x_save[..n], &mut f1);
+        self.stats.v_evaluations += 1;
+        let d2 = rms(&mut (0..n).map(|e| (f1[e] - self.v0[e]) / scale(e))) / h0;
+        let h1 = if !(d2.is_finite()) {
+            h0
+        } else if d1 <= 1e-15 && d2 <= 1e-15 {
+            (h0 * 1e-3).max(1e-6)
+        } else {
+            (0.01 / d1.max(d2)).powf(1.0 / (f64::from(q) + 1.0))
+        };
+        Ok((100.0 * h0).min(h1).min(span))
+    }
+
+    /// The error-based controller on one frame (see the module docs).
+    #[allow(clippy::too_many_arguments)]
+    fn advance_adaptive(
+        &mut self,
+        sys: &dyn System,
+        t: &mut f64,
+        x: &mut [f64],
+        t_frame: f64,
+        tol: Tolerance,
+        hook: &mut dyn StepHook,
+        budget: Budget,
+    ) -> Result<u64, StepError> {
+        let Some(q) = self.method().error_order() else {
+            return Err(StepError::Unsupported {
+                scheme: self.id().to_string(),
+                reason: "it has no error estimate (no embedded weights b_hat), so no error-based \
+                         Δt; use a pair (dormand-prince, bogacki-shampine, tsitouras5, heun-euler, \
+                         tr-bdf2, or a tableau with b_hat) or give a Δt"
+                    .to_string(),
+            });
+        };
+        let k = f64::from(q) + 1.0;
+        let start = *t;
+        let slack = 4.0 * f64::EPSILON * (t_frame.abs() + (t_frame - start).abs());
+        let n = x.len();
+        let mut steps = 0;
+        self.frame_steps = FrameSteps {
+            fudge: self.params.fudge,
+            ..FrameSteps::none()
+        };
+        while *t < t_frame {
+            self.ensure(sys, n)?;
+            let mut st = match self.adaptive {
+                Some(st) if st.tol == tol => st,
+                _ => AdaptiveState {
+                    tol,
+                    h: self.initial_step(sys, *t, x, tol, q, budget.horizon - *t)?,
+                    err_prev: 1.0,
+                    rejected: false,
+                    newton_failures: 0,
+                },
+            };
+            let h = st.h;
+            if !(h > 8.0 * f64::EPSILON * t.abs() && h.is_finite() && *t + h > *t) {
+                return Err(StepError::StepTooSmall { t: *t, dt: h });
+            }
+            self.frame_steps.record_policy(h, None);
+            // (end, lands on the frame, shortened by the frame)
+            let (end, lands, clamped) = if *t + h >= t_frame - slack {
+                (t_frame, true, *t + h > t_frame + slack)
+            } else if *t + 1.5 * h >= t_frame {
+                // the lecture's half-remainder rule: two equal steps instead of a sliver
+                (*t + 0.5 * (t_frame - *t), false, true)
+            } else {
+                (*t + h, false, false)
+            };
+            let dt = end - *t;
+            if !(dt > 0.0) {
+                return Err(StepError::StepTooSmall { t: *t, dt });
+            }
+            let attempts = (self.stats.steps - budget.start_steps)
+                + (self.stats.rejected_steps - budget.start_rejected);
+            if attempts >= self.params.max_steps {
+                return Err(StepError::StepCapReached {
+                    t: *t,
+                    dt: h,
+                    rtol: tol.rtol,
+                    atol: tol.atol,
+                    end: budget.horizon,
+                    attempts,
+                    limit: self.params.max_steps,
+                });
+            }
+            self.x_save[..n].copy_from_slice(x);
+            hook.before_step(x);
+            match self.try_attempt(sys, *t, x, dt, Some(tol))? {
+                Some(report) => {
+                    let err = report.error.unwrap_or(f64::INFINITY);
+                    if err <= 1.0 {
+                        *t = if lands { t_frame } else { end };
+                        self.stats.steps += 1;
+                        self.step_index += 1;
+                        self.frame_steps.record_step(dt, h, false);
+                        steps += 1;
+                        // the PI controller
+                        let e = err.max(1e-10);
+                        let mut fac =
+                            SAFETY * e.powf(-PI_ALPHA / k) * st.err_prev.powf(PI_BETA / k);
+                        fac = fac.clamp(MIN_SHRINK, MAX_GROWTH);
+                        if st.rejected {
+                            fac = fac.min(1.0);
+                        }
+                        if !clamped {
+                            st.h = dt * fac;
+                            st.err_prev = err.max(1e-4);
+                        } else if fac < 1.0 {
+                            // a step the frame shortened keeps the controller's own proposal,
+                            // unless even the shorter step was near the tolerance
+                            st.h = st.h.min(dt * fac);
+                        }
+                        st.rejected = false;
+                        st.newton_failures = 0;
+                        self.adaptive = Some(st);
+                        if hook.after_step(*t, x) {
+                            self.state_changed();
+                        }
+                    } else {
+                        x.copy_from_slice(&self.x_save[..n]);
+                        self.method_mut().reject_step();
+                        self.stats.rejected_steps += 1;
+                        self.frame_steps.rejected += 1;
+                        let fac = if err.is_finite() {
+                            (SAFETY * err.powf(-1.0 / k)).clamp(MIN_SHRINK, 1.0)
+                        } else {
+                            MIN_SHRINK
+                        };
+                        st.h = dt * fac;
+                        st.rejected = true;
+                        self.adaptive = Some(st);
+                    }
+                }
+                None => {
+                    // Newton failed (x is unchanged): the same controller, at half the Δt
+                    self.stats.rejected_steps += 1;
+                    self.stats.halvings += 1;
+                    self.frame_steps.rejected += 1;
+                    st.newton_failures += 1;
+                    if st.newton_failures > self.params.max_halvings {
+                        return Err(StepError::NewtonDiverged {
+                            t: *t,
+                            dt,
+                            halvings: st.newton_failures - 1,
+                        });
+                    }
+                    st.h = 0.5 * dt;
+                    st.rejected = true;
+                    self.adaptive = Some(st);
+                }
+            }
+        }
+        Ok(steps)
     }
 
     /// Advance `(t, x)` to `t_frame` by the lecture's algorithm; returns the number of steps.
@@ -357,10 +658,7 @@ impl Stepper {
         policy: DtPolicy,
         hook: &mut dyn StepHook,
     ) -> Result<u64, StepError> {
-        let budget = Budget {
-            horizon: t_frame,
-            start_steps: self.stats.steps,
-        };
+        let budget = Budget::new(t_frame, &self.stats);
         super::stepper::with_dyn(sys, |sys| {
             self.advance(sys, t, x, t_frame, frame_dt, policy, hook, budget)
         })
@@ -385,6 +683,10 @@ impl Stepper {
                 what: "frame time",
                 value: t_frame,
             });
+        }
+        if let DtPolicy::Adaptive { rtol, atol } = policy {
+            let tol = Tolerance { rtol, atol };
+            return self.advance_adaptive(sys, t, x, t_frame, tol, hook, budget);
         }
         let start = *t;
         // Round-off allowed between the frame time and the end of the step that should land on
@@ -480,10 +782,9 @@ impl Stepper {
     ) -> Result<(), StepError> {
         check_frames(frame_dt, frames)?;
         policy.validate()?;
-        let budget = Budget {
-            horizon: t0 + frames as f64 * frame_dt,
-            start_steps: self.stats.steps,
-        };
+        let budget = Budget::new(t0 + frames as f64 * frame_dt, &self.stats);
+        // a new run: the error controller starts afresh
+        self.adaptive = None;
         super::stepper::with_dyn(sys, |sys| {
             let mut t = t0;
             on_frame(0, t, x);
@@ -510,10 +811,8 @@ impl Stepper {
         let error = check_frames(frame_dt, frames)
             .and_then(|()| policy.validate())
             .err();
-        let budget = Budget {
-            horizon: t0 + frames as f64 * frame_dt,
-            start_steps: self.stats.steps,
-        };
+        let budget = Budget::new(t0 + frames as f64 * frame_dt, &self.stats);
+        self.adaptive = None;
         Frames {
             stepper: self,
             sys,

@@ -15,14 +15,20 @@
 //! `Δt K = A⁻¹ (Y − 𝟙 x_n)`, and a stiffly accurate tableau (last row of A equal to b) returns
 //! its last stage.
 
+use super::explicit::{error_vector, weighted_rms};
 use super::linear::JacobianWork;
-use super::method::{Method, StepContext, StepReport, butcher_update};
+use super::method::{
+    ErrorWeights, Fsal, Method, StepContext, StepReport, butcher_update, same_bits,
+};
 use super::newton::{self, NewtonWork, StageEquations, StepFailure};
 use super::{Stats, System};
 use crate::analysis::StabilityFunction;
 use crate::error::StepError;
 use crate::scheme::Scheme;
 use nalgebra::{DMatrix, Dyn, LU};
+
+/// Newton's tolerance under an error-based Δt, as a fraction of the step's tolerances.
+const NEWTON_KAPPA: f64 = 0.01;
 
 /// One DIRK stage `Y = base + h v(Y, t)` for the Newton loop.
 struct DirkStage<'a> {
@@ -66,8 +72,17 @@ pub struct DiagonallyImplicitRk {
     base: Vec<f64>,
     v: Vec<f64>,
     save: Vec<f64>,
+    err: Vec<f64>,
     work: NewtonWork,
     stiffly_accurate: bool,
+    weights: Option<ErrorWeights>,
+    /// Explicit first stage `v(x_n, t_n)`, stiffly accurate, `c_s = 1`: the last slope is the
+    /// next step's first (used under an error-based Δt).
+    fsal: bool,
+    known: Fsal,
+    known_t: f64,
+    attempt_t: f64,
+    last: Vec<f64>,
 }
 
 impl DiagonallyImplicitRk {
@@ -81,7 +96,23 @@ impl DiagonallyImplicitRk {
             base: Vec::new(),
             v: Vec::new(),
             save: Vec::new(),
+            err: Vec::new(),
             work: NewtonWork::default(),
+            weights: ErrorWeights::of(scheme.tableau()),
+            fsal: {
+                let tab = scheme.tableau();
+                let s = tab.stages();
+                s >= 2
+                    && tab.a()[0].iter().all(|&v| v == 0.0)
+                    && tab.c()[0] == 0.0
+                    && tab.c()[s - 1] == 1.0
+                    && tab.a()[s - 1] == tab.b()
+                    && tab.a()[s - 1][s - 1] != 0.0
+            },
+            known: Fsal::Unknown,
+            known_t: f64::NAN,
+            attempt_t: f64::NAN,
+            last: Vec::new(),
             stiffly_accurate: {
                 let tab = scheme.tableau();
                 let s = tab.stages();
@@ -98,7 +129,14 @@ impl Method for DiagonallyImplicitRk {
     }
     fn resize(&mut self, n: usize) {
         self.k = vec![vec![0.0; n]; self.scheme.stages()];
-        for b in [&mut self.y, &mut self.base, &mut self.v, &mut self.save] {
+        for b in [
+            &mut self.y,
+            &mut self.base,
+            &mut self.v,
+            &mut self.save,
+            &mut self.err,
+            &mut self.last,
+        ] {
             b.clear();
             b.resize(n, 0.0);
         }
@@ -114,6 +152,29 @@ impl Method for DiagonallyImplicitRk {
     ) -> Result<StepReport, StepFailure> {
         let tab = self.scheme.tableau();
         let (a, c) = (tab.a(), tab.c());
+        // Under an error-based Δt, Newton need only be well below the step's error tolerance
+        // (κ = 1/100 of it; Hairer–Wanner II §IV.8), not at the fixed default of 1e-10.
+        let params = match ctx.tolerance {
+            Some(tol) => ctx
+                .params
+                .with_newton_tol(ctx.params.newton_tol.max(NEWTON_KAPPA * tol.rtol))
+                .with_newton_atol(ctx.params.newton_atol.max(NEWTON_KAPPA * tol.atol)),
+            None => *ctx.params,
+        };
+        let adaptive = ctx.tolerance.is_some();
+        let s = tab.stages();
+        // FSAL (under an error-based Δt): the last slope, for exactly this state and time
+        let known = std::mem::replace(&mut self.known, Fsal::Unknown);
+        let known = match known {
+            _ if !(self.fsal && adaptive) || t.to_bits() != self.known_t.to_bits() => Fsal::Unknown,
+            Fsal::Last if same_bits(x, &self.last) => Fsal::Last,
+            Fsal::First if same_bits(x, &self.save) => Fsal::First,
+            _ => Fsal::Unknown,
+        };
+        if known == Fsal::Last {
+            self.k.swap(0, s - 1);
+        }
+        let first_known = known != Fsal::Unknown;
         for i in 0..tab.stages() {
             let (done, rest) = self.k.split_at_mut(i);
             let row = &a[i][..i];
@@ -134,8 +195,19 @@ impl Method for DiagonallyImplicitRk {
             }
             let h = dt * a[i][i];
             let ki = &mut rest[0];
-            // Y⁰ = base (for Backward Euler, the lecture's x⁰ = x_n)
+            if i == 0 && first_known {
+                continue; // K_1 = v(x_n, t_n), kept from the step before (FSAL)
+            }
+            // Y⁰ = base (for Backward Euler, the lecture's x⁰ = x_n); under an error-based
+            // Δt, the previous stage's slope carried on, Y⁰ = base + h K_{i−1}, a better start
+            // that saves Newton iterations
             self.y.copy_from_slice(&self.base);
+            if adaptive && i > 0 && a[i][i] != 0.0 {
+                let h = dt * a[i][i];
+                for (y, kp) in self.y.iter_mut().zip(&done[i - 1]) {
+                    *y += h * kp;
+                }
+            }
             if !ctx.velocity(sys, ti, &self.y, ki) {
                 return Err(if base_is_x {
                     StepFailure::NonFinite
@@ -159,7 +231,7 @@ impl Method for DiagonallyImplicitRk {
                 &mut self.y,
                 &mut self.v,
                 &mut self.work,
-                ctx.params,
+                &params,
                 ctx.stats,
             )?;
             for ((k, yv), b) in ki.iter_mut().zip(&self.y).zip(&self.base) {
@@ -169,13 +241,45 @@ impl Method for DiagonallyImplicitRk {
         if self.stiffly_accurate {
             // x_{n+1} = Y_s exactly (the trapezoid, SDIRK2, Backward Euler): no cancellation
             // between a huge explicit stage and its implicit correction
+            self.save.copy_from_slice(x);
             x.copy_from_slice(&self.y);
-            return Ok(StepReport::default());
-        }
-        if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
+        } else if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
             return Err(StepFailure::Retry);
         }
-        Ok(StepReport::default())
+        let error = match (&self.weights, ctx.tolerance) {
+            (Some(w), Some(tol)) => {
+                // The plain estimate Δt Σ (bᵢ − b̂ᵢ) Kᵢ, unfiltered: Shampine's filter
+                // (I − Δt d J)⁻¹ cost a linear solve per step and, on stiff Van der Pol, took
+                // as many steps and a larger global error (tests/it/adaptive.rs).
+                error_vector(dt, &w.d, &self.k, &mut self.err);
+                Some(weighted_rms(&self.err, &self.save, x, tol.rtol, tol.atol))
+            }
+            _ => None,
+        };
+        if self.fsal && adaptive {
+            // K_s = (Y_s − base_s)/h is the slope at x_{n+1} = Y_s, t_n + Δt (Hairer–Wanner
+            // §IV.8: better than v(Y_s), which amplifies the Newton error by the stiffness)
+            self.known = Fsal::Last;
+            self.known_t = t + c[s - 1] * dt;
+            self.attempt_t = t;
+            self.last.copy_from_slice(x);
+        }
+        Ok(StepReport { error })
+    }
+    fn error_order(&self) -> Option<u32> {
+        self.weights.as_ref().map(|w| w.order)
+    }
+    fn reset(&mut self) {
+        self.known = Fsal::Unknown;
+    }
+    fn reject_step(&mut self) {
+        // k[0] is v at the state the attempt started from (saved in `save`)
+        self.known = if self.fsal {
+            Fsal::First
+        } else {
+            Fsal::Unknown
+        };
+        self.known_t = self.attempt_t;
     }
 }
 

@@ -36,7 +36,9 @@
 //!   symplectic method, whose linear stability is not a rational `R(z)` of the tableau) gets
 //!   [`StepError::Unsupported`](crate::error::StepError::Unsupported) for `DtPolicy::Stable` and can use every other policy.
 
-use super::explicit::{all_finite, butcher_stages, shu_osher_stages, update_in_place};
+use super::explicit::{
+    all_finite, butcher_stages, error_vector, shu_osher_stages, update_in_place, weighted_rms,
+};
 use super::linear::JacobianWork;
 pub use super::newton::StepFailure;
 use super::{Stats, StepParams, System};
@@ -78,6 +80,11 @@ pub struct StepContext<'a> {
     /// [`velocity`](Self::velocity) counts evaluations.
     pub stats: &'a mut Stats,
     pub(super) jac: &'a mut JacobianWork,
+    /// The tolerances of an error-based Δt ([`DtPolicy::Adaptive`](super::DtPolicy::Adaptive)):
+    /// when set, a method with an error estimate reports it in [`StepReport::error`] as the
+    /// weighted RMS norm with these tolerances. `None`: no estimate is wanted (and none is
+    /// computed).
+    pub tolerance: Option<super::frames::Tolerance>,
 }
 
 impl StepContext<'_> {
@@ -115,6 +122,18 @@ pub trait Method: std::fmt::Debug + Send + Sync {
     /// Forget anything carried from the previous step (FSAL slopes): the state was changed
     /// from outside. The default does nothing.
     fn reset(&mut self) {}
+    /// The order q of the method's local error estimate (`‖x_{n+1} − x̂_{n+1}‖ = O(Δt^{q+1})`,
+    /// `q = min(p, p̂)` for an embedded pair), or `None` when it has no estimate: the
+    /// error-based Δt needs one. The default is `None`.
+    fn error_order(&self) -> Option<u32> {
+        None
+    }
+    /// The controller rejected the step just attempted (its error was too large) and put back
+    /// the state the attempt started from: a method with FSAL data may keep the first slope of
+    /// that state. The default forgets everything ([`reset`](Self::reset)).
+    fn reject_step(&mut self) {
+        self.reset();
+    }
     /// Attempt one step of size `dt` from `(t, x)`. On `Ok`, `x` is the new state (finite);
     /// on `Err`, `x` must be exactly the state it was called with.
     fn try_step(
@@ -173,13 +192,66 @@ pub(super) fn butcher_update(
     }
 }
 
-/// An explicit Runge–Kutta tableau, stage by stage.
+/// The embedded pair of a tableau as the stepping needs it: `d = b − b̂` (exactly, then
+/// rounded, when the tableau is exact) and the estimate's order `min(p, p̂)` from the order
+/// conditions.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct ErrorWeights {
+    pub d: Vec<f64>,
+    pub order: u32,
+}
+
+impl ErrorWeights {
+    pub fn of(tab: &ButcherTableau) -> Option<Self> {
+        let b_hat = tab.b_hat()?;
+        let d = match tab.exact().and_then(|e| Some((e, e.b_hat.as_ref()?))) {
+            Some((e, bh)) => e.b.iter().zip(bh).map(|(b, h)| (b - h).to_f64()).collect(),
+            None => tab.b().iter().zip(b_hat).map(|(b, h)| b - h).collect(),
+        };
+        let p = crate::analysis::order_report(tab).order;
+        let p_hat = crate::analysis::order_report(&tab.embedded()?).order;
+        Some(Self {
+            d,
+            order: p.min(p_hat),
+        })
+    }
+}
+
+/// What an FSAL method knows of `v` at the current state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Fsal {
+    /// Nothing: evaluate the first stage.
+    Unknown,
+    /// `k[0]` is `v` at the current state (a rejected attempt started there).
+    First,
+    /// `k[s−1]` is `v` at the current state (the last accepted step ended there).
+    Last,
+}
+
+/// An explicit Runge–Kutta tableau, stage by stage. A pair ([`ButcherTableau::b_hat`])
+/// reports its error estimate when the controller asks for one; a first-same-as-last pair
+/// ([`ButcherTableau::is_fsal`]) reuses its last slope as the next step's first, and its new
+/// state is the last stage's state exactly, so that slope is `v(x_{n+1}, t_n + Δt)` bit for bit.
 #[derive(Debug, Clone)]
 pub struct ExplicitRk {
     scheme: Scheme,
     r: StabilityFunction,
     k: Vec<Vec<f64>>,
     y: Vec<f64>,
+    save: Vec<f64>,
+    err: Vec<f64>,
+    weights: Option<ErrorWeights>,
+    fsal: bool,
+    known: Fsal,
+    /// The time at which the known slope was evaluated.
+    known_t: f64,
+    /// The start time of the last accepted attempt.
+    attempt_t: f64,
+}
+
+/// Bit-for-bit equality of two states.
+pub(super) fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| p.to_bits() == q.to_bits())
 }
 
 impl ExplicitRk {
@@ -187,9 +259,16 @@ impl ExplicitRk {
     pub fn new(scheme: &Scheme) -> Self {
         Self {
             r: StabilityFunction::from_tableau(scheme.tableau()),
+            weights: ErrorWeights::of(scheme.tableau()),
+            fsal: scheme.tableau().is_fsal(),
             scheme: scheme.clone(),
             k: Vec::new(),
             y: Vec::new(),
+            save: Vec::new(),
+            err: Vec::new(),
+            known: Fsal::Unknown,
+            known_t: f64::NAN,
+            attempt_t: f64::NAN,
         }
     }
 }
@@ -199,6 +278,24 @@ impl Method for ExplicitRk {
     fn resize(&mut self, n: usize) {
         self.k = vec![vec![0.0; n]; self.scheme.stages()];
         self.y = vec![0.0; n];
+        self.save = vec![0.0; n];
+        self.err = vec![0.0; n];
+        self.known = Fsal::Unknown;
+    }
+    fn reset(&mut self) {
+        self.known = Fsal::Unknown;
+    }
+    fn error_order(&self) -> Option<u32> {
+        self.weights.as_ref().map(|w| w.order)
+    }
+    fn reject_step(&mut self) {
+        // k[0] is v at the state the attempt started from, which the controller put back
+        self.known = if self.fsal {
+            Fsal::First
+        } else {
+            Fsal::Unknown
+        };
+        self.known_t = self.attempt_t;
     }
     fn try_step(
         &mut self,
@@ -209,11 +306,55 @@ impl Method for ExplicitRk {
         dt: f64,
     ) -> Result<StepReport, StepFailure> {
         let tab = self.scheme.tableau();
-        butcher_stages(sys, tab, t, x, dt, &mut self.k, &mut self.y, ctx.stats);
-        if !butcher_update(tab, &self.k, x, &mut self.y, dt) {
+        let s = tab.stages();
+        // the remembered slope counts only for exactly the state and time it was taken at (a
+        // caller may change x between steps without telling)
+        let known = match std::mem::replace(&mut self.known, Fsal::Unknown) {
+            _ if !self.fsal || t.to_bits() != self.known_t.to_bits() => Fsal::Unknown,
+            Fsal::Last if same_bits(x, &self.y) => Fsal::Last,
+            Fsal::First if same_bits(x, &self.save) => Fsal::First,
+            _ => Fsal::Unknown,
+        };
+        if known == Fsal::Last {
+            self.k.swap(0, s - 1);
+        }
+        let first_known = known != Fsal::Unknown;
+        butcher_stages(
+            sys,
+            tab,
+            t,
+            x,
+            dt,
+            &mut self.k,
+            &mut self.y,
+            ctx.stats,
+            first_known,
+        );
+        if self.fsal {
+            // x_{n+1} is the last stage's state (its row of A is b)
+            self.save.copy_from_slice(x);
+            x.copy_from_slice(&self.y);
+            if !all_finite(x) {
+                x.copy_from_slice(&self.save);
+                return Err(StepFailure::NonFinite);
+            }
+        } else if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
             return Err(StepFailure::NonFinite);
         }
-        Ok(StepReport::default())
+        let error = match (&self.weights, ctx.tolerance) {
+            (Some(w), Some(tol)) => {
+                error_vector(dt, &w.d, &self.k, &mut self.err);
+                Some(weighted_rms(&self.err, &self.save, x, tol.rtol, tol.atol))
+            }
+            _ => None,
+        };
+        if self.fsal {
+            self.known = Fsal::Last;
+            // the last stage was evaluated at t + c_s Δt = t + Δt
+            self.known_t = t + tab.c()[s - 1] * dt;
+            self.attempt_t = t;
+        }
+        Ok(StepReport { error })
     }
 }
 

@@ -58,7 +58,7 @@ pub mod method;
 mod newton;
 mod stepper;
 
-pub use frames::{DtPolicy, Frame, FrameSteps, Frames, StepHook, landing_dt};
+pub use frames::{DtPolicy, Frame, FrameSteps, Frames, StepHook, Tolerance, landing_dt};
 pub use method::{
     DiagonallyImplicitRk, ExplicitRk, FullyImplicitRk, Method, Partition, ShuOsherRk, StepContext,
     StepFailure, StepReport, method_for,

@@ -44,6 +44,11 @@ pub struct Stepper {
     pub(super) just_rejected: bool,
     /// What the controller did over the latest frame (see [`Stepper::frame_steps`]).
     pub(super) frame_steps: super::frames::FrameSteps,
+    /// The error-based controller's memory (its proposal and the previous error), kept from
+    /// one frame to the next.
+    pub(super) adaptive: Option<super::frames::AdaptiveState>,
+    /// The state before an error-controlled attempt, put back when it is rejected.
+    pub(super) x_save: Vec<f64>,
     /// `ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` (key k).
     limits: HashMap<i64, Limit>,
 }
@@ -113,6 +118,8 @@ impl Stepper {
             recovery: None,
             just_rejected: false,
             frame_steps: super::frames::FrameSteps::none(),
+            adaptive: None,
+            x_save: Vec::new(),
             limits: HashMap::new(),
         })
     }
@@ -120,6 +127,10 @@ impl Stepper {
     /// The method being stepped.
     pub fn method(&self) -> &dyn Method {
         &*self.method
+    }
+
+    pub(super) fn method_mut(&mut self) -> &mut dyn Method {
+        &mut *self.method
     }
 
     /// The catalogue scheme being stepped (`None` for a user [`Method`] without one).
@@ -191,6 +202,7 @@ impl Stepper {
             self.method.resize(n);
             self.method.reset();
             self.v0 = vec![0.0; n];
+            self.x_save = vec![0.0; n];
             self.n = n;
         }
         Ok(())
@@ -205,21 +217,37 @@ impl Stepper {
         x: &mut [f64],
         dt: f64,
     ) -> Result<bool, StepError> {
+        let accepted = self.try_attempt(sys, t, x, dt, None)?.is_some();
+        if accepted {
+            self.stats.steps += 1;
+            self.step_index += 1;
+        }
+        Ok(accepted)
+    }
+
+    /// One attempt with the error estimate wanted at `tolerance`: `Ok(Some(report))` when the
+    /// method succeeded (not counted as a step: the caller decides on acceptance),
+    /// `Ok(None)` retry at a smaller Δt (x unchanged), `Err` stop.
+    pub(super) fn try_attempt(
+        &mut self,
+        sys: &dyn System,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+        tolerance: Option<super::frames::Tolerance>,
+    ) -> Result<Option<super::method::StepReport>, StepError> {
         self.ensure(sys, x.len())?;
         let mut ctx = StepContext {
             params: &self.params,
             stats: &mut self.stats,
             jac: &mut self.jac,
+            tolerance,
         };
         match self.method.try_step(sys, &mut ctx, t, x, dt) {
-            Ok(_) => {
-                self.stats.steps += 1;
-                self.step_index += 1;
-                Ok(true)
-            }
+            Ok(report) => Ok(Some(report)),
             Err(StepFailure::Retry) => {
                 self.method.reset();
-                Ok(false)
+                Ok(None)
             }
             Err(StepFailure::NonFinite) => Err(StepError::NonFiniteState {
                 step: self.step_index,
@@ -265,10 +293,7 @@ impl Stepper {
                 }
                 self.reject(*t, dt)?;
             }
-            let budget = super::frames::Budget {
-                horizon: t_end,
-                start_steps: self.stats.steps,
-            };
+            let budget = super::frames::Budget::new(t_end, &self.stats);
             let policy = super::DtPolicy::Constant(dt);
             self.advance(sys, t, x, t_end, dt, policy, &mut (), budget)
                 .map(|_| ())

@@ -13,6 +13,17 @@
 //! | `trapezoid` | trapezoidal rule | 2 | 2 |
 //! | `implicit-midpoint` | implicit midpoint rule | 2 | 1 |
 //! | `sdirk2` | L-stable SDIRK, γ = 1 − 1/√2 | 2 | 2 |
+//!
+//! Embedded pairs (b̂ gives the local error estimate `x_{n+1} − x̂_{n+1}`; the propagated
+//! solution uses b, written p(p̂)):
+//!
+//! | id | pair | order (embedded) | stages (v-evaluations per accepted step) |
+//! |---|---|---|---|
+//! | `heun-euler` | Heun–Euler | 2(1) | 2 (2) |
+//! | `bogacki-shampine` | Bogacki–Shampine, FSAL (MATLAB ode23) | 3(2) | 4 (3) |
+//! | `dormand-prince` | Dormand–Prince, FSAL (MATLAB ode45, SciPy RK45) | 5(4) | 7 (6) |
+//! | `tsitouras5` | Tsitouras, FSAL (DifferentialEquations.jl's Tsit5) | 5(4) | 7 (6) |
+//! | `tr-bdf2` | TR-BDF2, L-stable ESDIRK, γ = 2 − √2 (MATLAB ode23tb) | 2(3) | 3 (1 explicit + 2 solves) |
 
 use super::exact::Exact;
 use super::{ButcherTableau, Scheme, ShuOsher};
@@ -45,11 +56,22 @@ pub enum SchemeId {
     ImplicitMidpoint,
     /// `sdirk2`
     Sdirk2,
+    /// `heun-euler`
+    HeunEuler,
+    /// `bogacki-shampine`
+    BogackiShampine,
+    /// `dormand-prince`
+    DormandPrince,
+    /// `tsitouras5`
+    Tsitouras5,
+    /// `tr-bdf2`
+    TrBdf2,
 }
 
 impl SchemeId {
-    /// Every catalogue entry, in the lecture's order (explicit first, then implicit).
-    pub const ALL: [SchemeId; 11] = [
+    /// Every catalogue entry: the lecture's schemes in its order (explicit first, then
+    /// implicit), then the embedded pairs (explicit first, then implicit).
+    pub const ALL: [SchemeId; 16] = [
         SchemeId::ForwardEuler,
         SchemeId::Midpoint,
         SchemeId::Heun,
@@ -61,6 +83,11 @@ impl SchemeId {
         SchemeId::Trapezoid,
         SchemeId::ImplicitMidpoint,
         SchemeId::Sdirk2,
+        SchemeId::HeunEuler,
+        SchemeId::BogackiShampine,
+        SchemeId::DormandPrince,
+        SchemeId::Tsitouras5,
+        SchemeId::TrBdf2,
     ];
 
     /// The kebab-case id.
@@ -77,6 +104,11 @@ impl SchemeId {
             SchemeId::Trapezoid => "trapezoid",
             SchemeId::ImplicitMidpoint => "implicit-midpoint",
             SchemeId::Sdirk2 => "sdirk2",
+            SchemeId::HeunEuler => "heun-euler",
+            SchemeId::BogackiShampine => "bogacki-shampine",
+            SchemeId::DormandPrince => "dormand-prince",
+            SchemeId::Tsitouras5 => "tsitouras5",
+            SchemeId::TrBdf2 => "tr-bdf2",
         }
     }
 
@@ -96,6 +128,11 @@ impl SchemeId {
             SchemeId::Trapezoid => trapezoid(),
             SchemeId::ImplicitMidpoint => implicit_midpoint(),
             SchemeId::Sdirk2 => sdirk2(),
+            SchemeId::HeunEuler => heun_euler(),
+            SchemeId::BogackiShampine => bogacki_shampine(),
+            SchemeId::DormandPrince => dormand_prince(),
+            SchemeId::Tsitouras5 => tsitouras5(),
+            SchemeId::TrBdf2 => tr_bdf2(),
         }
     }
 }
@@ -403,5 +440,187 @@ pub fn sdirk2() -> Scheme {
         implicit(&[&[g, "0"], &[one_minus_g, g]], &[one_minus_g, g]),
     )
     .with_citation("R. Alexander, Diagonally implicit Runge–Kutta methods for stiff ODEs, SIAM J. Numer. Anal. 14, 1977")
+    .with_nominal_order(2)
+}
+
+/// `b̂` written exactly, with its published order, on an exact tableau.
+fn with_b_hat(t: ButcherTableau, b_hat: &[&str], order: u32) -> ButcherTableau {
+    t.with_embedded_exact(b_hat.iter().map(|v| entry(v)).collect(), Some(order))
+        .expect("catalogue pairs are valid")
+}
+
+/// Heun–Euler 2(1): Heun's RK2 propagates, Forward Euler (b̂ = (1, 0)) estimates the error.
+pub fn heun_euler() -> Scheme {
+    Scheme::new(
+        "heun-euler",
+        "Heun–Euler 2(1)",
+        "The smallest embedded pair: Heun's RK2 with Forward Euler's answer as the error estimate",
+        with_b_hat(explicit(&[&[], &["1"]], &["1/2", "1/2"]), &["1", "0"], 1),
+    )
+    .with_citation("E. Hairer, S. P. Nørsett, G. Wanner, Solving ODEs I, 2nd ed., Springer 1993, §II.4 (embedded formulas)")
+    .with_nominal_order(2)
+}
+
+/// Bogacki–Shampine 3(2), first same as last (MATLAB's ode23).
+pub fn bogacki_shampine() -> Scheme {
+    Scheme::new(
+        "bogacki-shampine",
+        "Bogacki–Shampine 3(2)",
+        "Third order with a second-order estimate; FSAL: three v-evaluations per accepted step",
+        with_b_hat(
+            explicit(
+                &[&[], &["1/2"], &["0", "3/4"], &["2/9", "1/3", "4/9"]],
+                &["2/9", "1/3", "4/9", "0"],
+            ),
+            &["7/24", "1/4", "1/3", "1/8"],
+            2,
+        ),
+    )
+    .with_citation("P. Bogacki and L. F. Shampine, A 3(2) pair of Runge–Kutta formulas, Appl. Math. Lett. 2(4), 1989")
+    .with_nominal_order(3)
+}
+
+/// Dormand–Prince 5(4), first same as last (MATLAB's ode45, SciPy's RK45): the fifth-order
+/// solution propagates (local extrapolation).
+pub fn dormand_prince() -> Scheme {
+    let b = [
+        "35/384",
+        "0",
+        "500/1113",
+        "125/192",
+        "-2187/6784",
+        "11/84",
+        "0",
+    ];
+    Scheme::new(
+        "dormand-prince",
+        "Dormand–Prince 5(4)",
+        "The general-purpose adaptive method (ode45, RK45): fifth order, fourth-order estimate, FSAL",
+        with_b_hat(
+            explicit(
+                &[
+                    &[],
+                    &["1/5"],
+                    &["3/40", "9/40"],
+                    &["44/45", "-56/15", "32/9"],
+                    &["19372/6561", "-25360/2187", "64448/6561", "-212/729"],
+                    &["9017/3168", "-355/33", "46732/5247", "49/176", "-5103/18656"],
+                    &b[..6],
+                ],
+                &b,
+            ),
+            &["5179/57600", "0", "7571/16695", "393/640", "-92097/339200", "187/2100", "1/40"],
+            4,
+        ),
+    )
+    .with_citation("J. R. Dormand and P. J. Prince, A family of embedded Runge–Kutta formulae, J. Comput. Appl. Math. 6(1), 1980")
+    .with_nominal_order(5)
+}
+
+/// Tsitouras 5(4), first same as last (DifferentialEquations.jl's default `Tsit5`). Published
+/// as decimals (not exact fractions), so the tableau is in floating point and its order
+/// conditions are decided to 1e-12: the digits below are the 80-digit values of the paper's
+/// construction (as in OrdinaryDiffEq.jl), each read as its nearest double.
+pub fn tsitouras5() -> Scheme {
+    let f = |v: &str| -> f64 { v.parse().expect("a decimal") };
+    let row = |r: &[&str]| r.iter().map(|v| f(v)).collect::<Vec<f64>>();
+    let b = [
+        "0.09646076681806522951816731316512876333711995238157997181903319145764851595234062815396",
+        "0.01",
+        "0.4798896504144995747752495322905965199130404621990332488332634944254542060153074523509",
+        "1.379008574103741893192274821856872770756462643091360525934940067397245698027561293331",
+        "-3.290069515436080679901047585711363850115683290894936158531296799594813811049925401677",
+        "2.324710524099773982415355918398765796109060233222962411944060046314465391054716027841",
+        "0",
+    ];
+    let rows: [Vec<f64>; 7] = [
+        vec![],
+        row(&["0.161"]),
+        row(&[
+            "-0.008480655492356988544426874250230774675121177393430391537369234245294192976164141156943",
+            "0.3354806554923569885444268742502307746751211773934303915373692342452941929761641411569",
+        ]),
+        row(&[
+            "2.897153057105493432130432594192938764924887287701866490314866693455023795137503079289",
+            "-6.359448489975074843148159912383825625952700647415626703305928850207288721235210244366",
+            "4.362295432869581411017727318190886861027813359713760212991062156752264926097707165077",
+        ]),
+        row(&[
+            "5.325864828439256604428877920840511317836476253097040101202360397727981648835607691791",
+            "-11.74888356406282787774717033978577296188744178259862899288666928009020615663593781589",
+            "7.495539342889836208304604784564358155658679161518186721010132816213648793440552049753",
+            "-0.09249506636175524925650207933207191611349983406029535244034750452930469056411389539635",
+        ]),
+        row(&[
+            "5.861455442946420028659251486982647890394337666164814434818157239052507339770711679748",
+            "-12.92096931784710929170611868178335939541780751955743459166312250439928519268343184452",
+            "8.159367898576158643180400794539253485181918321135053305748355423955009222648673734986",
+            "-0.07158497328140099722453054252582973869127213147363544882721139659546372402303777878835",
+            "-0.02826905039406838290900305721271224146717633626879770007617876201276764571291579142206",
+        ]),
+        row(&b[..6]),
+    ];
+    let b_hat = vec![
+        f(
+            "0.09468075576583945807478876255758922856117527357724631226139574065785592789071067303271",
+        ),
+        f(
+            "0.009183565540343253096776363936645313759813746240984095238905939532922955247253608687270",
+        ),
+        f(
+            "0.4877705284247615707855642599631228241516691959761363774365216240304071651579571959813",
+        ),
+        f("1.234297566930478985655109673884237654035539930748192848315425833500484878378061439761"),
+        f(
+            "-2.707712349983525454881109975059321670689605166938197378763992255714444407154902012702",
+        ),
+        f("1.866628418170587035753719399566211498666255505244122593996591602841258328965767580089"),
+        1.0 / 66.0,
+    ];
+    let rows: Vec<&[f64]> = rows.iter().map(Vec::as_slice).collect();
+    let c = vec![
+        0.0,
+        0.161,
+        0.327,
+        0.9,
+        f(
+            "0.9800255409045096857298102862870245954942137979563024768854764293221195950761080302604",
+        ),
+        1.0,
+        1.0,
+    ];
+    let t = ButcherTableau::explicit(&rows, &row(&b)).expect("a valid 7-stage tableau");
+    let t = ButcherTableau::new(t.a().to_vec(), t.b().to_vec(), Some(c))
+        .and_then(|t| t.with_embedded(b_hat, Some(4)))
+        .expect("a valid pair");
+    Scheme::new(
+        "tsitouras5",
+        "Tsitouras 5(4)",
+        "A 5(4) FSAL pair with smaller error constants than Dormand–Prince (DifferentialEquations.jl's default)",
+        t,
+    )
+    .with_citation("Ch. Tsitouras, Runge–Kutta pairs of order 5(4) satisfying only the first column simplifying assumption, Comput. Math. Appl. 62(2), 2011")
+    .with_nominal_order(5)
+}
+
+/// TR-BDF2 with γ = 2 − √2 (MATLAB's ode23tb): a trapezoidal stage to t_n + γΔt, then BDF2
+/// to t_{n+1}, written as a three-stage ESDIRK (explicit first stage, both implicit stages with
+/// diagonal d = γ/2). L-stable and stiffly accurate; the embedded b̂ is third order (Hosea and
+/// Shampine), so the estimate is of the propagated second-order solution's error.
+pub fn tr_bdf2() -> Scheme {
+    // γ = 2 − √2, d = γ/2 = 1 − √2/2, w = √2/4
+    let (d, w) = ("1 - sqrt(2)/2", "sqrt(2)/4");
+    Scheme::new(
+        "tr-bdf2",
+        "TR-BDF2 2(3)",
+        "L-stable one-step method for stiff problems: trapezoid then BDF2, with a third-order error estimate",
+        with_b_hat(
+            implicit(&[&["0", "0", "0"], &[d, d, "0"], &[w, w, d]], &[w, w, d]),
+            // ((1 − w)/3, (3w + 1)/3, d/3)
+            &["1/3 - sqrt(2)/12", "1/3 + sqrt(2)/4", "1/3 - sqrt(2)/6"],
+            3,
+        ),
+    )
+    .with_citation("M. E. Hosea and L. F. Shampine, Analysis and implementation of TR-BDF2, Appl. Numer. Math. 20, 1996; R. E. Bank et al., IEEE Trans. CAD 4, 1985")
     .with_nominal_order(2)
 }

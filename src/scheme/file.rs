@@ -6,6 +6,8 @@
 //! a = [[0, 0], ["2/3", 0]]        # rows of A; numbers or exact fractions as strings
 //! b = ["1/4", "3/4"]
 //! c = [0, "2/3"]                  # optional; default: the row sums of A
+//! b_hat = [1, 0]                  # optional embedded weights of a pair (error estimate)
+//! embedded_order = 1              # optional nominal order of b_hat, checked by the analysis
 //! ```
 //!
 //! Entries are exact: integers, decimals as written (`0.1` is 1/10, not the nearest double),
@@ -41,6 +43,8 @@ struct TableauFile {
     a: Vec<Vec<Spanned<Entry>>>,
     b: Vec<Spanned<Entry>>,
     c: Option<Vec<Spanned<Entry>>>,
+    b_hat: Option<Vec<Spanned<Entry>>>,
+    embedded_order: Option<u32>,
 }
 
 fn line_of(text: &str, offset: usize) -> usize {
@@ -142,16 +146,28 @@ pub fn from_toml_str(text: &str, id: &str) -> Result<Scheme, SchemeError> {
         .enumerate()
         .map(|(i, e)| value(format!("b[{i}]"), e))
         .collect::<Result<Vec<Exact>, _>>()?;
-    let c = match &parsed.c {
-        Some(c) => Some(
-            c.iter()
-                .enumerate()
-                .map(|(i, e)| value(format!("c[{i}]"), e))
-                .collect::<Result<Vec<Exact>, _>>()?,
-        ),
-        None => None,
+    let vector = |name: &str, v: &Option<Vec<Spanned<Entry>>>| match v {
+        Some(v) => v
+            .iter()
+            .enumerate()
+            .map(|(i, e)| value(format!("{name}[{i}]"), e))
+            .collect::<Result<Vec<Exact>, _>>()
+            .map(Some),
+        None => Ok(None),
     };
-    let tableau = ButcherTableau::from_exact(a, b, c).map_err(|e| file_err(e.to_string()))?;
+    let c = vector("c", &parsed.c)?;
+    let b_hat = vector("b_hat", &parsed.b_hat)?;
+    if b_hat.is_none() && parsed.embedded_order.is_some() {
+        return Err(file_err(
+            "`embedded_order` is given but `b_hat` is not".to_string(),
+        ));
+    }
+    let mut tableau = ButcherTableau::from_exact(a, b, c).map_err(|e| file_err(e.to_string()))?;
+    if let Some(b_hat) = b_hat {
+        tableau = tableau
+            .with_embedded_exact(b_hat, parsed.embedded_order)
+            .map_err(|e| file_err(e.to_string()))?;
+    }
     let name = parsed.name.unwrap_or_else(|| id.to_string());
     let description = parsed
         .description
@@ -200,6 +216,30 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("different square roots"), "{e}");
+    }
+
+    #[test]
+    fn reads_embedded_weights_exactly() {
+        let s = from_toml_str(
+            "a = [[0, 0], [1, 0]]\nb = [\"1/2\", 0.5]\nb_hat = [1, 0]\nembedded_order = 1\n",
+            "heun-euler",
+        )
+        .unwrap();
+        assert_eq!(s.tableau().b_hat(), Some(&[1.0, 0.0][..]));
+        assert_eq!(s.tableau().embedded_order(), Some(1));
+        let e = s.tableau().exact().unwrap();
+        assert_eq!(e.b_hat.as_ref().unwrap()[0].to_string(), "1");
+        let e =
+            from_toml_str("a = [[0, 0], [1, 0]]\nb = [0.5, 0.5]\nb_hat = [1]\n", "t").unwrap_err();
+        assert!(e.to_string().contains("`b_hat` has 1 entries"), "{e}");
+        let e = from_toml_str(
+            "a = [[0, 0], [1, 0]]\nb = [0.5, 0.5]\nb_hat = [1,\n \"1/x\"]\n",
+            "t",
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("line 4: b_hat[1]"), "{e}");
+        let e = from_toml_str("a = [[1]]\nb = [1]\nembedded_order = 1\n", "t").unwrap_err();
+        assert!(e.to_string().contains("`b_hat` is not"), "{e}");
     }
 
     #[test]

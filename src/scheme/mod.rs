@@ -9,9 +9,9 @@ mod shu_osher;
 mod tableau;
 
 pub use catalogue::{
-    SchemeId, backward_euler, by_spec, catalogue, forward_euler, heun, implicit_midpoint,
-    known_ids, midpoint, modified_euler, modified_euler_exact, rk3, rk4, sdirk2, trapezoid,
-    tvd_rk3,
+    SchemeId, backward_euler, bogacki_shampine, by_spec, catalogue, dormand_prince, forward_euler,
+    heun, heun_euler, implicit_midpoint, known_ids, midpoint, modified_euler, modified_euler_exact,
+    rk3, rk4, sdirk2, tr_bdf2, trapezoid, tsitouras5, tvd_rk3,
 };
 pub use file::{from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;
@@ -121,10 +121,35 @@ impl Scheme {
         self.tableau.stages()
     }
 
-    /// v-evaluations per step for an explicit method (one per stage). For implicit methods this
-    /// is the number of stage solves; each costs as many evaluations as Newton needs.
+    /// v-evaluations per step for an explicit method (one per stage, one fewer for a
+    /// first-same-as-last pair, [`ButcherTableau::is_fsal`]: its last slope is the next step's
+    /// first). For implicit methods this is the number of stage solves; each costs as many
+    /// evaluations as Newton needs.
     pub fn evaluations_per_step(&self) -> usize {
-        self.tableau.stages()
+        let s = self.tableau.stages();
+        if self.tableau.is_fsal() { s - 1 } else { s }
+    }
+
+    /// The embedded method of a pair, `(A, b̂, c)`, as a scheme of its own (id `<id>/embedded`),
+    /// so that everything the analysis says of a scheme can be said of it; `None` without `b̂`.
+    ///
+    /// ```
+    /// let dp = stepwise::scheme::dormand_prince();
+    /// let e = dp.embedded_scheme().unwrap();
+    /// assert_eq!(e.id(), "dormand-prince/embedded");
+    /// assert_eq!(stepwise::analysis::order_of_accuracy(e.tableau()), 4);
+    /// ```
+    pub fn embedded_scheme(&self) -> Option<Scheme> {
+        let t = self.tableau.embedded()?;
+        let mut s = Scheme::new(
+            format!("{}/embedded", self.id),
+            format!("{} (embedded b̂)", self.name),
+            format!("The embedded error-estimating weights of {}", self.name),
+            t,
+        )
+        .with_citation(self.citation.clone());
+        s.nominal_order = self.tableau.embedded_order();
+        Some(s)
     }
 
     /// True when every stage is explicit.

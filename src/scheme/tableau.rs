@@ -22,6 +22,16 @@ pub struct ButcherTableau {
     b: Vec<f64>,
     c: Vec<f64>,
     exact: Option<ExactTableau>,
+    embedded: Option<Embedded>,
+}
+
+/// Embedded weights `b̂` of a pair: a second solution `x̂ = x_n + Δt Σ b̂_i K_i` from the same
+/// stages, whose difference from the propagated one `x_{n+1}` is the local error estimate.
+#[derive(Debug, Clone, PartialEq)]
+struct Embedded {
+    b_hat: Vec<f64>,
+    /// The order the literature (or the tableau file) claims for `b̂`; the analysis checks it.
+    order: Option<u32>,
 }
 
 /// The exact entries of a tableau, all in one field ℚ(√d).
@@ -35,6 +45,8 @@ pub struct ExactTableau {
     pub c: Vec<Exact>,
     /// The square-free d of the field ℚ(√d) (1: every entry is rational).
     pub field: u64,
+    /// The embedded weights b̂ of a pair, when the tableau has them.
+    pub b_hat: Option<Vec<Exact>>,
 }
 
 impl ExactTableau {
@@ -118,7 +130,130 @@ impl ButcherTableau {
             b,
             c,
             exact: None,
+            embedded: None,
         })
+    }
+
+    /// The same tableau with embedded weights `b̂` (one per stage, finite) and, optionally, the
+    /// order the literature claims for them. For an exact tableau use
+    /// [`with_embedded_exact`](Self::with_embedded_exact) to keep `b̂` exact too.
+    ///
+    /// ```
+    /// # use stepwise::scheme::ButcherTableau;
+    /// let heun = ButcherTableau::explicit(&[&[], &[1.0]], &[0.5, 0.5]).unwrap();
+    /// let pair = heun.with_embedded(vec![1.0, 0.0], Some(1)).unwrap(); // Heun–Euler 2(1)
+    /// assert_eq!(pair.b_hat(), Some(&[1.0, 0.0][..]));
+    /// assert_eq!(pair.embedded().unwrap().b(), &[1.0, 0.0]);
+    /// assert!(heun.with_embedded(vec![1.0], None).is_err());
+    /// ```
+    pub fn with_embedded(
+        mut self,
+        b_hat: Vec<f64>,
+        order: Option<u32>,
+    ) -> Result<Self, TableauError> {
+        let s = self.stages();
+        if b_hat.len() != s {
+            return Err(TableauError::WrongLength {
+                name: "b_hat",
+                len: b_hat.len(),
+                stages: s,
+            });
+        }
+        if let Some((i, &value)) = b_hat.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(TableauError::NonFinite {
+                name: format!("b_hat[{i}]"),
+                value,
+            });
+        }
+        if let Some(e) = &mut self.exact {
+            // float b̂: A, b and c stay exact, the embedded method is analysed in floats
+            e.b_hat = None;
+        }
+        self.embedded = Some(Embedded { b_hat, order });
+        Ok(self)
+    }
+
+    /// [`with_embedded`](Self::with_embedded) with exact `b̂` (in the tableau's field ℚ(√d));
+    /// on a float tableau only the nearest doubles are kept.
+    pub fn with_embedded_exact(
+        self,
+        b_hat: Vec<Exact>,
+        order: Option<u32>,
+    ) -> Result<Self, TableauError> {
+        let floats = b_hat.iter().map(Exact::to_f64).collect();
+        let exact = self.exact.clone();
+        let mut t = self.with_embedded(floats, order)?;
+        if let Some(mut e) = exact {
+            let d = b_hat
+                .iter()
+                .try_fold(e.field, |d, v| join_fields(d, v.field()));
+            let Some(d) = d else {
+                let (i, v) = b_hat
+                    .iter()
+                    .enumerate()
+                    .find(|(_, v)| join_fields(e.field, v.field()).is_none())
+                    .expect("some entry has another root");
+                return Err(TableauError::MixedRoots {
+                    first: format!("A and b (sqrt({}))", e.field),
+                    second: format!("b_hat[{i}] (sqrt({}))", v.field()),
+                });
+            };
+            e.field = d;
+            e.b_hat = Some(b_hat);
+            t.exact = Some(e);
+        }
+        Ok(t)
+    }
+
+    /// The embedded weights `b̂`, when the tableau is a pair.
+    pub fn b_hat(&self) -> Option<&[f64]> {
+        self.embedded.as_ref().map(|e| e.b_hat.as_slice())
+    }
+
+    /// The order claimed for `b̂` (by the catalogue's citation or the tableau file), if any; the
+    /// order from the order conditions is [`analysis::order_report`](crate::analysis::order_report)
+    /// of [`embedded`](Self::embedded).
+    pub fn embedded_order(&self) -> Option<u32> {
+        self.embedded.as_ref().and_then(|e| e.order)
+    }
+
+    /// The embedded method `(A, b̂, c)` as a tableau of its own (exact when this one is), for its
+    /// order conditions and its stability function; `None` without `b̂`.
+    pub fn embedded(&self) -> Option<ButcherTableau> {
+        let emb = self.embedded.as_ref()?;
+        let exact = self.exact.as_ref().and_then(|e| {
+            Some(ExactTableau {
+                a: e.a.clone(),
+                b: e.b_hat.clone()?,
+                c: e.c.clone(),
+                field: e.field,
+                b_hat: None,
+            })
+        });
+        Some(ButcherTableau {
+            a: self.a.clone(),
+            b: emb.b_hat.clone(),
+            c: self.c.clone(),
+            exact,
+            embedded: None,
+        })
+    }
+
+    /// First same as last: an explicit tableau whose first stage is `v(x_n, t_n)` (row 0 of A is
+    /// zero, `c_0 = 0`) and whose last stage is `v(x_{n+1}, t_{n+1})` (the last row of A is b,
+    /// `c_s = 1`), so one step's last slope is the next step's first and an accepted step costs
+    /// `s − 1` v-evaluations (Bogacki–Shampine, Dormand–Prince, Tsitouras).
+    pub fn is_fsal(&self) -> bool {
+        let s = self.stages();
+        s >= 2
+            && self.is_explicit()
+            && self.c[0] == 0.0
+            && self.c[s - 1] == 1.0
+            && self.a[s - 1] == self.b
+            && match &self.exact {
+                Some(e) => e.a[s - 1] == e.b,
+                None => true,
+            }
     }
 
     /// A tableau from exact entries (same shape rules as [`ButcherTableau::new`]); the float
@@ -185,7 +320,13 @@ impl ButcherTableau {
             });
         }
         t.c = floats(&c);
-        t.exact = Some(ExactTableau { a, b, c, field: d });
+        t.exact = Some(ExactTableau {
+            a,
+            b,
+            c,
+            field: d,
+            b_hat: None,
+        });
         Ok(t)
     }
 

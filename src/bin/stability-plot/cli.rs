@@ -179,7 +179,8 @@ pub struct RegionArgs {
 pub struct SchemeArgs {
     /// A catalogue scheme; repeat for several; `all` for the whole catalogue.
     /// Ids: forward-euler, midpoint, heun, modified-euler[:alpha=A], rk3, tvd-rk3, rk4,
-    /// backward-euler, trapezoid, implicit-midpoint, sdirk2.
+    /// backward-euler, trapezoid, implicit-midpoint, sdirk2; embedded pairs: heun-euler,
+    /// bogacki-shampine, dormand-prince, tsitouras5, tr-bdf2.
     /// Example: --scheme rk4 --scheme modified-euler:alpha=0.6
     #[arg(long = "scheme", value_name = "ID", verbatim_doc_comment)]
     pub schemes: Vec<String>,
@@ -205,6 +206,10 @@ pub struct InfoArgs {
     /// Example: --fudge 0.5
     #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
     pub fudge: f64,
+    /// For embedded pairs, also analyse the embedded method (A, b̂, c): its stability function
+    /// and limits, as extra rows `<id>/embedded` (in JSON: `embedded.analysis`).
+    #[arg(long)]
+    pub embedded: bool,
     /// Print a JSON array (one object per scheme) instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -263,6 +268,7 @@ Examples:
   stability-plot simulate --scheme rk4 --problem spring --dt stable --fudge 0.5 --json
   stability-plot simulate --scheme backward-euler --problem van-der-pol:mu=1000 --dt 0.01
   stability-plot simulate --tableau examples/tableaux/ralston2.toml --problem decay --dt 0.01
+  stability-plot simulate --scheme dormand-prince --problem van-der-pol:mu=1 --t-end 20 --dt adaptive --rtol 1e-6 --atol 1e-9
 
 Problems: decay[:lambda=L], stiff-decay, rotation[:omega=W], cubic-decay, spring[:k=K],
 van-der-pol[:mu=M], robertson, time-dependent, logistic, vortex.
@@ -294,14 +300,15 @@ pub struct SimulateArgs {
     /// Example: --problem van-der-pol:mu=100
     #[arg(long, value_name = "NAME", verbatim_doc_comment)]
     pub problem: String,
-    /// The time step: a positive number or fraction ("1/100"), or `stable` for the
+    /// The time step: a positive number or fraction ("1/100"), `stable` for the
     /// stability-based Δt (Gershgorin bound on the Jacobian's spectrum, the scheme's stable Δt
-    /// along it, times the fudge).
-    /// Example: --dt 0.01 or --dt stable
+    /// along it, times the fudge), or `adaptive` for the error-based Δt of an embedded pair
+    /// (dormand-prince, bogacki-shampine, tsitouras5, heun-euler, tr-bdf2) at --rtol/--atol.
+    /// Example: --dt 0.01 or --dt stable or --dt adaptive
     #[arg(
         long,
         default_value = "stable",
-        value_name = "DT|stable",
+        value_name = "DT|stable|adaptive",
         allow_hyphen_values = true,
         value_parser = parse_dt,
         verbatim_doc_comment
@@ -311,6 +318,14 @@ pub struct SimulateArgs {
     /// Example: --fudge 0.5
     #[arg(long, default_value_t = stepwise::analysis::DEFAULT_FUDGE, value_name = "F", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
     pub fudge: f64,
+    /// Relative tolerance in [0, 1) for --dt adaptive (default 1e-3).
+    /// Example: --rtol 1e-6
+    #[arg(long, value_name = "R", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance > 0 for --dt adaptive, in the state's units (default 1e-6).
+    /// Example: --atol 1e-9
+    #[arg(long, value_name = "A", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
+    pub atol: Option<f64>,
     /// The end time, a number or a fraction (default: the problem's own, a few time constants
     /// or periods).
     /// Example: --t-end 10
@@ -485,10 +500,11 @@ fn parse_number(s: &str) -> Result<f64, String> {
         .map_err(|e| e.to_string())
 }
 
-/// `stable`, a number as typed, or a fraction turned into its decimal form (read back exactly).
+/// `stable`, `adaptive`, a number as typed, or a fraction turned into its decimal form (read
+/// back exactly).
 fn parse_dt(s: &str) -> Result<String, String> {
     let t = s.trim();
-    if t == "stable" || t.parse::<f64>().is_ok() {
+    if t == "stable" || t == "adaptive" || t.parse::<f64>().is_ok() {
         return Ok(t.to_string());
     }
     parse_number(t).map(|v| format!("{v:?}"))
@@ -508,7 +524,7 @@ const EXPLORE_EXAMPLES: &str = "Examples:\n  stability-plot explore -o explorer.
 const REGION_EXAMPLES: &str = "Examples:\n  stability-plot region --scheme rk4 -o rk4.svg\n  stability-plot region --scheme forward-euler --scheme rk4 --re -3,1 --im -3,3\n  stability-plot region --scheme all --per-evaluation -o per-eval.svg\n  stability-plot region --scheme tvd-rk3 --monotonicity -o tvd.svg\n  stability-plot region --tableau examples/tableaux/gauss-legendre2.toml --json\n  stability-plot region --scheme trapezoid --measured -o measured.svg";
 
 /// The examples printed after `info --help` (each is run by tests/it/examples.rs).
-const INFO_EXAMPLES: &str = "Examples:\n  stability-plot info --scheme rk4\n  stability-plot info --scheme all --json\n  stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5";
+const INFO_EXAMPLES: &str = "Examples:\n  stability-plot info --scheme rk4\n  stability-plot info --scheme dormand-prince --embedded\n  stability-plot info --scheme all --json\n  stability-plot info --tableau examples/tableaux/radau-iia2.toml --eigenvalue -3+4i --fudge 0.5";
 
 /// The examples printed after `blowup --help` (each is run by tests/it/examples.rs).
 const BLOWUP_EXAMPLES: &str = "Examples:\n  stability-plot blowup                                # 1, -10, 100, -1000, ...\n  stability-plot blowup --scheme backward-euler        # stays bounded\n  stability-plot blowup --scheme trapezoid --dt 11 --steps 8\n  stability-plot blowup --scheme rk4 --lambda 0+1i --dt 0.5 --steps 20 --json";

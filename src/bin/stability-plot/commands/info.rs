@@ -2,7 +2,7 @@
 
 use super::{Failure, fmt_limit, fmt_num, print_json, resolve_schemes};
 use crate::cli::InfoArgs;
-use stepwise::analysis::{Analysis, analyze};
+use stepwise::analysis::{Analysis, analyze, analyze_embedded};
 use stepwise::numbers::{format_polynomial, parse_exact};
 
 pub fn run(args: InfoArgs) -> Result<(), Failure> {
@@ -12,7 +12,13 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
     let schemes = resolve_schemes(&args.schemes, true)?;
     let analyses = schemes
         .iter()
-        .map(|s| analyze(s, &args.eigenvalues, args.fudge))
+        .map(|s| {
+            if args.embedded {
+                analyze_embedded(s, &args.eigenvalues, args.fudge)
+            } else {
+                analyze(s, &args.eigenvalues, args.fudge)
+            }
+        })
         .collect::<Result<Vec<_>, _>>()?;
     for a in &analyses {
         for w in &a.warnings {
@@ -22,7 +28,39 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
     if args.json {
         return print_json(&analyses);
     }
-    super::print_text(&table(&analyses))
+    // the embedded methods as rows of their own, after their pair
+    let rows: Vec<Analysis> = analyses
+        .iter()
+        .flat_map(|a| {
+            let inner = a.embedded.as_ref().and_then(|e| e.analysis.as_deref());
+            std::iter::once(a.clone()).chain(inner.cloned())
+        })
+        .collect();
+    super::print_text(&table(&rows))
+}
+
+/// The pair line of a scheme with embedded weights: b̂'s order, the estimate's, FSAL.
+fn embedded_line(a: &Analysis) -> Option<String> {
+    let e = a.embedded.as_ref()?;
+    let declared = match e.nominal_order {
+        Some(p) => format!(" (declared {p})"),
+        None => String::new(),
+    };
+    let fsal = if e.fsal {
+        format!(
+            "; FSAL: {} v-evaluations per accepted step",
+            a.evaluations_per_step
+        )
+    } else {
+        String::new()
+    };
+    Some(format!(
+        "{}: embedded b̂ of order {}{declared} from the order conditions, error estimate of order {} (controller exponent 1/{}){fsal}\n",
+        a.id,
+        e.order,
+        e.estimate_order,
+        e.estimate_order + 1
+    ))
 }
 
 /// Longest exact coefficient the table prints; longer ones (decimals read exactly) are shown
@@ -141,6 +179,9 @@ fn table(analyses: &[Analysis]) -> String {
             out.push_str(&format!("{}: R(z) = {num}\n", a.id));
         } else {
             out.push_str(&format!("{}: R(z) = {} / {}\n", a.id, wrap(num), wrap(den)));
+        }
+        if let Some(line) = embedded_line(a) {
+            out.push_str(&line);
         }
         if let Some(dt) = &a.max_stable_dt {
             let grows = if dt.exact_solution_grows {

@@ -35,6 +35,11 @@ struct Output {
     stats: Stats,
 }
 
+/// `--rtol` when not given (SciPy's and MATLAB's default).
+const DEFAULT_RTOL: f64 = 1e-3;
+/// `--atol` when not given (SciPy's and MATLAB's default).
+const DEFAULT_ATOL: f64 = 1e-6;
+
 /// Bad input (exit 2) or a failed run (exit 1).
 fn classify(e: StepError) -> Failure {
     match e {
@@ -54,6 +59,10 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     let problem = Problem::by_name(&args.problem)?;
     let policy = match args.dt.trim() {
         "stable" => DtPolicy::Stable,
+        "adaptive" => DtPolicy::Adaptive {
+            rtol: args.rtol.unwrap_or(DEFAULT_RTOL),
+            atol: args.atol.unwrap_or(DEFAULT_ATOL),
+        },
         s => {
             let dt: f64 = s.parse().map_err(|_| {
                 Failure::Usage(format!(
@@ -63,6 +72,20 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
             DtPolicy::Constant(dt)
         }
     };
+    if !matches!(policy, DtPolicy::Adaptive { .. }) && (args.rtol.is_some() || args.atol.is_some())
+    {
+        return Err(Failure::Usage(
+            "--rtol and --atol are the tolerances of --dt adaptive; give --dt adaptive".into(),
+        ));
+    }
+    if matches!(policy, DtPolicy::Adaptive { .. }) && scheme.tableau().b_hat().is_none() {
+        return Err(Failure::Usage(format!(
+            "--dt adaptive needs an error estimate, and {} has no embedded weights b_hat; use a \
+             pair (dormand-prince, bogacki-shampine, tsitouras5, heun-euler, tr-bdf2) or a \
+             tableau with b_hat",
+            scheme.id()
+        )));
+    }
     let t_end = args.t_end.unwrap_or(problem.default_t_end());
     if !(t_end > 0.0 && t_end.is_finite()) {
         return Err(Failure::Usage(format!(
@@ -156,6 +179,9 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     }
     let requested = match policy {
         DtPolicy::Constant(dt) => fmt_num(dt),
+        DtPolicy::Adaptive { rtol, atol } => {
+            format!("adaptive (rtol {}, atol {})", fmt_num(rtol), fmt_num(atol))
+        }
         _ => "stable".to_string(),
     };
     let mut text = format!(
@@ -273,6 +299,13 @@ fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
         ),
         DtPolicy::Constant(dt) => format!("fixed Δt = {}, as given", fmt_num(dt)),
         DtPolicy::FrameFraction(f) => format!("a fraction {} of the frame", fmt_num(f)),
+        DtPolicy::Adaptive { rtol, atol } => format!(
+            "error-based: each step's weighted RMS error estimate within atol {} + rtol {} × |x| \
+             (PI controller; {} steps rejected); steps near a frame time are shortened to land on it",
+            fmt_num(atol),
+            fmt_num(rtol),
+            frames.iter().map(|f| f.steps.rejected).sum::<u64>()
+        ),
         DtPolicy::Stable => {
             // the tightest bound over the run
             let mut tight: Option<(usize, StableDt)> = None;
@@ -340,7 +373,7 @@ fn dt_reason(policy: DtPolicy, frames: &[Frame], frame_dt: f64) -> String {
             }
         }
     };
-    if rejected > 0 {
+    if rejected > 0 && !matches!(policy, DtPolicy::Adaptive { .. }) {
         why.push_str(&format!(
             "; {rejected} attempts rejected (Newton failed) and retried at half the Δt, \
              which then grows back by at most 2× per step ({} steps below the Δt asked for)",

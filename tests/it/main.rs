@@ -2,6 +2,7 @@
 
 mod common;
 
+mod adaptive;
 mod analysis;
 mod block;
 mod book;

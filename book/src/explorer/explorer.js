@@ -57,22 +57,45 @@
   function familyId(fam, alpha) {
     return alpha === fam["default"] ? fam.id : fam.id + ":" + fam.parameter + "=" + String(alpha);
   }
+  // |c(x + iy)|² by Horner without allocations (the trace evaluates R some 10⁵ times).
+  function abs2(c, x, y) {
+    var re = 0, im = 0;
+    for (var k = c.length - 1; k >= 0; k--) {
+      var t = re * x - im * y + c[k];
+      im = re * y + im * x;
+      re = t;
+    }
+    return re * re + im * im;
+  }
   // ln|R| + 1e-13, clamped: a node is stable when this is < 0 (as the Rust region code).
   function level(s, z) {
-    var v = Math.log(cabs(amplification(s, z))) + 1e-13;
+    var v = 0.5 * Math.log(abs2(s.numerator, z[0], z[1]) / abs2(s.denominator, z[0], z[1])) + 1e-13;
     return isNaN(v) ? 50 : Math.max(-50, Math.min(50, v));
   }
-  // The crossing of ln|R| + 1e-13 = 0 on the segment from a (stable) to b (not): bisection to
-  // the last bit of the parameter.
-  function polish(s, a, b) {
-    var lo = 0, hi = 1;
-    for (var k = 0; k < 60; k++) {
-      var m = 0.5 * (lo + hi);
-      if (m <= lo || m >= hi) break;
-      if (level(s, [a[0] + m * (b[0] - a[0]), a[1] + m * (b[1] - a[1])]) < 0) lo = m;
-      else hi = m;
+  // The crossing of ln|R| + 1e-13 = 0 on the segment from a (stable, value fa < 0) to b (not,
+  // fb ≥ 0): the Illinois variant of regula falsi, bisection as a fallback, to the last bits of
+  // the parameter (as the Rust region code's polish).
+  function polish(s, a, b, fa, fb) {
+    var t0 = 0, t1 = 1, f0 = fa, f1 = fb, side = 0;
+    var at = function (t) { return [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]; };
+    for (var k = 0; k < 100 && t1 - t0 > 1e-15; k++) {
+      var t = Math.abs(f0) < 50 && Math.abs(f1) < 50 ? (t0 * f1 - t1 * f0) / (f1 - f0) : 0.5 * (t0 + t1);
+      if (!(t > t0 && t < t1)) t = 0.5 * (t0 + t1);
+      var ft = level(s, at(t));
+      if (ft < 0) {
+        t0 = t;
+        f0 = ft;
+        if (side === -1) f1 *= 0.5;
+        side = -1;
+      } else {
+        if (ft === 0) return at(t);
+        t1 = t;
+        f1 = ft;
+        if (side === 1) f0 *= 0.5;
+        side = 1;
+      }
     }
-    return [a[0] + lo * (b[0] - a[0]), a[1] + lo * (b[1] - a[1])];
+    return at(Math.abs(f0) <= Math.abs(f1) ? t0 : t1);
   }
   // Marching squares over the view: boundary segments (stable side on the left) and, per cell,
   // the stable part as a counter-clockwise polygon (filled together with the non-zero rule).
@@ -101,20 +124,20 @@
     var boundary = [], cells = [];
     for (j = 0; j < ny; j++) {
       for (i = 0; i < nx; i++) {
-        var zc = [node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)];
         var fc = [f[j][i], f[j][i + 1], f[j + 1][i + 1], f[j + 1][i]];
-        var c = fc.map(function (v) { return v < 0; });
-        var inside = c.filter(function (v) { return v; }).length;
+        var inside = (fc[0] < 0) + (fc[1] < 0) + (fc[2] < 0) + (fc[3] < 0);
         if (inside === 0) continue;
+        var zc = [node(i, j), node(i + 1, j), node(i + 1, j + 1), node(i, j + 1)];
         if (inside === 4) {
           cells.push(zc);
           continue;
         }
+        var c = [fc[0] < 0, fc[1] < 0, fc[2] < 0, fc[3] < 0];
         var cross = function (k) {
           var key = edgeKey(i, j, k);
           if (!(key in cache)) {
             var a = k, b = (k + 1) % 4;
-            cache[key] = c[a] ? polish(s, zc[a], zc[b]) : polish(s, zc[b], zc[a]);
+            cache[key] = c[a] ? polish(s, zc[a], zc[b], fc[a], fc[b]) : polish(s, zc[b], zc[a], fc[b], fc[a]);
           }
           return cache[key];
         };
@@ -855,7 +878,7 @@
     // An α between any grid: the page's own region and limits, for the test to check.
     ex.alphaInput.value = "0.3";
     ex.alphaInput.dispatchEvent(new Event("input", { bubbles: true }));
-    var traced = familyAt(ex.data, ex.alpha);
+    var traced = ex.schemeOf(ex.entries.filter(function (e) { return e.family; })[0]);
     var points = [];
     traced.boundary.forEach(function (seg) { points.push(seg[0], seg[1]); });
     steps.push(state(ex, "alpha-continuous", {

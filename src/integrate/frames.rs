@@ -470,8 +470,8 @@ impl Stepper {
             0.01 * d0 / d1
         }
         .min(span);
-        for e in 0..n {
-            self.x_save[e] = x[e] + h0 * self.v0[e];
+        for ((y, xe), fe) in self.x_save.iter_mut().zip(x).zip(&self.v0) {
+            *y = xe + h0 * fe;
         }
         let mut f1 = vec![0.0; n];
         sys.velocity(t + h0, &self.x_save[..n], &mut f1);
@@ -544,7 +544,7 @@ impl Stepper {
                 (*t + h, false, false)
             };
             let dt = end - *t;
-            if !(dt > 0.0) {
+            if dt.is_nan() || dt <= 0.0 {
                 return Err(StepError::StepTooSmall { t: *t, dt });
             }
             let attempts = (self.stats.steps - budget.start_steps)

@@ -105,7 +105,7 @@ impl DiagonallyImplicitRk {
                 s >= 2
                     && tab.a()[0].iter().all(|&v| v == 0.0)
                     && tab.c()[0] == 0.0
-                    && tab.c()[s - 1] == 1.0
+                    && tab.c()[s - 1].to_bits() == 1f64.to_bits()
                     && tab.a()[s - 1] == tab.b()
                     && tab.a()[s - 1][s - 1] != 0.0
             },

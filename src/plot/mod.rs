@@ -74,9 +74,18 @@ pub const PALETTE: [RGBColor; 7] = [
     RGBColor(0x00, 0x00, 0x00),
 ];
 
+/// Colours for the series after two rounds of [`PALETTE`] (solid, then dashed), so that no
+/// two of the first 16 series look alike: brown and mid grey, dashed.
+const EXTRA: [RGBColor; 2] = [RGBColor(0x8C, 0x56, 0x1A), RGBColor(0x66, 0x66, 0x66)];
+
 /// Series `k`'s colour and whether it is dashed (after the palette runs out, and for repeats).
 pub fn series_style(k: usize) -> (RGBColor, bool) {
-    (PALETTE[k % PALETTE.len()], k >= PALETTE.len())
+    let n = PALETTE.len();
+    if k < 2 * n {
+        (PALETTE[k % n], k >= n)
+    } else {
+        (EXTRA[(k - 2 * n) % EXTRA.len()], true)
+    }
 }
 
 /// Grid and frame greys.

@@ -248,7 +248,7 @@ impl ButcherTableau {
         s >= 2
             && self.is_explicit()
             && self.c[0] == 0.0
-            && self.c[s - 1] == 1.0
+            && self.c[s - 1].to_bits() == 1f64.to_bits()
             && self.a[s - 1] == self.b
             && match &self.exact {
                 Some(e) => e.a[s - 1] == e.b,

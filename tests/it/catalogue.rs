@@ -222,7 +222,7 @@ proptest! {
 
     /// Every catalogue scheme, at random points.
     #[test]
-    fn catalogue_amplification_equals_a_step(k in 0usize..11, re in -4.0f64..1.0, im in -4.0f64..4.0) {
+    fn catalogue_amplification_equals_a_step(k in 0usize..16, re in -4.0f64..1.0, im in -4.0f64..4.0) {
         let s = SchemeId::ALL[k].scheme();
         let z = Complex64::new(re, im);
         let r = StabilityFunction::from_tableau(s.tableau()).amplification(z);

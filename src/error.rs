@@ -83,6 +83,14 @@ pub enum SchemeError {
         /// What is wrong.
         message: String,
     },
+    /// A splitting (symplectic) method named where a Runge–Kutta tableau is needed.
+    #[error(
+        "`{id}` is a splitting (symplectic) method for second-order motion, not a Runge–Kutta tableau: it has no R(z); use it with `simulate`, `info` or a particle scene with forces"
+    )]
+    NotATableau {
+        /// The splitting scheme's id.
+        id: String,
+    },
     /// Modified Euler's α outside (0, 1].
     #[error("modified-euler: alpha must lie in (0, 1], got {0}")]
     AlphaOutOfRange(f64),

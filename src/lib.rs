@@ -86,4 +86,6 @@ mod book {
     struct AccuracyCost;
     #[doc = include_str!("../book/src/which-scheme.md")]
     struct WhichScheme;
+    #[doc = include_str!("../book/src/verlet.md")]
+    struct Verlet;
 }

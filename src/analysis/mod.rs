@@ -10,6 +10,7 @@ mod amplification;
 pub mod exact_poly;
 mod monotonicity;
 mod order;
+pub mod oscillator;
 pub mod poly;
 pub mod region;
 mod stability;

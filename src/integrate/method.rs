@@ -28,10 +28,12 @@
 //!   so a cached slope is never used for a different state; [`StepContext::velocity`] counts
 //!   the evaluations actually made, so the saved evaluation shows in
 //!   [`Stats::v_evaluations`](super::Stats::v_evaluations).
-//! * **Partitioned and second-order methods** (symplectic Euler, velocity Verlet) need to know
-//!   which components are positions and which velocities: [`System::partition`] describes that
-//!   layout (particles report `[x, v, …]` blocks), and such a method refuses a system without
-//!   one by returning [`StepFailure::Error`] with [`StepError::Unsupported`](crate::error::StepError::Unsupported).
+//! * **Partitioned and second-order methods** (symplectic Euler, velocity Verlet, Forest–Ruth:
+//!   [`SplittingMethod`](super::symplectic::SplittingMethod)) need to know which components
+//!   are positions and which velocities: [`System::partition`] describes that layout
+//!   ([`Partition`]; particles report `[x, v, …]` blocks) and what a drift and a kick may
+//!   reuse, and such a method refuses a system without one by returning
+//!   [`StepFailure::Error`] with [`StepError::Unsupported`](crate::error::StepError::Unsupported).
 //! * **Stability-based Δt** reads [`Method::stability_function`]; a method without one (a
 //!   symplectic method, whose linear stability is not a rational `R(z)` of the tableau) gets
 //!   [`StepError::Unsupported`](crate::error::StepError::Unsupported) for `DtPolicy::Stable` and can use every other policy.
@@ -65,6 +67,40 @@ pub struct Partition {
     pub velocity: usize,
     /// Number of position (and velocity) components per block.
     pub width: usize,
+    /// True when the positions' rate is exactly the velocity entries (`dx/dt = v` in the
+    /// system's own time): a drift then reads `v` from the state and costs no evaluation.
+    /// False when `dx/dt` is some other function of the velocities alone (particles in a
+    /// normalised time have `dx/ds = τ v`): a drift then takes `dx/dt` from an evaluation of
+    /// [`System::velocity`] at the current velocities.
+    pub rate_is_velocity: bool,
+    /// True when the acceleration (or any non-position rate) depends on the velocities or on
+    /// the other non-position entries (drag, damping, a temperature): a kick then evaluates
+    /// after every change of those, and no acceleration is reused from one step to the next.
+    /// False for forces of the positions and time alone (springs, gravity): a last kick that
+    /// follows the last drift is reused as the next step's first (first same as last).
+    pub acceleration_reads_velocity: bool,
+}
+
+impl Partition {
+    /// A mechanical system `dx/dt = v`, `dv/dt = a(x, t)` (a force of the positions alone):
+    /// the state is `[x (width), v (width)]`, one block.
+    ///
+    /// ```
+    /// # use stepwise::integrate::Partition;
+    /// let p = Partition::mechanical(3);
+    /// assert_eq!((p.block, p.position, p.velocity), (6, 0, 3));
+    /// assert!(p.rate_is_velocity && !p.acceleration_reads_velocity);
+    /// ```
+    pub fn mechanical(width: usize) -> Self {
+        Self {
+            block: 2 * width,
+            position: 0,
+            velocity: width,
+            width,
+            rate_is_velocity: true,
+            acceleration_reads_velocity: false,
+        }
+    }
 }
 
 /// What a method may use during an attempt: the step parameters, the counters, and the shared

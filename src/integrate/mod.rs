@@ -12,6 +12,9 @@
 //!   all stages at once by the same Newton on the `s·n` coupled unknowns (dense systems only).
 //! * Every method implements the open [`Method`] trait ([`method`]); the [`Stepper`]'s one
 //!   controller ([`frames`]) owns time: Δt policy, frame landing, retries, the step budget.
+//! * Second-order motion (`x' = v, v' = a`, declared by [`System::partition`]) can also be
+//!   stepped by splitting methods — symplectic Euler, velocity Verlet, Forest–Ruth
+//!   ([`symplectic`]).
 //! * Linear solves are dense LU (nalgebra) or per-block LU for systems whose Jacobian is
 //!   block-diagonal ([`System::jacobian_block_size`]), which never forms an N × N matrix.
 //!
@@ -57,6 +60,7 @@ pub mod linear;
 pub mod method;
 mod newton;
 mod stepper;
+pub mod symplectic;
 
 pub use frames::{DtPolicy, Frame, FrameSteps, Frames, StepHook, landing_dt};
 pub use method::{
@@ -64,6 +68,7 @@ pub use method::{
     StepFailure, StepReport, method_for,
 };
 pub use stepper::{Stepper, measured_amplification};
+pub use symplectic::{SplittingMethod, method_by_spec};
 
 use crate::error::StepError;
 use serde::Serialize;

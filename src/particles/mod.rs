@@ -882,6 +882,9 @@ impl System for ParticleOde<'_> {
             position: 0,
             velocity,
             width: 3,
+            // dx/ds = τ v in normalised time; drag reads v, buoyancy the temperature
+            rate_is_velocity: false,
+            acceleration_reads_velocity: true,
         })
     }
 

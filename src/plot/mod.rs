@@ -7,6 +7,8 @@
 //! * [`study`] — convergence and work-precision figures.
 //! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
 //! * [`zero_stability`] — Forward Euler on a rotation: unstable at fixed Δt, yet convergent.
+//! * [`energy`] — the energy study (symplectic methods against RK4) and Wright's varying-Δt
+//!   instability.
 //! * [`output`] — SVG to a `String`, atomic writes.
 //!
 //! Text uses plotters' naive font (a `<text>` element with a generic family), so no font file or
@@ -20,6 +22,7 @@
 //! assert!(svg.contains("Forward Euler"));
 //! ```
 
+pub mod energy;
 pub mod lines;
 pub mod output;
 pub mod region;
@@ -404,6 +407,8 @@ pub fn figure_names() -> Vec<String> {
     v.push("work-precision.svg".into());
     v.push("tvd-burgers.svg".into());
     v.push("zero-stability.svg".into());
+    v.push("energy.svg".into());
+    v.push("wright.svg".into());
     v
 }
 
@@ -429,6 +434,8 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "work-precision.svg" => study::work_precision_default_figure(),
         "tvd-burgers.svg" => tvd::tvd_figure(),
         "zero-stability.svg" => zero_stability::zero_stability_figure(),
+        "energy.svg" => energy::energy_figure(),
+        "wright.svg" => energy::wright_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

@@ -138,6 +138,11 @@ pub fn by_spec(spec: &str) -> Result<Scheme, SchemeError> {
         Some((id, p)) => (id, Some(p)),
         None => (spec, None),
     };
+    if let Some(split) = super::splitting_by_id(id) {
+        return Err(SchemeError::NotATableau {
+            id: split.id().to_string(),
+        });
+    }
     let id: SchemeId = id.parse()?;
     let Some(params) = params else {
         return Ok(id.scheme());

@@ -6,6 +6,7 @@ mod catalogue;
 pub mod exact;
 mod file;
 mod shu_osher;
+pub mod splitting;
 mod tableau;
 
 pub use catalogue::{
@@ -15,6 +16,10 @@ pub use catalogue::{
 };
 pub use file::{from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;
+pub use splitting::{
+    SplittingScheme, forest_ruth, splitting_by_id, splitting_catalogue, splitting_ids,
+    symplectic_euler, symplectic_euler_x, verlet, yoshida4,
+};
 pub use tableau::{ButcherTableau, ExactTableau, MAX_STAGES};
 
 /// A named Runge–Kutta method: its tableau, optional Shu–Osher form, and what the lecture says of it.

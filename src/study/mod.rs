@@ -4,5 +4,6 @@
 
 pub mod convergence;
 pub mod cost;
+pub mod energy;
 pub mod problems;
 pub mod tvd;

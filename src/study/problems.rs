@@ -422,4 +422,18 @@ impl System for Problem {
         }
         true
     }
+
+    /// The second-order problems, `x' = v`, `v' = a` (splitting methods can step them): the
+    /// spring (a force of x alone) and Van der Pol (its acceleration reads v).
+    fn partition(&self) -> Option<crate::integrate::Partition> {
+        let p = crate::integrate::Partition::mechanical(1);
+        match self.kind {
+            ProblemKind::Spring { .. } => Some(p),
+            ProblemKind::VanDerPol { .. } => Some(crate::integrate::Partition {
+                acceleration_reads_velocity: true,
+                ..p
+            }),
+            _ => None,
+        }
+    }
 }

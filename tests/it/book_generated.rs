@@ -145,6 +145,8 @@ fn listings() -> Vec<(&'static str, String)> {
         ("info.txt", sp(&["info"])),
         ("info-rk3.txt", sp(&["info", "--scheme", "rk3"])),
         ("info-sdirk2.txt", sp(&["info", "--scheme", "sdirk2"])),
+        ("info-splitting.txt", sp(&["info", "--scheme", "splitting"])),
+        ("energy.txt", sp(&["energy"])),
         (
             "simulate-stiff-decay-trapezoid.txt",
             sp(&[

@@ -19,3 +19,4 @@ mod integrate;
 mod particles;
 mod render;
 mod study;
+mod symplectic;

@@ -20,6 +20,8 @@ use std::path::PathBuf;
 ///   stability-plot convergence --scheme rk4 --problem vortex   # observed order of accuracy
 ///   stability-plot cost --target-error 1e-6                   # cheapest scheme for an error
 ///   stability-plot explore -o explorer.html                   # the interactive explorer
+///   stability-plot simulate --scheme verlet --problem spring:k=1 --dt 0.1
+///   stability-plot energy --periods 100                       # symplectic vs RK4 energy
 ///
 /// Limits (bad input exits 2 with one line naming the limit; a failed run exits 1):
 ///   tableau files: at most 4 MiB (regular files only: no FIFO or device) and 500 stages;
@@ -71,6 +73,25 @@ pub enum Command {
     /// The interactive stability explorer: a self-contained HTML page (or the book's files).
     #[command(after_help = EXPLORE_EXAMPLES)]
     Explore(ExploreArgs),
+    /// The energy study: energy (and angular momentum) errors of a spring and a Kepler orbit
+    /// over many periods, Forward Euler, RK4 and the symplectic methods at the same Δt.
+    #[command(after_help = ENERGY_EXAMPLES)]
+    Energy(EnergyArgs),
+}
+
+/// Shown after `energy --help`.
+const ENERGY_EXAMPLES: &str = "Examples:\n  stability-plot energy --periods 1000   # (default 10⁴ periods: the data of figures/energy.svg)\n  stability-plot energy --periods 10 --json";
+
+/// Arguments of `energy`.
+#[derive(Debug, Args)]
+pub struct EnergyArgs {
+    /// Periods to run, 1..=100000 (whole frames of at least one period each).
+    /// Example: --periods 1000
+    #[arg(long, default_value_t = 10_000, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
+    pub periods: usize,
+    /// Print the runs as JSON (per-period errors included) instead of a table.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Arguments of `figures`.
@@ -180,6 +201,8 @@ pub struct SchemeArgs {
     /// A catalogue scheme; repeat for several; `all` for the whole catalogue.
     /// Ids: forward-euler, midpoint, heun, modified-euler[:alpha=A], rk3, tvd-rk3, rk4,
     /// backward-euler, trapezoid, implicit-midpoint, sdirk2.
+    /// Splitting methods (info and simulate only; `splitting` for all): symplectic-euler,
+    /// symplectic-euler-x, verlet (= leapfrog), forest-ruth, yoshida4.
     /// Example: --scheme rk4 --scheme modified-euler:alpha=0.6
     #[arg(long = "scheme", value_name = "ID", verbatim_doc_comment)]
     pub schemes: Vec<String>,
@@ -272,7 +295,9 @@ says at which time and why; bad arguments exit 2.";
 /// Arguments of `simulate` (examples in [`SIMULATE_EXAMPLES`]).
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// The scheme (a catalogue spec).
+    /// The scheme (a catalogue spec, or a splitting method for the second-order problems
+    /// spring and van-der-pol: symplectic-euler, symplectic-euler-x, verlet, forest-ruth,
+    /// yoshida4).
     /// Example: --scheme sdirk2
     #[arg(
         long,

@@ -2,6 +2,7 @@
 
 use super::{Failure, fmt_limit, fmt_num, print_json, resolve_schemes};
 use crate::cli::InfoArgs;
+use stepwise::analysis::oscillator::{DAMPING_RATIOS, SplittingAnalysis, analyze_splitting};
 use stepwise::analysis::{Analysis, analyze};
 use stepwise::numbers::{format_polynomial, parse_exact};
 
@@ -9,20 +10,92 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
     if !(args.fudge > 0.0 && args.fudge <= 1.0) {
         return Err(stepwise::error::AnalysisError::BadFudge(args.fudge).into());
     }
-    let schemes = resolve_schemes(&args.schemes, true)?;
+    let (splittings, rk_args) = super::split_off_splitting(&args.schemes);
+    let schemes = if splittings.is_empty() || !rk_args.schemes.is_empty() || !rk_args.tableaux.is_empty() {
+        resolve_schemes(&rk_args, splittings.is_empty())?
+    } else {
+        Vec::new()
+    };
     let analyses = schemes
         .iter()
         .map(|s| analyze(s, &args.eigenvalues, args.fudge))
         .collect::<Result<Vec<_>, _>>()?;
-    for a in &analyses {
-        for w in &a.warnings {
-            eprintln!("warning: {w}");
-        }
+    if !splittings.is_empty() && !args.eigenvalues.is_empty() {
+        return Err(Failure::Usage(
+            "--eigenvalue applies to Runge–Kutta schemes; a splitting scheme's stability \
+             interval is on ωΔt for the oscillator x'' = −ω²x (printed without --eigenvalue)"
+                .into(),
+        ));
+    }
+    let split: Vec<SplittingAnalysis> = splittings.iter().map(analyze_splitting).collect();
+    for w in analyses.iter().flat_map(|a| &a.warnings).chain(split.iter().flat_map(|a| &a.warnings)) {
+        eprintln!("warning: {w}");
     }
     if args.json {
-        return print_json(&analyses);
+        #[derive(serde::Serialize)]
+        #[serde(untagged)]
+        enum Any<'a> {
+            Rk(&'a Analysis),
+            Splitting(&'a SplittingAnalysis),
+        }
+        let all: Vec<Any> = analyses
+            .iter()
+            .map(Any::Rk)
+            .chain(split.iter().map(Any::Splitting))
+            .collect();
+        return print_json(&all);
     }
-    super::print_text(&table(&analyses))
+    let mut text = String::new();
+    if !analyses.is_empty() {
+        text.push_str(&table(&analyses));
+    }
+    if !split.is_empty() {
+        text.push_str(&splitting_table(&split));
+    }
+    super::print_text(&text)
+}
+
+/// The splitting schemes' analysis on the oscillator.
+fn splitting_table(analyses: &[SplittingAnalysis]) -> String {
+    let mut header = vec![
+        "scheme".to_string(),
+        "pairs".into(),
+        "evals".into(),
+        "p".into(),
+        "ωΔt bound".into(),
+    ];
+    header.extend(DAMPING_RATIOS.iter().map(|z| format!("γ/ω={}", fmt_num(*z))));
+    let mut rows = vec![header];
+    for a in analyses {
+        let mut r = vec![
+            a.id.clone(),
+            a.drift.len().to_string(),
+            a.evaluations_per_step.to_string(),
+            a.order.to_string(),
+            fmt_limit(a.stability_bound),
+        ];
+        r.extend(a.damped.iter().map(|d| fmt_limit(d.omega_dt)));
+        rows.push(r);
+    }
+    let mut out = super::align(&rows);
+    out.push_str(
+        "\nsplitting methods for x' = v, v' = a(x, v, t), analysed on the oscillator x'' = −ω²x − γx':\n\
+         one step multiplies (ωx, v) by the 2×2 amplification matrix M(ωΔt, γΔt);\n\
+         ωΔt bound: |tr M| < 2 (eigenvalues on the unit circle) for 0 < ωΔt < bound, undamped;\n\
+         γ/ω=…: the largest ωΔt with spectral radius ≤ 1 at that damping ratio;\n\
+         evals: force evaluations per step (a force of the positions alone); p: order on the oscillator.\n\n",
+    );
+    for a in analyses {
+        let cs: Vec<f64> = a.trace_polynomial.clone();
+        out.push_str(&format!(
+            "{}: tr M(w) = {}, w = ωΔt; drift c = [{}], kick d = [{}]\n",
+            a.id,
+            poly_string(&cs).replace('z', "w"),
+            a.drift.iter().map(|v| fmt_num(*v)).collect::<Vec<_>>().join(", "),
+            a.kick.iter().map(|v| fmt_num(*v)).collect::<Vec<_>>().join(", "),
+        ));
+    }
+    out
 }
 
 /// Longest exact coefficient the table prints; longer ones (decimals read exactly) are shown

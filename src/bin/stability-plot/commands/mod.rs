@@ -3,6 +3,7 @@
 mod blowup;
 mod convergence;
 mod cost;
+mod energy;
 pub mod explore;
 mod figures;
 mod info;
@@ -52,6 +53,7 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Convergence(args)) => convergence::run(args),
         Some(Command::Cost(args)) => cost::run(args),
         Some(Command::Explore(args)) => explore::run(args),
+        Some(Command::Energy(args)) => energy::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),
@@ -78,6 +80,55 @@ pub fn resolve_schemes(
         out = catalogue();
     }
     Ok(out)
+}
+
+/// The splitting schemes named in `args` (`--scheme verlet`; `--scheme splitting` for all of
+/// them), and the arguments left for the Runge–Kutta schemes.
+pub fn split_off_splitting(
+    args: &crate::cli::SchemeArgs,
+) -> (Vec<stepwise::scheme::SplittingScheme>, crate::cli::SchemeArgs) {
+    let mut rest = args.clone();
+    let mut out = Vec::new();
+    rest.schemes.retain(|spec| {
+        if spec == "splitting" {
+            out.extend(stepwise::scheme::splitting_catalogue());
+            false
+        } else if let Some(s) = stepwise::scheme::splitting_by_id(spec) {
+            out.push(s);
+            false
+        } else {
+            true
+        }
+    });
+    (out, rest)
+}
+
+/// Rows of cells as a table: the first column left-aligned, the rest right-aligned, a rule
+/// under the header.
+pub fn align(rows: &[Vec<String>]) -> String {
+    let cols = rows.first().map_or(0, Vec::len);
+    let widths: Vec<usize> = (0..cols)
+        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
+        .collect();
+    let mut out = String::new();
+    for (i, r) in rows.iter().enumerate() {
+        let line: Vec<String> = r
+            .iter()
+            .zip(&widths)
+            .enumerate()
+            .map(|(c, (cell, w))| {
+                let pad = " ".repeat(w - cell.chars().count());
+                if c == 0 { format!("{cell}{pad}") } else { format!("{pad}{cell}") }
+            })
+            .collect();
+        out.push_str(line.join("  ").trim_end());
+        out.push('\n');
+        if i == 0 {
+            out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (cols - 1)));
+            out.push('\n');
+        }
+    }
+    out
 }
 
 /// A number for a table: 10 significant digits, `∞` when unbounded.

@@ -46,9 +46,18 @@ fn classify(e: StepError) -> Failure {
 }
 
 pub fn run(args: SimulateArgs) -> Result<(), Failure> {
-    let scheme = match (&args.tableau, &args.scheme) {
-        (Some(path), _) => stepwise::scheme::from_toml_file(path)?,
-        (None, Some(spec)) => stepwise::scheme::by_spec(spec)?,
+    let (method, name) = match (&args.tableau, &args.scheme) {
+        (Some(path), _) => {
+            let s = stepwise::scheme::from_toml_file(path)?;
+            (stepwise::integrate::method_for(&s), s.name().to_string())
+        }
+        (None, Some(spec)) => {
+            let name = match stepwise::scheme::splitting_by_id(spec) {
+                Some(s) => s.name().to_string(),
+                None => stepwise::scheme::by_spec(spec)?.name().to_string(),
+            };
+            (stepwise::integrate::method_by_spec(spec)?, name)
+        }
         (None, None) => return Err(Failure::Usage("give --scheme ID or --tableau FILE".into())),
     };
     let problem = Problem::by_name(&args.problem)?;
@@ -63,6 +72,26 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
             DtPolicy::Constant(dt)
         }
     };
+    if let Some(split) = args.scheme.as_deref().and_then(stepwise::scheme::splitting_by_id) {
+        use stepwise::integrate::System;
+        if problem.partition().is_none() {
+            return Err(Failure::Usage(format!(
+                "{} is a splitting method for second-order motion (x' = v, v' = a): problem `{}` \
+                 is first order; use it on spring or van-der-pol, or pick a Runge–Kutta scheme",
+                split.id(),
+                problem.name()
+            )));
+        }
+        if policy == DtPolicy::Stable {
+            let bound = stepwise::analysis::oscillator::stability_bound(&split);
+            return Err(Failure::Usage(format!(
+                "{} has no R(z), so no stability-based Δt: on an oscillator of frequency ω it is \
+                 stable for ωΔt < {bound} (info --scheme {}); give --dt",
+                split.id(),
+                split.id()
+            )));
+        }
+    }
     let t_end = args.t_end.unwrap_or(problem.default_t_end());
     if !(t_end > 0.0 && t_end.is_finite()) {
         return Err(Failure::Usage(format!(
@@ -85,7 +114,8 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     if args.semi_implicit {
         params = params.with_implicit(ImplicitSolve::Linearised);
     }
-    let mut stepper = Stepper::new(&scheme, params).map_err(classify)?;
+    let mut stepper = Stepper::with_method(method, params).map_err(classify)?;
+    let id = stepper.id().to_string();
     policy.validate().map_err(classify)?;
     if let DtPolicy::Constant(dt) = policy {
         // the controller's step cap, known before the run: bad input (exit 2)
@@ -111,7 +141,7 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     let stats = *stepper.stats();
     if let Some(e) = failure {
         return Err(match classify(e) {
-            Failure::Run(m) => Failure::Run(format!("{} on {}: {m}", scheme.id(), problem.name())),
+            Failure::Run(m) => Failure::Run(format!("{id} on {}: {m}", problem.name())),
             other => other,
         });
     }
@@ -134,7 +164,7 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     }
     if args.json {
         return print_json(&Output {
-            scheme: scheme.id().to_string(),
+            scheme: id.clone(),
             problem: problem.name().to_string(),
             dt_used: used.clone(),
             dt_reason: why,
@@ -160,7 +190,7 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     };
     let mut text = format!(
         "{} on {} to t = {}, {} frames {} apart, Δt = {requested}\n",
-        scheme.name(),
+        name,
         problem.name(),
         fmt_num(t_end),
         args.frames,

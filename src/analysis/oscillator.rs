@@ -12,7 +12,7 @@
 //! polynomial in `w` ([`trace_polynomial`]), so the **stability interval** `0 < ωΔt < w*` is
 //! the first positive root of `tr M = ±2` after which `|tr M|` exceeds 2
 //! ([`stability_bound`]): exactly 2 for symplectic Euler and Verlet (`tr M = 2 − w²`), and
-//! ≈ 1.5734 for Forest–Ruth and Yoshida's triple jump (the root of a degree-8 polynomial; the
+//! ≈ 1.5734 for Forest–Ruth and Yoshida's triple jump (the root of a degree-6 polynomial; the
 //! triple jump's middle step of `(1 − 2θ)Δt ≈ −1.70Δt` is what makes it shorter than 2).
 //!
 //! Because `M(w)` is not a normal matrix, a product `M(w₂) M(w₁)` of two stable steps can grow
@@ -95,7 +95,9 @@ pub fn amplification_polynomials(s: &SplittingScheme) -> [[Polynomial; 2]; 2] {
     let mut m = [[one(), zero()], [zero(), one()]];
     let apply = |m: &[[Polynomial; 2]; 2], f: &[[Polynomial; 2]; 2]| {
         let e = |i: usize, j: usize| {
-            f[i][0].mul(&m[0][j]).add_scaled(&f[i][1].mul(&m[1][j]), 1.0)
+            f[i][0]
+                .mul(&m[0][j])
+                .add_scaled(&f[i][1].mul(&m[1][j]), 1.0)
         };
         [[e(0, 0), e(0, 1)], [e(1, 0), e(1, 1)]]
     };
@@ -376,14 +378,22 @@ mod tests {
                 let m = amplification_matrix(&s, w, g);
                 let det = m[0][0] * m[1][1] - m[0][1] * m[1][0];
                 let want: f64 = s.kick().iter().map(|d| 1.0 - d * g).product();
-                assert!((det - want).abs() < 1e-13, "{} {w} {g}: {det} vs {want}", s.id());
+                assert!(
+                    (det - want).abs() < 1e-13,
+                    "{} {w} {g}: {det} vs {want}",
+                    s.id()
+                );
             }
         }
     }
 
     #[test]
     fn bounds_from_the_trace_polynomial() {
-        for s in [verlet(), crate::scheme::symplectic_euler(), symplectic_euler_x()] {
+        for s in [
+            verlet(),
+            crate::scheme::symplectic_euler(),
+            symplectic_euler_x(),
+        ] {
             let b = stability_bound(&s).finite().unwrap();
             assert!((b - 2.0).abs() <= 1e-12, "{}: {b}", s.id());
         }
@@ -405,7 +415,9 @@ mod tests {
 
     #[test]
     fn damped_bound_tends_to_the_undamped_one() {
-        let b = damped_stability_bound(&verlet(), 1e-6, 20.0).finite().unwrap();
+        let b = damped_stability_bound(&verlet(), 1e-6, 20.0)
+            .finite()
+            .unwrap();
         assert!((b - 2.0).abs() < 1e-5, "{b}");
         // symplectic Euler (kick first) at γ/ω = 1: the kick factor 1 − γΔt reaches −1 no later
         // than ωΔt = 2; the bound is a genuine computation, below 2

@@ -184,11 +184,9 @@ impl Method for SplittingMethod {
                 kick_ok = false;
             }
             if d != 0.0 {
-                if !kick_ok {
-                    if !ctx.velocity(sys, tx, x, &mut self.rate) {
-                        restore(x, &self.save);
-                        return Err(StepFailure::NonFinite);
-                    }
+                if !kick_ok && !ctx.velocity(sys, tx, x, &mut self.rate) {
+                    restore(x, &self.save);
+                    return Err(StepFailure::NonFinite);
                 }
                 let h = d * dt;
                 for (blk, rate) in x.chunks_exact_mut(block).zip(self.rate.chunks_exact(block)) {

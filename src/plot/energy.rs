@@ -11,7 +11,7 @@ use plotters::prelude::*;
 
 const TITLE: u32 = 44;
 const PLOT: (u32, u32) = (420, 320);
-const Y_LABEL: u32 = 64;
+const Y_LABEL: u32 = 72;
 const LEGEND_H: u32 = 170;
 
 /// At most this many points per series: the largest error in each of this many log-spaced
@@ -54,19 +54,17 @@ fn label(id: &str) -> &str {
 }
 
 fn describe(r: &EnergyRun) -> String {
-    match r.blew_up_in_frame {
-        Some(f) => format!("{}: blows up in period {f}", label(&r.method)),
-        None if r.drifts_monotonically() => format!(
-            "{}: drifts, {} → {}",
-            label(&r.method),
-            fmt_num(r.first_frame_error(), 2),
-            fmt_num(*r.energy_error.last().unwrap_or(&f64::NAN), 2)
-        ),
-        None => format!(
-            "{}: bounded, max/first = {}",
-            label(&r.method),
+    let last = fmt_num(*r.energy_error.last().unwrap_or(&f64::NAN), 2);
+    let first = fmt_num(r.first_frame_error(), 2);
+    let name = label(&r.method);
+    match (r.blew_up_in_frame, r.behaviour()) {
+        (Some(f), _) => format!("{name}: blows up in period {f}"),
+        (_, "monotone") => format!("{name}: drifts monotonically, {first} → {last}"),
+        (_, "bounded") => format!(
+            "{name}: bounded, max/first = {}",
             fmt_num(r.max_error() / r.first_frame_error(), 3)
         ),
+        _ => format!("{name}: grows, {first} → {last} (E → 0: escaping)"),
     }
 }
 
@@ -76,7 +74,7 @@ pub fn energy_figure() -> Result<String, PlotError> {
     let runs = energy_study(STUDY_PERIODS).map_err(|e| PlotError::Input(e.to_string()))?;
     let chart_w = Y_LABEL + PLOT.0 + MARGIN_RIGHT;
     let chart_h = MARGIN_TOP + PLOT.1 + X_LABEL;
-    let (y0, y1) = (-13.0, 1.0);
+    let (y0, y1) = (-8.0, 1.0);
     let x1 = (STUDY_PERIODS as f64).log10() + 0.05;
     render_svg((2 * chart_w, TITLE + chart_h + LEGEND_H), |root| {
         let (head, rest) = root.split_vertically(px(TITLE));
@@ -156,22 +154,24 @@ pub fn wright_figure() -> Result<String, PlotError> {
         .log10()
         .ceil()
         .max(1.0);
-    let (y0, y1) = (-1.0, top + 0.2);
+    let (y0, y1) = (-2.5, top + 0.2);
     let entries: Vec<LegendEntry> = runs
         .iter()
         .enumerate()
         .map(|(k, r)| LegendEntry {
             color: series_style(k).0,
             swatch: Swatch::Line,
-            lines: vec![format!(
-                "{}: |y| = {} after {} steps",
-                r.label,
-                fmt_num(*r.norms.last().unwrap_or(&f64::NAN), 3),
-                r.norms.len() - 1
-            )],
+            lines: vec![
+                r.label.clone(),
+                format!(
+                    "|y| = {} after {} steps",
+                    fmt_num(*r.norms.last().unwrap_or(&f64::NAN), 3),
+                    r.norms.len() - 1
+                ),
+            ],
         })
         .collect();
-    render_svg((chart_w + 330, TITLE + chart_h), |root| {
+    render_svg((chart_w + 300, TITLE + chart_h), |root| {
         let (head, rest) = root.split_vertically(px(TITLE));
         draw_title(
             &head,
@@ -184,11 +184,7 @@ pub fn wright_figure() -> Result<String, PlotError> {
             .y_labels(8)
             .x_label_formatter(&|v| fmt_num(*v, 3))
             .y_label_formatter(&|v| pow10_label(*v))
-            .house(
-                "step n",
-                "|y_n| = |(ωx, v)|",
-                GRID.stroke_width(px(1)),
-            )
+            .house("step n", "|y_n| = |(ωx, v)|", GRID.stroke_width(px(1)))
             .draw()
             .map_err(draw_err)?;
         for (k, r) in runs.iter().enumerate() {

@@ -297,7 +297,10 @@ mod tests {
     #[test]
     fn bad_coefficients_are_refused_with_the_reason() {
         let e = SplittingScheme::new("x", "x", "x", vec![0.5], vec![1.0]).unwrap_err();
-        assert!(e.to_string().contains("drift coefficients sum to 0.5"), "{e}");
+        assert!(
+            e.to_string().contains("drift coefficients sum to 0.5"),
+            "{e}"
+        );
         let e = SplittingScheme::new("x", "x", "x", vec![1.0], vec![0.5, 0.5]).unwrap_err();
         assert!(e.to_string().contains("one of each per pair"), "{e}");
         let e = SplittingScheme::new("x", "x", "x", vec![], vec![]).unwrap_err();
@@ -310,7 +313,13 @@ mod tests {
     fn first_same_as_last_only_where_the_last_kick_follows_the_last_drift() {
         let fsal: Vec<_> = splitting_catalogue()
             .iter()
-            .map(|s| (s.id().to_string(), s.first_same_as_last(), s.kicks_per_step(true)))
+            .map(|s| {
+                (
+                    s.id().to_string(),
+                    s.first_same_as_last(),
+                    s.kicks_per_step(true),
+                )
+            })
             .collect();
         let want = [
             ("symplectic-euler", false, 1),

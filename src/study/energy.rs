@@ -9,7 +9,9 @@
 //! relative angular-momentum error. A run whose energy error passes [`BLOW_UP`] stops there.
 
 use crate::error::StudyError;
-use crate::integrate::{DtPolicy, Partition, StepHook, StepParams, Stepper, System, method_by_spec};
+use crate::integrate::{
+    DtPolicy, Partition, StepHook, StepParams, Stepper, System, method_by_spec,
+};
 use serde::Serialize;
 use std::f64::consts::PI;
 
@@ -181,6 +183,19 @@ impl EnergyRun {
     pub fn drifts_monotonically(&self) -> bool {
         self.energy_error.windows(2).all(|w| w[1] > w[0])
     }
+    /// How the energy error behaves: blown up, drifting monotonically, bounded (no period's
+    /// largest error above 1.5 × the first period's), or growing otherwise.
+    pub fn behaviour(&self) -> &'static str {
+        if self.blew_up_in_frame.is_some() {
+            "blew up"
+        } else if self.drifts_monotonically() {
+            "monotone"
+        } else if self.max_error() <= 1.5 * self.first_frame_error() {
+            "bounded"
+        } else {
+            "grows"
+        }
+    }
     /// The largest angular-momentum error over the run (orbit; 0 for the spring).
     pub fn max_angular_momentum_error(&self) -> f64 {
         self.angular_momentum_error
@@ -280,7 +295,7 @@ pub fn energy_run(
             DtPolicy::Constant(dt),
             &mut meter,
         );
-        let blown = res.is_err() || !(meter.energy <= BLOW_UP);
+        let blown = res.is_err() || meter.energy.is_nan() || meter.energy > BLOW_UP;
         if let Err(e) = res
             && !matches!(e, crate::error::StepError::NonFiniteState { .. })
         {
@@ -391,8 +406,18 @@ pub fn wright_runs() -> Result<Vec<WrightRun>, StudyError> {
     let [a, b] = WRIGHT_DTS;
     let f = |v: f64| format!("{v}");
     Ok(vec![
-        wright_run(&format!("Verlet, ωΔt = {}", f(a)), "verlet", &[a], WRIGHT_STEPS)?,
-        wright_run(&format!("Verlet, ωΔt = {}", f(b)), "verlet", &[b], WRIGHT_STEPS)?,
+        wright_run(
+            &format!("Verlet, ωΔt = {}", f(a)),
+            "verlet",
+            &[a],
+            WRIGHT_STEPS,
+        )?,
+        wright_run(
+            &format!("Verlet, ωΔt = {}", f(b)),
+            "verlet",
+            &[b],
+            WRIGHT_STEPS,
+        )?,
         wright_run(
             &format!("Verlet, ωΔt = {}, {}, {}, …", f(a), f(b), f(a)),
             "verlet",

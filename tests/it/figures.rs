@@ -84,10 +84,12 @@ fn figure_names_follow_the_book() {
         "work-precision.svg",
         "tvd-burgers.svg",
         "zero-stability.svg",
+        "energy.svg",
+        "wright.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 11);
+    assert_eq!(names.len(), 2 * 11 + 13);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

@@ -33,7 +33,11 @@ fn stability_bound_two_exact_for_verlet_and_both_symplectic_eulers() {
         let b = stability_bound(&s).finite().unwrap();
         assert!((b - 2.0).abs() <= 1e-12, "{}: {b}", s.id());
     }
-    // Forest–Ruth: the first root of tr M = −2 of its degree-8 trace polynomial
+    // Forest–Ruth: the first root of tr M = −2 of its degree-6 trace polynomial
+    assert_eq!(
+        stepwise::analysis::oscillator::trace_polynomial(&forest_ruth()).degree(),
+        Some(6)
+    );
     let fr = stability_bound(&forest_ruth()).finite().unwrap();
     assert!((fr - 1.573_401_947_43).abs() < 1e-10, "{fr}");
 }
@@ -161,7 +165,14 @@ fn frames_land_exactly_through_the_one_controller() {
     let mut st = stepper(verlet());
     let frame = 1.0 / 24.0;
     let frames: Vec<_> = st
-        .frames(&SPRING, 0.0, vec![1.0, 0.0], frame, 48, DtPolicy::Constant(0.01))
+        .frames(
+            &SPRING,
+            0.0,
+            vec![1.0, 0.0],
+            frame,
+            48,
+            DtPolicy::Constant(0.01),
+        )
         .collect::<Result<_, _>>()
         .unwrap();
     for f in &frames {
@@ -171,7 +182,10 @@ fn frames_land_exactly_through_the_one_controller() {
     let last = frames.last().unwrap();
     let e = SPRING.energy(&last.x);
     assert!((e - 0.5).abs() < 1e-4, "{e}");
-    assert_eq!(st.stats().steps, frames.iter().map(|f| f.steps.steps).sum::<u64>());
+    assert_eq!(
+        st.stats().steps,
+        frames.iter().map(|f| f.steps.steps).sum::<u64>()
+    );
 }
 
 #[test]
@@ -180,11 +194,21 @@ fn a_system_without_partition_is_refused_clearly() {
     let mut st = stepper(verlet());
     let (mut t, mut x) = (0.0, p.initial_state());
     let e = st.step(&p, &mut t, &mut x, 0.1).unwrap_err().to_string();
-    assert!(e.contains("second-order system") && e.contains("verlet"), "{e}");
+    assert!(
+        e.contains("second-order system") && e.contains("verlet"),
+        "{e}"
+    );
     assert_eq!((t, x), (0.0, p.initial_state()));
     // and DtPolicy::Stable says why
     let e = st
-        .advance_to(&SPRING, &mut 0.0, &mut [1.0, 0.0], 1.0, 1.0, DtPolicy::Stable)
+        .advance_to(
+            &SPRING,
+            &mut 0.0,
+            &mut [1.0, 0.0],
+            1.0,
+            1.0,
+            DtPolicy::Stable,
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("no stability function"), "{e}");
@@ -234,7 +258,10 @@ fn kepler_error(id: &str, steps: usize) -> f64 {
     .unwrap();
     assert_eq!(st.stats().steps, steps as u64);
     let exact = [-1.5, 0.0, 0.0, -(1.0f64 / 3.0).sqrt()];
-    x.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+    x.iter()
+        .zip(&exact)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -248,7 +275,10 @@ fn observed_orders_on_the_kepler_orbit() {
     ] {
         let (e1, e2) = (kepler_error(id, n), kepler_error(id, 2 * n));
         let p = (e1 / e2).log2();
-        assert!((p - order).abs() < 0.1, "{id}: observed order {p} ({e1:e}, {e2:e})");
+        assert!(
+            (p - order).abs() < 0.1,
+            "{id}: observed order {p} ({e1:e}, {e2:e})"
+        );
     }
 }
 
@@ -315,7 +345,10 @@ fn wright_alternating_steps_grow_as_the_analysis_says_and_a_scalar_r_cannot() {
         // Verlet keeps (ωx)²(1 − w²/4) + v² exactly; from (1, 0) that bounds |y| by 1
         assert!(top <= 1.0 + 1e-12, "ωΔt = {w}: |y| reaches {top}");
         let low = c.norms.iter().copied().fold(f64::INFINITY, f64::min);
-        assert!(low >= (1.0 - w * w / 4.0).sqrt() * (1.0 - 1e-12), "ωΔt = {w}: {low}");
+        assert!(
+            low >= (1.0 - w * w / 4.0).sqrt() * (1.0 - 1e-12),
+            "ωΔt = {w}: {low}"
+        );
     }
     // RK4: the oscillator is a pair of scalar modes, |y| is multiplied by |R(iw)| ≤ 1 per step
     let rk = wright_run("rk", "rk4", &[a, b], 40).unwrap();
@@ -330,7 +363,11 @@ fn cli_info_simulate_and_energy_name_the_splitting_methods() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(out.contains("tr M(w) = 2 - w^2"), "{out}");
-    assert!(out.lines().any(|l| l.starts_with("verlet") && l.contains("  2  ")), "{out}");
+    assert!(
+        out.lines()
+            .any(|l| l.starts_with("verlet") && l.contains("  2  ")),
+        "{out}"
+    );
     let o = run_cli(&["info", "--scheme", "splitting", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let arr = v.as_array().unwrap();
@@ -340,7 +377,14 @@ fn cli_info_simulate_and_energy_name_the_splitting_methods() {
     assert_eq!(arr[3]["order"], 4);
     // simulate steps the spring with Verlet
     let o = run_cli(&[
-        "simulate", "--scheme", "leapfrog", "--problem", "spring:k=1", "--dt", "0.1", "--json",
+        "simulate",
+        "--scheme",
+        "leapfrog",
+        "--problem",
+        "spring:k=1",
+        "--dt",
+        "0.1",
+        "--json",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -348,14 +392,33 @@ fn cli_info_simulate_and_energy_name_the_splitting_methods() {
     // bad input: exit 2 with one clear line
     for (args, needle) in [
         (
-            &["simulate", "--scheme", "verlet", "--problem", "decay", "--dt", "0.1"][..],
+            &[
+                "simulate",
+                "--scheme",
+                "verlet",
+                "--problem",
+                "decay",
+                "--dt",
+                "0.1",
+            ][..],
             "first order",
         ),
         (
-            &["simulate", "--scheme", "verlet", "--problem", "spring", "--dt", "stable"][..],
+            &[
+                "simulate",
+                "--scheme",
+                "verlet",
+                "--problem",
+                "spring",
+                "--dt",
+                "stable",
+            ][..],
             "ωΔt < 2",
         ),
-        (&["region", "--scheme", "verlet"][..], "not a Runge–Kutta tableau"),
+        (
+            &["region", "--scheme", "verlet"][..],
+            "not a Runge–Kutta tableau",
+        ),
         (&["energy", "--periods", "0"][..], "periods"),
         (
             &["info", "--scheme", "verlet", "--eigenvalue", "-1"][..],

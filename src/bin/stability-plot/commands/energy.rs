@@ -39,9 +39,7 @@ pub fn run(args: EnergyArgs) -> Result<(), Failure> {
             sci(r.max_error()),
             format!("{:.3}", r.max_error() / r.first_frame_error()),
             sci(*r.energy_error.last().unwrap_or(&f64::NAN)),
-            blown.unwrap_or_else(|| {
-                if r.drifts_monotonically() { "monotone" } else { "bounded" }.to_string()
-            }),
+            blown.unwrap_or_else(|| r.behaviour().to_string()),
             if r.angular_momentum_error.is_empty() {
                 "–".to_string()
             } else {
@@ -54,7 +52,8 @@ pub fn run(args: EnergyArgs) -> Result<(), Failure> {
     text.push_str(&format!(
         "\nrelative energy error |E − E₀|/|E₀|, largest per period (a frame of whole steps lasting at \
          least one period; {frames} frames on the spring); drift: monotone when every period's \
-         largest error exceeds the one before; a run stops once the error passes 1e3.\n"
+         largest error exceeds the one before, bounded when none exceeds 1.5 × the first period's, \
+         grows otherwise; a run stops once the error passes 1e3.\n"
     ));
     print_text(&text)
 }

@@ -11,11 +11,12 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
         return Err(stepwise::error::AnalysisError::BadFudge(args.fudge).into());
     }
     let (splittings, rk_args) = super::split_off_splitting(&args.schemes);
-    let schemes = if splittings.is_empty() || !rk_args.schemes.is_empty() || !rk_args.tableaux.is_empty() {
-        resolve_schemes(&rk_args, splittings.is_empty())?
-    } else {
-        Vec::new()
-    };
+    let schemes =
+        if splittings.is_empty() || !rk_args.schemes.is_empty() || !rk_args.tableaux.is_empty() {
+            resolve_schemes(&rk_args, splittings.is_empty())?
+        } else {
+            Vec::new()
+        };
     let analyses = schemes
         .iter()
         .map(|s| analyze(s, &args.eigenvalues, args.fudge))
@@ -28,7 +29,11 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
         ));
     }
     let split: Vec<SplittingAnalysis> = splittings.iter().map(analyze_splitting).collect();
-    for w in analyses.iter().flat_map(|a| &a.warnings).chain(split.iter().flat_map(|a| &a.warnings)) {
+    for w in analyses
+        .iter()
+        .flat_map(|a| &a.warnings)
+        .chain(split.iter().flat_map(|a| &a.warnings))
+    {
         eprintln!("warning: {w}");
     }
     if args.json {
@@ -64,7 +69,11 @@ fn splitting_table(analyses: &[SplittingAnalysis]) -> String {
         "p".into(),
         "ωΔt bound".into(),
     ];
-    header.extend(DAMPING_RATIOS.iter().map(|z| format!("γ/ω={}", fmt_num(*z))));
+    header.extend(
+        DAMPING_RATIOS
+            .iter()
+            .map(|z| format!("γ/ω={}", fmt_num(*z))),
+    );
     let mut rows = vec![header];
     for a in analyses {
         let mut r = vec![
@@ -91,8 +100,16 @@ fn splitting_table(analyses: &[SplittingAnalysis]) -> String {
             "{}: tr M(w) = {}, w = ωΔt; drift c = [{}], kick d = [{}]\n",
             a.id,
             poly_string(&cs).replace('z', "w"),
-            a.drift.iter().map(|v| fmt_num(*v)).collect::<Vec<_>>().join(", "),
-            a.kick.iter().map(|v| fmt_num(*v)).collect::<Vec<_>>().join(", "),
+            a.drift
+                .iter()
+                .map(|v| fmt_num(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
+            a.kick
+                .iter()
+                .map(|v| fmt_num(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
         ));
     }
     out
@@ -174,31 +191,7 @@ fn table(analyses: &[Analysis]) -> String {
             yes(a.l_stable),
         ]);
     }
-    let widths: Vec<usize> = (0..header.len())
-        .map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0))
-        .collect();
-    let mut out = String::new();
-    for (i, r) in rows.iter().enumerate() {
-        let line: Vec<String> = r
-            .iter()
-            .zip(&widths)
-            .enumerate()
-            .map(|(c, (cell, w))| {
-                let pad = w - cell.chars().count();
-                if c == 0 {
-                    format!("{cell}{}", " ".repeat(pad))
-                } else {
-                    format!("{}{cell}", " ".repeat(pad))
-                }
-            })
-            .collect();
-        out.push_str(line.join("  ").trim_end());
-        out.push('\n');
-        if i == 0 {
-            out.push_str(&"-".repeat(widths.iter().sum::<usize>() + 2 * (widths.len() - 1)));
-            out.push('\n');
-        }
-    }
+    let mut out = super::align(&rows);
     out.push_str(
         "\nreal/imag: stability interval on each axis (|R| <= 1); monotone: 0 <= R <= 1 on [-r, 0];\n\
          threshold: absolute monotonicity radius of R; ssp: SSP coefficient of the method.\n\n",

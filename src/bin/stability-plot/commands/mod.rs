@@ -86,7 +86,10 @@ pub fn resolve_schemes(
 /// them), and the arguments left for the Runge–Kutta schemes.
 pub fn split_off_splitting(
     args: &crate::cli::SchemeArgs,
-) -> (Vec<stepwise::scheme::SplittingScheme>, crate::cli::SchemeArgs) {
+) -> (
+    Vec<stepwise::scheme::SplittingScheme>,
+    crate::cli::SchemeArgs,
+) {
     let mut rest = args.clone();
     let mut out = Vec::new();
     rest.schemes.retain(|spec| {
@@ -118,7 +121,11 @@ pub fn align(rows: &[Vec<String>]) -> String {
             .enumerate()
             .map(|(c, (cell, w))| {
                 let pad = " ".repeat(w - cell.chars().count());
-                if c == 0 { format!("{cell}{pad}") } else { format!("{pad}{cell}") }
+                if c == 0 {
+                    format!("{cell}{pad}")
+                } else {
+                    format!("{pad}{cell}")
+                }
             })
             .collect();
         out.push_str(line.join("  ").trim_end());

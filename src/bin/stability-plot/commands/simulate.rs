@@ -72,7 +72,11 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
             DtPolicy::Constant(dt)
         }
     };
-    if let Some(split) = args.scheme.as_deref().and_then(stepwise::scheme::splitting_by_id) {
+    if let Some(split) = args
+        .scheme
+        .as_deref()
+        .and_then(stepwise::scheme::splitting_by_id)
+    {
         use stepwise::integrate::System;
         if problem.partition().is_none() {
             return Err(Failure::Usage(format!(

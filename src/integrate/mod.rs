@@ -53,6 +53,7 @@ macro_rules! tableau_method_accessors {
     };
 }
 
+pub mod block;
 mod explicit;
 pub mod frames;
 mod implicit;
@@ -62,7 +63,7 @@ mod newton;
 mod stepper;
 pub mod symplectic;
 
-pub use frames::{DtPolicy, Frame, FrameSteps, Frames, StepHook, landing_dt};
+pub use frames::{DtPolicy, Frame, FrameSteps, Frames, StepHook, Tolerance, landing_dt};
 pub use method::{
     DiagonallyImplicitRk, ExplicitRk, FullyImplicitRk, Method, Partition, ShuOsherRk, StepContext,
     StepFailure, StepReport, method_for,
@@ -110,6 +111,13 @@ pub trait System {
     /// (partitioned methods such as symplectic Euler or velocity Verlet need it). Default
     /// `None`: a plain first-order system.
     fn partition(&self) -> Option<Partition> {
+        None
+    }
+
+    /// The block kernel of a system of independent particles evaluated a block of
+    /// particles at a time ([`block::Particles`] hands it out), which the block-wise explicit
+    /// stepper [`block::BlockRk`] needs. Default `None`.
+    fn blocks(&self) -> Option<&dyn block::BlockStep> {
         None
     }
 }

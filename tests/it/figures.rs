@@ -89,7 +89,7 @@ fn figure_names_follow_the_book() {
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * 11 + 13);
+    assert_eq!(names.len(), 2 * stepwise::scheme::SchemeId::ALL.len() + 13);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

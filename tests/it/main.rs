@@ -2,7 +2,9 @@
 
 mod common;
 
+mod adaptive;
 mod analysis;
+mod block;
 mod book;
 mod book_exercises;
 mod book_experiments;

@@ -974,6 +974,9 @@ impl System for ChunkOde<'_> {
                 position: 0,
                 velocity: 3 * n,
                 width: 3 * n,
+                // dx/ds = τ v in normalised time; drag reads v, buoyancy the temperature
+                rate_is_velocity: false,
+                acceleration_reads_velocity: true,
             })
     }
 
@@ -1021,6 +1024,9 @@ impl System for ParticleOde<'_> {
             position: 0,
             velocity,
             width: 3,
+            // dx/ds = τ v in normalised time; drag reads v, buoyancy the temperature
+            rate_is_velocity: false,
+            acceleration_reads_velocity: true,
         })
     }
 

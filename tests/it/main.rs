@@ -21,3 +21,4 @@ mod integrate;
 mod particles;
 mod render;
 mod study;
+mod symplectic;

@@ -328,6 +328,14 @@ pub enum StudyError {
     /// A step of the study failed in a way that is not a property of the Δt (a malformed system).
     #[error(transparent)]
     Step(#[from] StepError),
+    /// A particle scene of a study could not be loaded or run.
+    #[error("scene `{scene}`: {message}")]
+    Scene {
+        /// The scene's name.
+        scene: String,
+        /// What went wrong.
+        message: String,
+    },
 }
 
 /// Any error stepwise reports.

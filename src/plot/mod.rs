@@ -5,6 +5,7 @@
 //! * [`region`] — stability and monotonicity region figures.
 //! * [`lines`] — the blow-up and oscillation demos.
 //! * [`study`] — convergence and work-precision figures.
+//! * [`adaptive`] — the adaptive study: constant, stability-based and adaptive Δt compared.
 //! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
 //! * [`zero_stability`] — Forward Euler on a rotation: unstable at fixed Δt, yet convergent.
 //! * [`output`] — SVG to a `String`, atomic writes.
@@ -20,6 +21,7 @@
 //! assert!(svg.contains("Forward Euler"));
 //! ```
 
+pub mod adaptive;
 pub mod lines;
 pub mod output;
 pub mod region;
@@ -404,6 +406,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("work-precision.svg".into());
     v.push("tvd-burgers.svg".into());
     v.push("zero-stability.svg".into());
+    v.push("adaptive.svg".into());
     v
 }
 
@@ -429,6 +432,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "work-precision.svg" => study::work_precision_default_figure(),
         "tvd-burgers.svg" => tvd::tvd_figure(),
         "zero-stability.svg" => zero_stability::zero_stability_figure(),
+        "adaptive.svg" => adaptive::adaptive_default_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

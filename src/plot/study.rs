@@ -77,7 +77,7 @@ fn decades(values: impl Iterator<Item = f64>, floor: f64) -> (f64, f64) {
 }
 
 /// Integer-decade tick labels only (plotters picks step 1 when asked for one label per decade).
-fn decade_label(v: &f64) -> String {
+pub(crate) fn decade_label(v: &f64) -> String {
     if (v - v.round()).abs() < 1e-9 {
         pow10_label(*v)
     } else {

@@ -2,6 +2,7 @@
 
 mod common;
 
+mod adaptive;
 mod analysis;
 mod book;
 mod book_exercises;

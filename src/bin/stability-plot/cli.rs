@@ -20,6 +20,7 @@ use std::path::PathBuf;
 ///   stability-plot convergence --scheme rk4 --problem vortex   # observed order of accuracy
 ///   stability-plot cost --target-error 1e-6                   # cheapest scheme for an error
 ///   stability-plot explore -o explorer.html                   # the interactive explorer
+///   stability-plot adaptive                                   # is adaptivity worth it?
 ///
 /// Limits (bad input exits 2 with one line naming the limit; a failed run exits 1):
 ///   tableau files: at most 4 MiB (regular files only: no FIFO or device) and 500 stages;
@@ -71,6 +72,50 @@ pub enum Command {
     /// The interactive stability explorer: a self-contained HTML page (or the book's files).
     #[command(after_help = EXPLORE_EXAMPLES)]
     Explore(ExploreArgs),
+    /// Is adaptivity worth it? Cost in v-evaluations to reach a target error at every frame:
+    /// best constant Δt, stability-based Δt with fudge, adaptive pair.
+    #[command(after_help = ADAPTIVE_EXAMPLES)]
+    Adaptive(AdaptiveArgs),
+}
+
+const ADAPTIVE_EXAMPLES: &str = "\
+Examples:
+  stability-plot adaptive                              # the whole study (7 problems, 2 targets)
+  stability-plot adaptive --problem vortex --target-error 1e-4
+  stability-plot adaptive --problem campfire --json
+  stability-plot adaptive -o adaptive.svg
+
+Problems: decay, rotation, van-der-pol:mu=1, van-der-pol:mu=1000, robertson, vortex (each
+over its study span) and campfire (scenes/campfire.toml, 48 frames); any other built-in
+problem runs over its default end time. Output times are frames at 24 fps. The error is the
+largest over the frames, relative to each component's range. A run may take at most 2e5
+steps (campfire: 256 substeps per frame); bad arguments exit 2.";
+
+/// Arguments of `adaptive` (examples in [`ADAPTIVE_EXAMPLES`]).
+#[derive(Debug, Args)]
+pub struct AdaptiveArgs {
+    /// A problem; repeat for several (default: the study's seven).
+    /// Example: --problem van-der-pol:mu=1000
+    #[arg(long = "problem", value_name = "NAME", verbatim_doc_comment)]
+    pub problems: Vec<String>,
+    /// A target error (relative, max over the frames); repeat for several (default 1e-3 and
+    /// 1e-6).
+    /// Example: --target-error 1e-4
+    #[arg(long = "target-error", value_name = "E", allow_hyphen_values = true, value_parser = parse_number, verbatim_doc_comment)]
+    pub targets: Vec<f64>,
+    /// Print the whole study as JSON instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also draw the study's bars into this SVG file.
+    /// Example: -o adaptive.svg
+    #[arg(
+        short = 'o',
+        long = "out",
+        visible_alias = "output",
+        value_name = "FILE.svg",
+        verbatim_doc_comment
+    )]
+    pub output: Option<PathBuf>,
 }
 
 /// Arguments of `figures`.

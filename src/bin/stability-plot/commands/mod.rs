@@ -1,5 +1,6 @@
 //! One module per subcommand: arguments → library call → print.
 
+mod adaptive;
 mod blowup;
 mod convergence;
 mod cost;
@@ -52,6 +53,7 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Convergence(args)) => convergence::run(args),
         Some(Command::Cost(args)) => cost::run(args),
         Some(Command::Explore(args)) => explore::run(args),
+        Some(Command::Adaptive(args)) => adaptive::run(args),
         None => figures::run(FiguresArgs {
             out: "figures".into(),
         }),

@@ -1,226 +1,496 @@
-//! The adaptive study (issue #11 item 4): its runs count what they do, its searches find what
-//! they claim, its references are tight, and its command and figure behave.
+//! Embedded pairs and the error-based Δt (issue 11, items 1 and 2): the pairs' orders from the
+//! order conditions, FSAL counted, the controller against SciPy's RK45, stiff Van der Pol, frame
+//! landing to the bit, the step cap.
 
 use crate::common::{run_cli, stderr, stdout};
-use stepwise::study::adaptive::{
-    AdaptiveStudy, Approach, BISECTIONS, FPS, OdeCase, SceneCase, Setting, StudyCase,
-    best_constant, best_stable, rk4_richardson,
-};
+use proptest::prelude::*;
+use stepwise::analysis::{analyze, analyze_embedded, order_report};
+use stepwise::error::StepError;
+use stepwise::integrate::{DtPolicy, StepParams, Stepper};
+use stepwise::scheme::{self, Scheme};
+use stepwise::study::problems::Problem;
 
-/// RK4's amplification factor on `x' = −x` at step `h`.
-fn rk4_factor(h: f64) -> f64 {
-    let z = -h;
-    1.0 + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0
+/// The pairs with their published orders p(p̂), FSAL, and whether the tableau is exact.
+fn pairs() -> Vec<(Scheme, u32, u32, bool, bool)> {
+    vec![
+        (scheme::heun_euler(), 2, 1, false, true),
+        (scheme::bogacki_shampine(), 3, 2, true, true),
+        (scheme::dormand_prince(), 5, 4, true, true),
+        // published as decimals: decided in floating point
+        (scheme::tsitouras5(), 5, 4, true, false),
+        (scheme::tr_bdf2(), 2, 3, false, true),
+    ]
 }
 
 #[test]
-fn a_constant_run_takes_m_steps_per_frame_and_its_error_is_the_analytic_one() {
-    let case = OdeCase::new("decay", 1.0).unwrap();
-    assert_eq!(case.frames(), 24);
-    let run = case.run(
-        &stepwise::scheme::rk4(),
-        Setting::Constant { steps_per_frame: 3 },
+fn pair_orders_from_the_order_conditions_equal_the_published_ones() {
+    for (s, p, p_hat, fsal, exact) in pairs() {
+        let t = s.tableau();
+        let main = order_report(t);
+        let emb = order_report(&t.embedded().unwrap());
+        assert_eq!((main.order, emb.order), (p, p_hat), "{}", s.id());
+        assert_eq!((main.exact, emb.exact), (exact, exact), "{}", s.id());
+        assert_eq!(t.is_fsal(), fsal, "{}", s.id());
+        assert_eq!(t.embedded_order(), Some(p_hat), "{}", s.id());
+        let a = analyze(&s, &[], 0.9).unwrap();
+        assert!(a.warnings.is_empty(), "{}: {:?}", s.id(), a.warnings);
+        let e = a.embedded.unwrap();
+        assert_eq!(
+            (e.order, e.nominal_order, e.estimate_order, e.fsal),
+            (p_hat, Some(p_hat), p.min(p_hat), fsal)
+        );
+        let stages = s.stages();
+        assert_eq!(
+            a.evaluations_per_step,
+            if fsal { stages - 1 } else { stages }
+        );
+    }
+    // TR-BDF2 is L-stable; its embedded method is not what propagates, and is analysed alone
+    let a = analyze_embedded(&scheme::tr_bdf2(), &[], 0.9).unwrap();
+    assert!(a.a_stable && a.l_stable);
+    let inner = a.embedded.unwrap().analysis.unwrap();
+    assert_eq!(inner.id, "tr-bdf2/embedded");
+    assert_eq!(inner.order, 3);
+    // a pair without b̂ has no embedded part
+    assert!(
+        analyze(&scheme::rk4(), &[], 0.9)
+            .unwrap()
+            .embedded
+            .is_none()
     );
-    assert_eq!(run.steps, 72);
-    assert_eq!(run.v_evaluations, 4 * 72);
-    assert_eq!((run.jacobian_evaluations, run.rejected), (0, 0));
-    // independent: x_k = R(h)^{3k}, error max_k |x_k − e^{−t_k}| (scale 1 = x(0))
-    let h = 1.0 / FPS / 3.0;
-    let expected = (1..=24)
-        .map(|k| (rk4_factor(h).powi(3 * k) - (-(k as f64) / FPS).exp()).abs())
+}
+
+#[test]
+fn a_wrong_declared_embedded_order_is_diagnosed() {
+    let s = scheme::from_toml_str(
+        "a = [[0, 0], [1, 0]]\nb = [0.5, 0.5]\nb_hat = [1, 0]\nembedded_order = 2\n",
+        "bad-pair",
+    )
+    .unwrap();
+    let a = analyze(&s, &[], 0.9).unwrap();
+    assert!(
+        a.warnings
+            .iter()
+            .any(|w| w.contains("declared embedded order 2") && w.contains("give 1")),
+        "{:?}",
+        a.warnings
+    );
+}
+
+#[test]
+fn fsal_pairs_cost_one_evaluation_fewer_per_step_than_stages() {
+    let p = Problem::by_name("van-der-pol:mu=1").unwrap();
+    for (s, _, _, fsal, _) in pairs().into_iter().filter(|x| x.0.is_explicit()) {
+        let mut st = Stepper::new(&s, StepParams::default()).unwrap();
+        let (mut t, mut x) = (0.0, p.initial_state());
+        let n = 40u64;
+        for _ in 0..n {
+            st.step(&p, &mut t, &mut x, 0.01).unwrap();
+        }
+        let stages = s.stages() as u64;
+        let want = if fsal {
+            1 + (stages - 1) * n
+        } else {
+            stages * n
+        };
+        assert_eq!(st.stats().v_evaluations, want, "{}", s.id());
+        // the same steps, FSAL or not, give the same state as a fresh stepper per step would
+        let mut fresh_x = p.initial_state();
+        let mut ft = 0.0;
+        for _ in 0..n {
+            let mut one = Stepper::new(&s, StepParams::default()).unwrap();
+            one.step(&p, &mut ft, &mut fresh_x, 0.01).unwrap();
+        }
+        assert_eq!(
+            x,
+            fresh_x,
+            "{}: the reused slope is v at the new state",
+            s.id()
+        );
+        // a state changed from outside is noticed: the slope is evaluated again
+        let before = st.stats().v_evaluations;
+        x[0] += 1e-3;
+        st.step(&p, &mut t, &mut x, 0.01).unwrap();
+        assert_eq!(st.stats().v_evaluations - before, stages, "{}", s.id());
+    }
+}
+
+/// The SciPy fixture (tests/fixtures/make_scipy_counts.py).
+fn scipy() -> serde_json::Value {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/scipy_counts.json"
+    );
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+/// One adaptive run of `s` on `problem` to `t_end` (one frame): the final state and the counts.
+fn adaptive_run(
+    s: &Scheme,
+    problem: &str,
+    t_end: f64,
+    rtol: f64,
+    atol: f64,
+) -> (Vec<f64>, stepwise::integrate::Stats) {
+    let p = Problem::by_name(problem).unwrap();
+    let mut st = Stepper::new(s, StepParams::default()).unwrap();
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        t_end,
+        1,
+        DtPolicy::Adaptive { rtol, atol },
+        |_, _, _| {},
+    )
+    .unwrap();
+    (x, *st.stats())
+}
+
+#[test]
+fn dormand_prince_on_van_der_pol_matches_scipy_rk45_counts_and_tolerance() {
+    let f = &scipy()["mu1"];
+    let (rtol, atol) = (f["rtol"].as_f64().unwrap(), f["atol"].as_f64().unwrap());
+    let (x, stats) = adaptive_run(
+        &scheme::dormand_prince(),
+        "van-der-pol:mu=1",
+        20.0,
+        rtol,
+        atol,
+    );
+    let rk45 = &f["rk45"];
+    let theirs = rk45["accepted"].as_u64().unwrap() + rk45["rejected"].as_u64().unwrap();
+    let ours = stats.steps + stats.rejected_steps;
+    let ratio = ours as f64 / theirs as f64;
+    assert!(
+        (1.0 / 1.5..=1.5).contains(&ratio),
+        "ours {} + {} = {ours}, SciPy {theirs}: ratio {ratio}",
+        stats.steps,
+        stats.rejected_steps
+    );
+    // FSAL: 6 v-evaluations per attempt, 1 for the first slope, 2 for the starting step
+    assert_eq!(stats.v_evaluations, 3 + 6 * ours, "{stats:?}");
+    // Tolerance-proportional expectation: the global error at t = 20 is of the size of the
+    // tolerance the controller keeps per step, E = rtol·‖x(20)‖∞ + atol. Within 10× of it
+    // (either way).
+    let reference = floats(&f["reference"]);
+    let err = x
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let size = reference.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let expected = rtol * size + atol;
+    assert!(
+        err <= 10.0 * expected && err >= expected / 10.0,
+        "error {err:e} vs expectation {expected:e}"
+    );
+    // and SciPy's own error is of the same size
+    let theirs_err = floats(&rk45["x_end"])
+        .iter()
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(
-        (run.error - expected).abs() <= 1e-6 * expected,
-        "{} vs {expected}",
-        run.error
+        err <= 10.0 * theirs_err && theirs_err <= 10.0 * err,
+        "{err:e} vs SciPy {theirs_err:e}"
     );
 }
 
 #[test]
-fn the_constant_search_finds_the_smallest_steps_per_frame() {
-    // Forward Euler on x' = −x: error at frame k is |(1 − h)^{km} − e^{−t_k}|, decreasing in m.
-    let case = OdeCase::new("decay", 1.0).unwrap();
-    let fe = stepwise::scheme::forward_euler();
-    for target in [1e-2, 1e-3, 3e-4] {
-        let error = |m: u64| {
-            let h = 1.0 / FPS / m as f64;
-            (1..=24)
-                .map(|k| ((1.0 - h).powi(k * m as i32) - (-(k as f64) / FPS).exp()).abs())
-                .fold(0.0, f64::max)
-        };
-        let smallest = (1..).find(|&m| error(m) <= target).unwrap();
-        assert!(smallest <= 1 << BISECTIONS, "bisection resolves it exactly");
-        let best = best_constant(&case, &fe, target).unwrap();
-        assert_eq!(
-            best.setting,
-            Setting::Constant {
-                steps_per_frame: smallest
-            },
-            "target {target}"
+fn the_error_shrinks_in_proportion_to_the_tolerance() {
+    // 100× tighter tolerances: 100× smaller error at t = 20, within a factor 10
+    let f = &scipy()["mu1"];
+    let reference = floats(&f["reference"]);
+    let err = |rtol: f64| {
+        let (x, _) = adaptive_run(
+            &scheme::dormand_prince(),
+            "van-der-pol:mu=1",
+            20.0,
+            rtol,
+            rtol * 1e-3,
         );
-        assert!(best.error <= target && best.v_evaluations == 24 * smallest);
-    }
-    // a target the cap forbids: not reached, and the search stops at the cap
-    let capped = OdeCase::new("decay", 1.0).unwrap().with_max_steps(1000);
-    assert!(best_constant(&capped, &fe, 1e-9).is_none());
-}
-
-#[test]
-fn the_stable_policy_counts_its_estimate_and_the_fudge_search_stops_when_every_dt_is_stable() {
-    // RK4 on the stiff spring (ω = 100): Δt ≈ 0.9 · 2.83/100 ≈ 0.025 < frame, one v-evaluation
-    // and one Jacobian per step for the estimate.
-    let case = OdeCase::new("spring", 1.0).unwrap();
-    let run = case.run(&stepwise::scheme::rk4(), Setting::Stable { fudge: 0.9 });
-    assert!(run.failure.is_none(), "{:?}", run.failure);
-    assert!(run.steps >= 2 * 24, "{} steps", run.steps);
-    assert_eq!(run.v_evaluations, 5 * run.steps);
-    assert_eq!(run.jacobian_evaluations, run.steps);
-    assert!(!run.unbounded);
-    // Forward Euler has no stable Δt on ±100i: a failure, never reached
-    let fe = case.run(
-        &stepwise::scheme::forward_euler(),
-        Setting::Stable { fudge: 0.9 },
-    );
-    assert!(fe.failure.is_some() && !fe.reaches(1.0));
-    // Backward Euler on decay: every Δt stable, one step per frame, fudge irrelevant
-    let decay = OdeCase::new("decay", 1.0).unwrap();
-    let be = stepwise::scheme::backward_euler();
-    let run = decay.run(&be, Setting::Stable { fudge: 0.9 });
-    assert!(run.unbounded && run.steps == 24);
-    assert!(best_stable(&decay, &be, 1e-9).is_none());
-    // RK4 on the spring reaches 1e-3 at some fudge ≤ 0.9, and a larger one on the ladder fails
-    let best = best_stable(&case, &stepwise::scheme::rk4(), 1e-6).unwrap();
-    let Setting::Stable { fudge } = best.setting else {
-        panic!()
+        x.iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
     };
-    assert!(best.error <= 1e-6 && fudge <= 0.9);
-    if fudge < 0.9 {
-        let looser = case.run(
-            &stepwise::scheme::rk4(),
-            Setting::Stable {
-                fudge: (fudge * 2.0).min(0.9),
-            },
-        );
-        assert!(!looser.reaches(1e-6), "{looser:?}");
-    }
-}
-
-#[test]
-fn the_stiff_references_agree_with_finer_ones_and_the_published_value() {
-    // Van der Pol μ = 1000 over [0, 3]: the reference against one at half the step.
-    let case = OdeCase::new("van-der-pol:mu=1000", 3.0).unwrap();
-    let times: Vec<f64> = (1..=case.frames()).map(|k| k as f64 / FPS).collect();
-    let p = case.problem();
-    let finer = rk4_richardson(p, &p.initial_state(), &times, 2.0 * 65536.0).unwrap();
-    let d = case.error_of(&finer);
-    assert!(d < 1e-9, "Van der Pol reference differs by {d:e}");
-    // Robertson to t = 40: the published value (Hairer & Wanner II, §IV.10)
-    let rob = OdeCase::new("robertson", 40.0).unwrap();
-    let (t, published) = rob.problem().reference().unwrap();
-    assert_eq!(rob.frames() as f64, t * FPS);
-    let last = rob.reference().last().unwrap();
-    for (i, (a, b)) in last.iter().zip(&published).enumerate() {
-        assert!(
-            (a - b).abs() <= 1e-9 * b.abs(),
-            "y{} = {a} vs published {b}",
-            i + 1
-        );
-    }
-}
-
-#[test]
-fn the_campfire_runs_count_and_converge() {
-    let case = SceneCase::campfire().unwrap();
-    assert_eq!(case.frames(), 48);
-    assert!(case.reference_counts().iter().all(|&n| n > 0));
-    let rk4 = stepwise::scheme::rk4();
-    let one = case.run(&rk4, Setting::Constant { steps_per_frame: 1 });
-    let two = case.run(&rk4, Setting::Constant { steps_per_frame: 2 });
-    assert_eq!((one.steps, two.steps), (48, 96));
-    assert_eq!((one.v_evaluations, two.v_evaluations), (4 * 48, 4 * 96));
-    // fourth order: halving Δt divides the error by about 16
+    let (coarse, fine) = (err(1e-5), err(1e-7));
+    let ratio = coarse / fine;
     assert!(
-        one.error > 8.0 * two.error && two.error > 0.0,
-        "{one:?} {two:?}"
+        (10.0..=1000.0).contains(&ratio),
+        "{coarse:e} / {fine:e} = {ratio}"
     );
-    // the cap: more substeps than allowed is a failure naming it
-    let capped = case.clone().with_max_substeps(4);
-    let r = capped.run(&rk4, Setting::Constant { steps_per_frame: 8 });
-    assert!(r.failure.unwrap().contains("at most 4 substeps per frame"));
 }
 
 #[test]
-fn the_study_picks_a_winner_from_the_runs_it_reports() {
-    let study = AdaptiveStudy::default()
-        .with_problems(&["decay", "rotation"])
-        .unwrap()
-        .with_targets(&[1e-3]);
-    let report = study.run().unwrap();
-    assert_eq!(report.results.len(), 2);
-    for r in &report.results {
-        let w = r.winner.expect("someone reaches 1e-3");
-        let best = r.approach(w).unwrap().best().unwrap().v_evaluations;
-        for a in r.approaches.iter().filter(|a| a.measured) {
-            for run in &a.per_scheme {
-                assert!(run.reaches(1e-3), "{run:?}");
-                assert!(run.v_evaluations >= best);
+fn tr_bdf2_beats_rk45_on_stiff_van_der_pol() {
+    let f = &scipy()["mu1000"];
+    let (rtol, atol) = (f["rtol"].as_f64().unwrap(), f["atol"].as_f64().unwrap());
+    let reference = floats(&f["reference"]);
+    let dist = |x: &[f64]| {
+        x.iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let (xi, implicit) = adaptive_run(&scheme::tr_bdf2(), "van-der-pol", 3.0, rtol, atol);
+    let (xe, explicit) = adaptive_run(&scheme::dormand_prince(), "van-der-pol", 3.0, rtol, atol);
+    eprintln!("tr-bdf2: {implicit:?}\ndormand-prince: {explicit:?}");
+    assert!(
+        3 * implicit.v_evaluations <= explicit.v_evaluations,
+        "tr-bdf2 {} v-evaluations ({} Jacobians) vs dormand-prince {}",
+        implicit.v_evaluations,
+        implicit.jacobian_evaluations,
+        explicit.v_evaluations
+    );
+    // an analytic Jacobian: none of the v-evaluations is a finite difference
+    assert!(implicit.jacobian_evaluations > 0 && explicit.jacobian_evaluations == 0);
+    assert!(dist(&xi) <= 1e-3, "tr-bdf2 {xi:?} vs {reference:?}");
+    assert!(dist(&xe) <= 1e-3, "dormand-prince {xe:?} vs {reference:?}");
+}
+
+#[test]
+fn newton_failures_are_rejections_of_the_same_controller() {
+    // one Newton iteration per stage is often too few on stiff Van der Pol: the controller
+    // halves and carries on, and the run still ends at t = 3
+    let p = Problem::by_name("van-der-pol").unwrap();
+    let params = StepParams::default().with_max_newton_iters(1);
+    let mut st = Stepper::new(&scheme::tr_bdf2(), params).unwrap();
+    let mut x = p.initial_state();
+    let policy = DtPolicy::Adaptive {
+        rtol: 1e-4,
+        atol: 1e-7,
+    };
+    st.run_frames(&p, 0.0, &mut x, 3.0, 1, policy, |_, _, _| {})
+        .unwrap();
+    let s = st.stats();
+    assert!(s.halvings > 0, "{s:?}");
+    assert!(s.rejected_steps >= s.halvings, "{s:?}");
+}
+
+#[test]
+fn the_step_cap_stops_an_adaptive_run_with_a_clear_message() {
+    let p = Problem::by_name("van-der-pol").unwrap();
+    // RK45 on stiff Van der Pol at a tight tolerance needs far more than 200 attempts
+    let params = StepParams::default().with_max_steps(200);
+    let mut st = Stepper::new(&scheme::dormand_prince(), params).unwrap();
+    let mut x = p.initial_state();
+    let policy = DtPolicy::Adaptive {
+        rtol: 1e-6,
+        atol: 1e-9,
+    };
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 0.1, 30, policy, |_, _, _| {})
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            StepError::StepCapReached {
+                attempts: 200,
+                limit: 200,
+                ..
             }
-        }
-        for (a, ratio) in &r.ratios {
-            let other = r.approach(*a).unwrap().best().unwrap().v_evaluations;
-            assert!((ratio - other as f64 / best as f64).abs() < 1e-12 && *ratio >= 1.0);
-        }
-        // one step per frame is the least anyone can do: ≥ frames v-evaluations
-        assert!(best >= r.frames as u64);
-        assert!(r.verdict().contains("wins"));
-    }
-    // deterministic: the same report again
-    assert_eq!(study.run().unwrap(), report);
-    let _ = Approach::ALL;
+        ),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("step cap of 2e2 attempts") && msg.contains("before t = 3"),
+        "{msg}"
+    );
+    assert_eq!(st.stats().steps + st.stats().rejected_steps, 200);
+    // a cap that is not reached does not hurt
+    let mut st = Stepper::new(
+        &scheme::dormand_prince(),
+        StepParams::default().with_max_steps(5000),
+    )
+    .unwrap();
+    let mut x = p.initial_state();
+    let policy = DtPolicy::Adaptive {
+        rtol: 1e-4,
+        atol: 1e-7,
+    };
+    st.run_frames(&p, 0.0, &mut x, 0.1, 30, policy, |_, _, _| {})
+        .unwrap();
 }
 
 #[test]
-fn the_command_prints_json_and_refuses_bad_input() {
-    let out = run_cli(&[
-        "adaptive",
+fn a_scheme_without_an_estimate_is_refused_and_bad_tolerances_are_named() {
+    let p = Problem::by_name("decay").unwrap();
+    let mut st = Stepper::new(&scheme::rk4(), StepParams::default()).unwrap();
+    let (mut t, mut x) = (0.0, p.initial_state());
+    let policy = DtPolicy::Adaptive {
+        rtol: 1e-6,
+        atol: 1e-9,
+    };
+    let e = st
+        .advance_to(&p, &mut t, &mut x, 1.0, 1.0, policy)
+        .unwrap_err();
+    assert!(e.to_string().contains("no embedded weights b_hat"), "{e}");
+    for (rtol, atol, name) in [
+        (-1.0, 1e-9, "rtol"),
+        (1.0, 1e-9, "rtol"),
+        (1e-6, 0.0, "atol"),
+        (f64::NAN, 1.0, "rtol"),
+    ] {
+        let e = DtPolicy::Adaptive { rtol, atol }.validate().unwrap_err();
+        assert!(e.to_string().contains(&format!("`{name}`")), "{e}");
+    }
+}
+
+#[test]
+fn after_a_frame_the_controller_resumes_from_its_own_proposal() {
+    // frames 1e-3 apart, far shorter than the Δt the tolerance allows on decay: every step is
+    // clamped to the frame, and the proposal is the controller's, not the clamped step
+    let p = Problem::by_name("decay").unwrap();
+    let mut st = Stepper::new(&scheme::bogacki_shampine(), StepParams::default()).unwrap();
+    let (mut t, mut x) = (0.0, p.initial_state());
+    let policy = DtPolicy::Adaptive {
+        rtol: 1e-3,
+        atol: 1e-6,
+    };
+    // one long frame first, so the controller has grown its proposal
+    st.advance_to(&p, &mut t, &mut x, 1.0, 1.0, policy).unwrap();
+    let proposal = st.adaptive_dt().unwrap();
+    assert!(proposal > 0.05, "{proposal}");
+    for k in 1..=20 {
+        let frame = 1.0 + k as f64 * 1e-3;
+        let n = st
+            .advance_to(&p, &mut t, &mut x, frame, 1e-3, policy)
+            .unwrap();
+        assert_eq!((n, t.to_bits()), (1, frame.to_bits()));
+        assert_eq!(st.adaptive_dt(), Some(proposal), "frame {k}");
+    }
+    // the state is still accurate
+    assert!(
+        (x[0] - (-t).exp()).abs() < 1e-4,
+        "{} vs {}",
+        x[0],
+        (-t).exp()
+    );
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn every_frame_time_is_hit_to_the_bit(
+        fps in 1u32..240,
+        frames in 1usize..40,
+        rtol_exp in 2.0f64..8.0,
+        atol_exp in 4.0f64..10.0,
+        pick in 0usize..3,
+    ) {
+        let (scheme, problem) = [
+            (scheme::dormand_prince(), "van-der-pol:mu=1"),
+            (scheme::bogacki_shampine(), "rotation"),
+            (scheme::tr_bdf2(), "van-der-pol:mu=100"),
+        ][pick].clone();
+        let p = Problem::by_name(problem).unwrap();
+        let frame_dt = 1.0 / f64::from(fps);
+        let policy = DtPolicy::Adaptive { rtol: 10f64.powf(-rtol_exp), atol: 10f64.powf(-atol_exp) };
+        let mut st = Stepper::new(&scheme, StepParams::default()).unwrap();
+        let t0 = 0.25;
+        for f in st.frames(&p, t0, p.initial_state(), frame_dt, frames, policy) {
+            let f = f.unwrap();
+            let want = t0 + f.index as f64 * frame_dt;
+            prop_assert_eq!(f.t.to_bits(), want.to_bits());
+        }
+        // and frame by frame through advance_to
+        let mut st = Stepper::new(&scheme, StepParams::default()).unwrap();
+        let (mut t, mut x) = (t0, p.initial_state());
+        for k in 1..=frames {
+            let target = t0 + k as f64 * frame_dt;
+            st.advance_to(&p, &mut t, &mut x, target, frame_dt, policy).unwrap();
+            prop_assert_eq!(t.to_bits(), target.to_bits());
+        }
+    }
+}
+
+#[test]
+fn simulate_runs_adaptive_and_refuses_bad_input() {
+    let o = run_cli(&[
+        "simulate",
+        "--scheme",
+        "dormand-prince",
         "--problem",
-        "decay",
-        "--target-error",
-        "1e-3",
+        "van-der-pol:mu=1",
+        "--t-end",
+        "20",
+        "--frames",
+        "4",
+        "--dt",
+        "adaptive",
+        "--rtol",
+        "1e-6",
+        "--atol",
+        "1e-9",
         "--json",
     ]);
-    assert!(out.status.success(), "{}", stderr(&out));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&out)).unwrap();
-    assert_eq!(v["results"][0]["problem"], "decay");
-    assert_eq!(v["results"][0]["frames"], 24);
-    assert!(v["results"][0]["approaches"][0]["per_scheme"].is_array());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let frames = v["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 5);
+    assert_eq!(frames[4]["t"].as_f64(), Some(20.0));
+    assert!(v["stats"]["rejected_steps"].as_u64().unwrap() > 0);
+    assert!(v["dt_reason"].as_str().unwrap().starts_with("error-based"));
     for (args, needle) in [
-        (&["adaptive", "--target-error", "0"][..], "target error"),
-        (&["adaptive", "--target-error", "2"][..], "target error"),
-        (&["adaptive", "--target-error", "nan"][..], "target error"),
-        (&["adaptive", "--problem", "lorenz"][..], "unknown problem"),
         (
-            &[
-                "adaptive",
-                "--target-error",
-                "1e-1",
-                "--target-error",
-                "1e-2",
-                "--target-error",
+            vec!["--scheme", "rk4", "--dt", "adaptive"],
+            "no embedded weights b_hat",
+        ),
+        (
+            vec![
+                "--scheme",
+                "dormand-prince",
+                "--dt",
+                "0.1",
+                "--rtol",
                 "1e-3",
-                "--target-error",
-                "1e-4",
-                "--target-error",
-                "1e-5",
-            ][..],
-            "at most 4",
+            ],
+            "give --dt adaptive",
+        ),
+        (
+            vec![
+                "--scheme",
+                "dormand-prince",
+                "--dt",
+                "adaptive",
+                "--rtol",
+                "-1",
+            ],
+            "`rtol`",
+        ),
+        (
+            vec![
+                "--scheme",
+                "dormand-prince",
+                "--dt",
+                "adaptive",
+                "--atol",
+                "0",
+            ],
+            "`atol`",
         ),
     ] {
-        let out = run_cli(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", stderr(&out));
-        assert!(stdout(&out).is_empty());
-        let e = stderr(&out);
-        assert!(e.to_lowercase().contains(needle), "{args:?}: {e}");
-        assert_eq!(e.trim().lines().count(), 1, "{e}");
+        let mut a = vec!["simulate", "--problem", "decay"];
+        a.extend(args);
+        let o = run_cli(&a);
+        assert_eq!(o.status.code(), Some(2), "{a:?}: {}", stderr(&o));
+        let e = stderr(&o);
+        assert!(
+            e.contains(needle) && e.trim().lines().count() == 1,
+            "{a:?}: {e}"
+        );
     }
 }

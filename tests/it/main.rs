@@ -3,7 +3,9 @@
 mod common;
 
 mod adaptive;
+mod adaptive_study;
 mod analysis;
+mod block;
 mod book;
 mod book_exercises;
 mod book_experiments;

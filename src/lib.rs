@@ -87,4 +87,6 @@ mod book {
     struct AccuracyCost;
     #[doc = include_str!("../book/src/which-scheme.md")]
     struct WhichScheme;
+    #[doc = include_str!("../book/src/adaptivity.md")]
+    struct Adaptivity;
 }

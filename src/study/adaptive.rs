@@ -8,8 +8,10 @@
 //!   spectrum bounded at every step, the scheme's largest stable Δt times
 //!   [`StepParams::fudge`]): the largest fudge factor on the ladder `0.9 · 2⁻ᵏ` (then bisected)
 //!   that reaches the target;
-//! * **(c) the adaptive pair** at the loosest tolerance that reaches the target — measured
-//!   only where the adaptive controller exists (see [`ADAPTIVE_AVAILABLE`]).
+//! * **(c) the adaptive pair** ([`DtPolicy::Adaptive`]) at the loosest tolerance on the ladder
+//!   `rtol = 10⁻² · 2⁻ᵏ` (then bisected) that reaches the target, `atol = rtol ·` the smallest
+//!   component scale. Not measured on the campfire: the particle world has no error-based Δt
+//!   policy yet.
 //!
 //! Every run goes through the one controller ([`Stepper::run_frames`], or the particle world's
 //! frame stepping for the campfire), so every approach lands exactly on every frame and pays
@@ -71,16 +73,16 @@ pub const PROBLEMS: [(&str, f64); 7] = [
 
 /// The most steps one run of an ODE problem may take (the controller's step cap): a scheme that
 /// needs more to reach the target is reported as not reaching it.
-pub const MAX_STEPS: u64 = 200_000;
+pub const MAX_STEPS: u64 = 100_000;
 
 /// The most substeps per frame one campfire run may take.
-pub const CAMPFIRE_MAX_SUBSTEPS: u32 = 256;
+pub const CAMPFIRE_MAX_SUBSTEPS: u32 = 64;
 
 /// Frames of the campfire run (2 s: the sparks' population is at its steady state).
 pub const CAMPFIRE_FRAMES: u32 = 48;
 
 /// Substeps per frame of the campfire's RK4 reference.
-pub const CAMPFIRE_REFERENCE_SUBSTEPS: u32 = 128;
+pub const CAMPFIRE_REFERENCE_SUBSTEPS: u32 = 32;
 
 /// The fudge factors of (b): `FUDGE_START · 2⁻ᵏ` for `k = 0 ..= FUDGE_HALVINGS`.
 pub const FUDGE_START: f64 = 0.9;
@@ -91,9 +93,11 @@ pub const FUDGE_HALVINGS: u32 = 10;
 /// the fudge and tolerance ladders, `m / 2^BISECTIONS` on the steps per frame).
 pub const BISECTIONS: u32 = 4;
 
-/// Whether this build has an error-based Δt ([`Approach::Adaptive`]); without it the study
-/// reports (c) as not measured.
-pub const ADAPTIVE_AVAILABLE: bool = false;
+/// The tolerances of (c): `rtol = TOL_START · 2⁻ᵏ` for `k = 0 ..= TOL_HALVINGS` (then
+/// bisected), with `atol = rtol ·` the smallest component scale of the problem.
+pub const TOL_START: f64 = 1e-2;
+/// See [`TOL_START`].
+pub const TOL_HALVINGS: u32 = 34;
 
 /// How a run picks Δt.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -109,6 +113,13 @@ pub enum Setting {
         /// The fudge factor in (0, 1].
         fudge: f64,
     },
+    /// The error-based Δt ([`DtPolicy::Adaptive`]) of an embedded pair.
+    Adaptive {
+        /// Relative tolerance.
+        rtol: f64,
+        /// Absolute tolerance.
+        atol: f64,
+    },
 }
 
 impl Setting {
@@ -117,6 +128,7 @@ impl Setting {
         match self {
             Setting::Constant { .. } => Approach::Constant,
             Setting::Stable { .. } => Approach::Stable,
+            Setting::Adaptive { .. } => Approach::Adaptive,
         }
     }
 
@@ -126,6 +138,7 @@ impl Setting {
             Setting::Constant { steps_per_frame: 1 } => "Δt = frame".to_string(),
             Setting::Constant { steps_per_frame } => format!("Δt = frame/{steps_per_frame}"),
             Setting::Stable { fudge } => format!("stable Δt × {}", short(fudge)),
+            Setting::Adaptive { rtol, .. } => format!("rtol {rtol:.2e}"),
         }
     }
 }
@@ -207,7 +220,9 @@ pub enum FailureKind {
 impl FailureKind {
     fn of(e: &StepError) -> Self {
         match e {
-            StepError::TooManySteps { .. } => FailureKind::Budget,
+            StepError::TooManySteps { .. } | StepError::StepCapReached { .. } => {
+                FailureKind::Budget
+            }
             StepError::NoStableDt { .. } | StepError::Unsupported { .. } => FailureKind::NoStableDt,
             _ => FailureKind::Other,
         }
@@ -265,6 +280,18 @@ pub trait StudyCase: Send + Sync {
     fn frames(&self) -> usize;
     /// One run.
     fn run(&self, scheme: &Scheme, setting: Setting) -> Run;
+    /// Only explicit schemes are studied on this problem (default `false`).
+    fn explicit_only(&self) -> bool {
+        false
+    }
+    /// Runs of [`Setting::Adaptive`] are possible on this problem (default `true`).
+    fn adaptive_available(&self) -> bool {
+        true
+    }
+    /// The absolute tolerance that goes with a relative one (default: equal).
+    fn atol_for(&self, rtol: f64) -> f64 {
+        rtol
+    }
 }
 
 /// A built-in [`Problem`] over `[0, T]` with frames at `k / FPS` and its reference there.
@@ -320,7 +347,7 @@ pub fn rk4_richardson<S: System>(
 fn reference_resolution(problem: &Problem) -> f64 {
     match problem.kind() {
         crate::study::problems::ProblemKind::VanDerPol { mu } => (2048.0 * mu.max(1.0)).min(65536.0),
-        crate::study::problems::ProblemKind::Robertson => 16384.0,
+        crate::study::problems::ProblemKind::Robertson => 8192.0,
         _ => 4096.0,
     }
 }
@@ -459,6 +486,7 @@ impl OdeCase {
                 params = params.with_fudge(fudge);
                 DtPolicy::Stable
             }
+            Setting::Adaptive { rtol, atol } => DtPolicy::Adaptive { rtol, atol },
         };
         let made = match setting {
             Setting::Stable { .. } => self.stable_template(scheme).and_then(|mut s| {
@@ -508,6 +536,11 @@ impl StudyCase for OdeCase {
     }
     fn frames(&self) -> usize {
         self.frames
+    }
+    /// `rtol ·` the smallest component scale (Robertson's y₂ ≈ 10⁻⁵ is resolved as finely,
+    /// relatively, as y₁).
+    fn atol_for(&self, rtol: f64) -> f64 {
+        rtol * self.scale.iter().copied().fold(f64::INFINITY, f64::min)
     }
     fn run(&self, scheme: &Scheme, setting: Setting) -> Run {
         OdeCase::run(self, scheme, setting)
@@ -695,6 +728,15 @@ impl StudyCase for SceneCase {
     fn frames(&self) -> usize {
         self.frames as usize
     }
+    /// The campfire is not stiff (RK4's stable Δt is longer than a frame): implicit schemes
+    /// would pay Newton and finite-difference Jacobians per spark for nothing.
+    fn explicit_only(&self) -> bool {
+        true
+    }
+    /// The particle world has no error-based Δt policy yet.
+    fn adaptive_available(&self) -> bool {
+        false
+    }
     fn run(&self, scheme: &Scheme, setting: Setting) -> Run {
         let policy = match setting {
             Setting::Constant { steps_per_frame } => {
@@ -712,6 +754,14 @@ impl StudyCase for SceneCase {
                 crate::particles::DtPolicy::Substeps(steps_per_frame.max(1) as u32)
             }
             Setting::Stable { fudge } => crate::particles::DtPolicy::Stable { fudge },
+            Setting::Adaptive { .. } => {
+                return Run::failed(
+                    scheme,
+                    setting,
+                    "the particle world has no error-based Δt".into(),
+                    FailureKind::NoStableDt,
+                );
+            }
         };
         match self.simulate(scheme, policy, self.max_substeps) {
             Ok((frames, stats, unbounded)) => {
@@ -810,7 +860,58 @@ pub fn best_stable(case: &dyn StudyCase, scheme: &Scheme, target: f64) -> Option
     cheapest(&runs, target)
 }
 
-/// The schemes of (a) and (b): explicit and implicit catalogue schemes of orders 1 to 4.
+/// (c): the loosest tolerance on the ladder `TOL_START · 2⁻ᵏ` at which the pair's adaptive
+/// run reaches `target`, refined by [`BISECTIONS`] bisections in log tolerance; `None` when no
+/// tolerance does (or the step cap is reached first).
+pub fn best_adaptive(case: &dyn StudyCase, pair: &Scheme, target: f64) -> Option<Run> {
+    let run = |rtol: f64| {
+        case.run(
+            pair,
+            Setting::Adaptive {
+                rtol,
+                atol: case.atol_for(rtol),
+            },
+        )
+    };
+    let mut runs = Vec::new();
+    let mut hi = TOL_START;
+    let mut lo = None;
+    for k in 0..=TOL_HALVINGS {
+        let tol = TOL_START * 0.5f64.powi(k as i32);
+        let r = run(tol);
+        let stop = matches!(
+            r.failure_kind,
+            Some(FailureKind::Budget | FailureKind::NoStableDt)
+        );
+        let reached = r.reaches(target);
+        runs.push(r);
+        if reached {
+            lo = Some(tol);
+            break;
+        }
+        if stop {
+            return None;
+        }
+        hi = tol;
+    }
+    let mut lo = lo?;
+    if lo < hi {
+        for _ in 0..BISECTIONS {
+            let mid = (lo * hi).sqrt();
+            let r = run(mid);
+            if r.reaches(target) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+            runs.push(r);
+        }
+    }
+    cheapest(&runs, target)
+}
+
+/// The schemes of (a) and (b): explicit and implicit catalogue schemes of orders 1 to 5
+/// (Dormand–Prince and TR-BDF2 at a constant Δt too, for comparison with their adaptive use).
 pub fn study_schemes() -> Vec<Scheme> {
     use crate::scheme::*;
     vec![
@@ -818,9 +919,24 @@ pub fn study_schemes() -> Vec<Scheme> {
         heun(),
         rk3(),
         rk4(),
+        dormand_prince(),
         backward_euler(),
         trapezoid(),
         sdirk2(),
+        tr_bdf2(),
+    ]
+}
+
+/// The embedded pairs of (c): Heun–Euler 2(1), Bogacki–Shampine 3(2), Dormand–Prince 5(4),
+/// Tsitouras 5(4) and the L-stable TR-BDF2 pair for stiff problems.
+pub fn study_pairs() -> Vec<Scheme> {
+    use crate::scheme::*;
+    vec![
+        heun_euler(),
+        bogacki_shampine(),
+        dormand_prince(),
+        tsitouras5(),
+        tr_bdf2(),
     ]
 }
 
@@ -922,6 +1038,8 @@ pub struct AdaptiveStudy {
     pub targets: Vec<f64>,
     /// The schemes of (a) and (b).
     pub schemes: Vec<Scheme>,
+    /// The embedded pairs of (c).
+    pub pairs: Vec<Scheme>,
 }
 
 impl Default for AdaptiveStudy {
@@ -930,6 +1048,7 @@ impl Default for AdaptiveStudy {
             problems: PROBLEMS.iter().map(|(s, t)| (s.to_string(), *t)).collect(),
             targets: TARGETS.to_vec(),
             schemes: study_schemes(),
+            pairs: study_pairs(),
         }
     }
 }
@@ -947,6 +1066,9 @@ impl StudyCase for Counting<'_> {
     }
     fn frames(&self) -> usize {
         self.case.frames()
+    }
+    fn atol_for(&self, rtol: f64) -> f64 {
+        self.case.atol_for(rtol)
     }
     fn run(&self, scheme: &Scheme, setting: Setting) -> Run {
         let lock = || {
@@ -1085,11 +1207,20 @@ impl AdaptiveStudy {
                 let search = |approach: Approach| {
                     let mut per_scheme = Vec::new();
                     let mut not_reached = Vec::new();
-                    for s in &self.schemes {
+                    let measured = approach != Approach::Adaptive || case.adaptive_available();
+                    let list = if approach == Approach::Adaptive {
+                        &self.pairs
+                    } else {
+                        &self.schemes
+                    };
+                    for s in list
+                        .iter()
+                        .filter(|s| measured && (s.is_explicit() || !case.explicit_only()))
+                    {
                         let best = match approach {
                             Approach::Constant => best_constant(&counting, s, target),
                             Approach::Stable => best_stable(&counting, s, target),
-                            Approach::Adaptive => None,
+                            Approach::Adaptive => best_adaptive(&counting, s, target),
                         };
                         match best {
                             Some(r) => per_scheme.push(r),
@@ -1098,7 +1229,7 @@ impl AdaptiveStudy {
                     }
                     ApproachResult {
                         approach,
-                        measured: approach != Approach::Adaptive || ADAPTIVE_AVAILABLE,
+                        measured,
                         per_scheme,
                         not_reached,
                     }

@@ -7,33 +7,32 @@ use stepwise::study::adaptive::{
     best_constant, best_stable, rk4_richardson,
 };
 
-/// RK4's amplification factor on `x' = −x` at step `h`.
-fn rk4_factor(h: f64) -> f64 {
-    let z = -h;
-    1.0 + z + z * z / 2.0 + z * z * z / 6.0 + z * z * z * z / 24.0
-}
-
 #[test]
 fn a_constant_run_takes_m_steps_per_frame_and_its_error_is_the_analytic_one() {
     let case = OdeCase::new("decay", 1.0).unwrap();
     assert_eq!(case.frames(), 24);
-    let run = case.run(
+    let rk4 = case.run(
         &stepwise::scheme::rk4(),
         Setting::Constant { steps_per_frame: 3 },
     );
-    assert_eq!(run.steps, 72);
-    assert_eq!(run.v_evaluations, 4 * 72);
-    assert_eq!((run.jacobian_evaluations, run.rejected), (0, 0));
-    // independent: x_k = R(h)^{3k}, error max_k |x_k − e^{−t_k}| (scale 1 = x(0))
+    assert_eq!(rk4.steps, 72);
+    assert_eq!(rk4.v_evaluations, 4 * 72);
+    assert_eq!((rk4.jacobian_evaluations, rk4.rejected), (0, 0));
+    // independent: Forward Euler's x_k = (1 − h)^{3k}, error max_k |x_k − e^{−t_k}| (scale 1)
+    let fe = case.run(
+        &stepwise::scheme::forward_euler(),
+        Setting::Constant { steps_per_frame: 3 },
+    );
     let h = 1.0 / FPS / 3.0;
     let expected = (1..=24)
-        .map(|k| (rk4_factor(h).powi(3 * k) - (-(k as f64) / FPS).exp()).abs())
+        .map(|k| ((1.0 - h).powi(3 * k) - (-(k as f64) / FPS).exp()).abs())
         .fold(0.0, f64::max);
     assert!(
-        (run.error - expected).abs() <= 1e-6 * expected,
+        (fe.error - expected).abs() <= 1e-9 * expected,
         "{} vs {expected}",
-        run.error
+        fe.error
     );
+    assert_eq!(fe.v_evaluations, 72);
 }
 
 #[test]
@@ -41,7 +40,7 @@ fn the_constant_search_finds_the_smallest_steps_per_frame() {
     // Forward Euler on x' = −x: error at frame k is |(1 − h)^{km} − e^{−t_k}|, decreasing in m.
     let case = OdeCase::new("decay", 1.0).unwrap();
     let fe = stepwise::scheme::forward_euler();
-    for target in [1e-2, 1e-3, 3e-4] {
+    for target in [1e-2, 1e-3, 6e-4] {
         let error = |m: u64| {
             let h = 1.0 / FPS / m as f64;
             (1..=24)

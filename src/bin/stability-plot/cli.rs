@@ -89,8 +89,8 @@ Examples:
 Problems: decay, rotation, van-der-pol:mu=1, van-der-pol:mu=1000, robertson, vortex (each
 over its study span) and campfire (scenes/campfire.toml, 48 frames); any other built-in
 problem runs over its default end time. Output times are frames at 24 fps. The error is the
-largest over the frames, relative to each component's range. A run may take at most 2e5
-steps (campfire: 256 substeps per frame); bad arguments exit 2.";
+largest over the frames, relative to each component's range. A run may take at most 1e5
+steps (campfire: 64 substeps per frame, explicit schemes only); bad arguments exit 2.";
 
 /// Arguments of `adaptive` (examples in [`ADAPTIVE_EXAMPLES`]).
 #[derive(Debug, Args)]

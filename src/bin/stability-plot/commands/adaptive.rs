@@ -2,7 +2,7 @@
 
 use super::{Failure, print_json, print_text, study_failure};
 use crate::cli::AdaptiveArgs;
-use stepwise::study::adaptive::{ADAPTIVE_AVAILABLE, AdaptiveStudy, FPS, Run};
+use stepwise::study::adaptive::{AdaptiveStudy, FPS, Run};
 
 fn fmt_run(r: &Run) -> String {
     format!(
@@ -50,7 +50,7 @@ pub fn run(args: AdaptiveArgs) -> Result<(), Failure> {
                 (String::new(), String::new())
             };
             let row = match (a.measured, a.best()) {
-                (false, _) => "not measured: no adaptive controller in this build".to_string(),
+                (false, _) => "not measured: the particle world has no error-based Δt".to_string(),
                 (true, None) => "no scheme reaches the target".to_string(),
                 (true, Some(run)) => fmt_run(run),
             };
@@ -64,9 +64,6 @@ pub fn run(args: AdaptiveArgs) -> Result<(), Failure> {
     for r in &report.results {
         text.push_str(&r.verdict());
         text.push('\n');
-    }
-    if !ADAPTIVE_AVAILABLE {
-        text.push_str("(c) adaptive: not measured — this build has no error-based Δt controller\n");
     }
     print_text(&text)
 }

@@ -89,4 +89,6 @@ mod book {
     struct WhichScheme;
     #[doc = include_str!("../book/src/verlet.md")]
     struct Verlet;
+    #[doc = include_str!("../book/src/adaptivity.md")]
+    struct Adaptivity;
 }

@@ -5,6 +5,7 @@
 //! * [`region`] — stability and monotonicity region figures.
 //! * [`lines`] — the blow-up and oscillation demos.
 //! * [`study`] — convergence and work-precision figures.
+//! * [`adaptive`] — the adaptive study: constant, stability-based and adaptive Δt compared.
 //! * [`tvd`] — RK3 against TVD-RK3 on a nonlinear problem.
 //! * [`zero_stability`] — Forward Euler on a rotation: unstable at fixed Δt, yet convergent.
 //! * [`energy`] — the energy study (symplectic methods against RK4) and Wright's varying-Δt
@@ -23,6 +24,7 @@
 //! ```
 
 pub mod energy;
+pub mod adaptive;
 pub mod lines;
 pub mod output;
 pub mod region;
@@ -418,6 +420,7 @@ pub fn figure_names() -> Vec<String> {
     v.push("zero-stability.svg".into());
     v.push("energy.svg".into());
     v.push("wright.svg".into());
+    v.push("adaptive.svg".into());
     v
 }
 
@@ -445,6 +448,7 @@ pub fn render_figure(name: &str) -> Result<String, PlotError> {
         "zero-stability.svg" => zero_stability::zero_stability_figure(),
         "energy.svg" => energy::energy_figure(),
         "wright.svg" => energy::wright_figure(),
+        "adaptive.svg" => adaptive::adaptive_default_figure(),
         _ => {
             if let Some(s) = scheme_for(name, "stability-") {
                 region::stability_figure(&s)

@@ -3,6 +3,7 @@
 mod common;
 
 mod adaptive;
+mod adaptive_study;
 mod analysis;
 mod block;
 mod book;

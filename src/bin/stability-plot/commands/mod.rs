@@ -1,5 +1,6 @@
 //! One module per subcommand: arguments → library call → print.
 
+mod adaptive;
 mod blowup;
 mod convergence;
 mod cost;
@@ -54,6 +55,7 @@ fn dispatch(cli: Cli) -> Result<(), Failure> {
         Some(Command::Cost(args)) => cost::run(args),
         Some(Command::Explore(args)) => explore::run(args),
         Some(Command::Energy(args)) => energy::run(args),
+        Some(Command::Adaptive(args)) => adaptive::run(args),
         None => {
             // The default figure command: the lecture figures, and (in the repository, where
             // book/src exists) the book's explorer files, so both stay fresh together.

@@ -42,7 +42,7 @@ fn for_target(report: &AdaptiveReport, target: f64) -> Vec<&ProblemResult> {
     report
         .results
         .iter()
-        .filter(|r| r.target == target)
+        .filter(|r| r.target.to_bits() == target.to_bits())
         .collect()
 }
 

@@ -17,9 +17,9 @@ fn finite(l: Limit) -> f64 {
 }
 
 #[test]
-fn why_2_seven_of_eleven_catalogue_schemes_are_explicit() {
+fn why_2_eleven_of_sixteen_catalogue_schemes_are_explicit() {
     let all = stepwise::scheme::catalogue();
-    assert_eq!(all.len(), 11);
+    assert_eq!(all.len(), 16);
     let explicit: Vec<_> = all
         .iter()
         .filter(|s| s.tableau().is_explicit())
@@ -34,7 +34,11 @@ fn why_2_seven_of_eleven_catalogue_schemes_are_explicit() {
             "modified-euler",
             "rk3",
             "tvd-rk3",
-            "rk4"
+            "rk4",
+            "heun-euler",
+            "bogacki-shampine",
+            "dormand-prince",
+            "tsitouras5"
         ]
     );
 }

@@ -160,10 +160,15 @@ fn nonnegative_coefficients(c: &[f64]) -> bool {
 /// coefficients stays non-negative to its right, this is the largest r at which every derivative
 /// of R is ≥ 0, and the set of good r is an interval.
 ///
-/// For polynomial R (explicit methods) it is the smallest of the exact non-negativity extents of
-/// the finitely many derivatives. For rational R the first derivatives give an exact upper bound,
-/// then the Taylor coefficients of R at −r (200 of them) are checked and the radius is bisected
-/// to round-off when they fail.
+/// For exact tableaux the result is certified, a lower bound within 2⁻⁴⁶ relative:
+/// * polynomial R (explicit methods): the smallest of the exact non-negativity extents of the
+///   finitely many derivatives (Sturm), or, past margin degree 40, the largest radius at which
+///   one integer Taylor shift of P shows every coefficient ≥ 0;
+/// * rational R: exactly 0 when R has no positive real pole (Pringsheim), and for diagonally
+///   implicit tableaux an exact decision from R's partial fractions (`rational.rs`).
+///
+/// Other rational R (fully implicit with a real pole, float tableaux) fall back to checking 200
+/// Taylor coefficients at −r in floating point and bisecting to round-off, which is not a proof.
 ///
 /// ```
 /// # use stepwise::analysis::{StabilityFunction, threshold_factor, Limit};
@@ -210,15 +215,7 @@ pub(crate) fn threshold_factor_certified(
     {
         // Many stages, exact: R is absolutely monotonic at −x exactly when every Taylor
         // coefficient of P at −x is ≥ 0, decided by an integer Taylor shift (O(s²)).
-        let bound = monotone.unwrap_or_else(|| monotone_limit(r));
-        let start = match bound {
-            Limit::Finite(b) => b,
-            Limit::Unbounded => 1.0,
-        };
-        return (
-            certify_largest_good(start, |x| p.shift_nonnegative(x)),
-            true,
-        );
+        return (largest_good_dyadic(|x| p.shift_nonnegative(x)), true);
     }
     if let Some(s) = r.stage_count() {
         // Many stages: bisection on the Taylor coefficients at −r computed through the stages,
@@ -516,10 +513,46 @@ fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> L
             hi = mid;
         }
     }
-    // Then the largest good double in [lo, hi): a bisection on the bit patterns of the doubles
-    // between them (ordered like the values for x ≥ 0), so a limit such as 2.4 comes out as the
-    // double nearest below 12/5 rather than some ulps lower.
-    let (mut a, mut b) = (floor_f64(&lo).to_bits(), floor_f64(&hi).to_bits());
+    best_double(&lo, &hi, good)
+}
+
+/// The largest radius with `good` (true on an interval `[0, C]`, decided exactly) found by
+/// bisection on dyadic rationals: 0 when `good(0)` fails; else a bracket `[2^(k−1), 2^k]` from
+/// integer radii, then 50 halvings (each adds one bit to the radius, so the exact test stays
+/// cheap: its cost grows with the radius's bits), then [`best_double`]. A lower bound within
+/// 2⁻⁵⁰ relative.
+fn largest_good_dyadic(good: impl Fn(&BigRational) -> bool) -> Limit {
+    let two = BigRational::from_integer(2.into());
+    if !good(&BigRational::zero()) {
+        return Limit::Finite(0.0);
+    }
+    let (mut lo, mut hi) = (BigRational::zero(), BigRational::one());
+    for _ in 0..1100 {
+        if !good(&hi) {
+            break;
+        }
+        lo = hi.clone();
+        hi = &hi * &two;
+    }
+    if good(&hi) {
+        return Limit::Unbounded;
+    }
+    for _ in 0..50 {
+        let mid = (&lo + &hi) / &two;
+        if good(&mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    best_double(&lo, &hi, good)
+}
+
+/// The largest good double in `[lo, hi)` given that `lo` is good: a bisection on the bit
+/// patterns of the doubles between them (ordered like the values for x ≥ 0), so a limit such
+/// as 2.4 comes out as the double nearest below 12/5 rather than some ulps lower.
+fn best_double(lo: &BigRational, hi: &BigRational, good: impl Fn(&BigRational) -> bool) -> Limit {
+    let (mut a, mut b) = (floor_f64(lo).to_bits(), floor_f64(hi).to_bits());
     let good_bits =
         |bits: u64| BigRational::from_float(f64::from_bits(bits)).is_some_and(|x| good(&x));
     if b > a && good_bits(b) {

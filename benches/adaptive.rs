@@ -32,11 +32,19 @@ fn main() {
             .map(|_| {
                 seconds(|| {
                     let p = Problem::by_name("decay").unwrap();
-                    let mut st = Stepper::new(&stepwise::scheme::rk4(), StepParams::default())
-                        .unwrap();
+                    let mut st =
+                        Stepper::new(&stepwise::scheme::rk4(), StepParams::default()).unwrap();
                     let mut x = p.initial_state();
-                    st.run_frames(&p, 0.0, &mut x, 1.0, 1, DtPolicy::Constant(1e-6), |_, _, _| {})
-                        .unwrap();
+                    st.run_frames(
+                        &p,
+                        0.0,
+                        &mut x,
+                        1.0,
+                        1,
+                        DtPolicy::Constant(1e-6),
+                        |_, _, _| {},
+                    )
+                    .unwrap();
                     std::hint::black_box(&x);
                 })
             })
@@ -70,8 +78,5 @@ fn main() {
         });
         println!("  {spec:<22} {s:.3} s (alone)");
     }
-    println!(
-        "under 10 s: {}",
-        if t < 10.0 { "yes" } else { "NO" }
-    );
+    println!("under 10 s: {}", if t < 10.0 { "yes" } else { "NO" });
 }

@@ -6,7 +6,7 @@
 use super::linear::JacobianWork;
 use super::method::{Method, StepContext, StepFailure, method_for};
 use super::{Stats, StepParams, System};
-use crate::analysis::{Limit, StabilityFunction, StableDt, max_stable_dt, ray_stability_limit};
+use crate::analysis::{Limit, StabilityFunction, StableDt, float_ray_stability_limit};
 use crate::error::StepError;
 use crate::scheme::Scheme;
 use nalgebra::DMatrix;
@@ -346,14 +346,15 @@ impl Stepper {
         let candidates = self.jac.spectrum_candidates();
         let res = self.cached_stable_dt(&candidates)?;
         if let StableDt::NoneStable { eigenvalue } = res {
+            // the catalogue schemes with a stable Δt along every candidate's ray
             let suggestion = crate::scheme::catalogue()
                 .iter()
                 .filter(|s| {
                     let r = StabilityFunction::from_tableau(s.tableau());
-                    !matches!(
-                        max_stable_dt(&r, &candidates, self.params.fudge),
-                        Ok(StableDt::NoneStable { .. }) | Err(_)
-                    )
+                    candidates.iter().all(|z| {
+                        *z == Complex64::new(0.0, 0.0)
+                            || !matches!(float_ray_stability_limit(&r, *z), Limit::Finite(t) if t <= 0.0)
+                    })
                 })
                 .map(|s| s.id().to_string())
                 .collect::<Vec<_>>()
@@ -390,13 +391,14 @@ impl Stepper {
                     k if k == -GRID_PI => Complex64::new(-1.0, 0.0),
                     _ => Complex64::new(a.cos(), a.sin()),
                 };
-                ray_stability_limit(r, d)
+                float_ray_stability_limit(r, d)
             })
         };
         if lo == hi { at(lo) } else { at(lo).min(at(hi)) }
     }
 
-    /// [`max_stable_dt`] with the per-direction limits from the cache.
+    /// [`max_stable_dt`](crate::analysis::max_stable_dt) with the per-direction limits from the
+    /// cache.
     fn cached_stable_dt(&mut self, eigenvalues: &[Complex64]) -> Result<StableDt, StepError> {
         let mut best: Option<(f64, Complex64)> = None;
         for &lambda in eigenvalues {

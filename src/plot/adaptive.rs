@@ -104,7 +104,10 @@ fn panel(
             };
             let best = a.best();
             let (label, xe) = match (a.measured, best) {
-                (false, _) => ("not measured: the particle world has no error-based Δt".to_string(), x.0),
+                (false, _) => (
+                    "not measured: the particle world has no error-based Δt".to_string(),
+                    x.0,
+                ),
                 (true, None) => ("never reaches the target".to_string(), x.0),
                 (true, Some(run)) => {
                     let xe = (run.v_evaluations.max(1) as f64).log10();
@@ -121,12 +124,7 @@ fn panel(
                         run.v_evaluations
                     );
                     if r.winner == Some(a.approach) {
-                        if let Some(next) = r
-                            .ratios
-                            .iter()
-                            .map(|q| q.1)
-                            .min_by(f64::total_cmp)
-                        {
+                        if let Some(next) = r.ratios.iter().map(|q| q.1).min_by(f64::total_cmp) {
                             l.push_str(&format!("  ◀ wins, {next:.1}× cheaper"));
                         } else {
                             l.push_str("  ◀ the only one");
@@ -207,12 +205,18 @@ pub fn adaptive_figure(report: &AdaptiveReport) -> Result<String, PlotError> {
             .map(|&a| LegendEntry {
                 color: color(a),
                 swatch: Swatch::Region,
-                lines: vec![match a {
-                    Approach::Constant => "(a) best constant Δt per scheme (m steps per frame)",
-                    Approach::Stable => "(b) stability-based Δt × the largest fudge that reaches it",
-                    Approach::Adaptive => "(c) adaptive pair at the loosest tolerance that reaches it",
-                }
-                .to_string()],
+                lines: vec![
+                    match a {
+                        Approach::Constant => "(a) best constant Δt per scheme (m steps per frame)",
+                        Approach::Stable => {
+                            "(b) stability-based Δt × the largest fudge that reaches it"
+                        }
+                        Approach::Adaptive => {
+                            "(c) adaptive pair at the loosest tolerance that reaches it"
+                        }
+                    }
+                    .to_string(),
+                ],
             })
             .collect();
         let (l1, l2) = legend.split_horizontally(px(w / 2));

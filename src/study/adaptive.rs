@@ -339,14 +339,21 @@ pub fn rk4_richardson<S: System>(
     Ok(coarse
         .iter()
         .zip(&fine)
-        .map(|(c, f)| c.iter().zip(f).map(|(c, f)| (16.0 * f - c) / 15.0).collect())
+        .map(|(c, f)| {
+            c.iter()
+                .zip(f)
+                .map(|(c, f)| (16.0 * f - c) / 15.0)
+                .collect()
+        })
         .collect())
 }
 
 /// Steps per unit time of the RK4 references of problems without an exact solution.
 fn reference_resolution(problem: &Problem) -> f64 {
     match problem.kind() {
-        crate::study::problems::ProblemKind::VanDerPol { mu } => (2048.0 * mu.max(1.0)).min(65536.0),
+        crate::study::problems::ProblemKind::VanDerPol { mu } => {
+            (2048.0 * mu.max(1.0)).min(65536.0)
+        }
         crate::study::problems::ProblemKind::Robertson => 8192.0,
         _ => 4096.0,
     }
@@ -568,7 +575,6 @@ pub struct SceneCase {
     temperature_scale: f64,
     max_substeps: u32,
 }
-
 
 impl SceneCase {
     /// The shipped campfire scene over [`CAMPFIRE_FRAMES`] frames.
@@ -911,13 +917,15 @@ pub fn best_adaptive(case: &dyn StudyCase, pair: &Scheme, target: f64) -> Option
 }
 
 /// The schemes of (a) and (b): explicit and implicit catalogue schemes of orders 1 to 5
-/// (Dormand–Prince and TR-BDF2 at a constant Δt too, for comparison with their adaptive use).
+/// (Bogacki–Shampine, Dormand–Prince and TR-BDF2 at a constant Δt too, for comparison with
+/// their adaptive use).
 pub fn study_schemes() -> Vec<Scheme> {
     use crate::scheme::*;
     vec![
         forward_euler(),
         heun(),
         rk3(),
+        bogacki_shampine(),
         rk4(),
         dormand_prince(),
         backward_euler(),
@@ -994,7 +1002,10 @@ impl ProblemResult {
                 self.problem, self.target
             );
         };
-        let best = self.approach(w).and_then(ApproachResult::best).expect("winner");
+        let best = self
+            .approach(w)
+            .and_then(ApproachResult::best)
+            .expect("winner");
         let mut s = format!(
             "{}, target {:e}: {} wins ({} {}, {} v-evaluations)",
             self.problem,

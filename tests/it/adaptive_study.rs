@@ -223,3 +223,39 @@ fn the_command_prints_json_and_refuses_bad_input() {
         assert_eq!(e.trim().lines().count(), 1, "{e}");
     }
 }
+
+/// The claims of the book's chapter "When is adaptivity worth it?", checked against the
+/// verdict lines of the generated study output it quotes (kept fresh by
+/// `generated_book_outputs_are_fresh`).
+#[test]
+fn the_chapters_claims_hold_for_the_generated_study() {
+    let text = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("book/src/generated/adaptive-study.txt"),
+    )
+    .unwrap();
+    let verdict = |problem: &str, target: &str| -> String {
+        let head = format!("{problem}, target {target}: ");
+        text.lines()
+            .find(|l| l.starts_with(&head))
+            .unwrap_or_else(|| panic!("no verdict for {head}"))
+            .to_string()
+    };
+    for target in ["1e-3", "1e-6"] {
+        for p in [
+            "decay",
+            "rotation",
+            "vortex",
+            "van-der-pol:mu=1",
+            "campfire",
+        ] {
+            let v = verdict(p, target);
+            assert!(v.contains(": constant Δt wins"), "{v}");
+        }
+        for p in ["van-der-pol:mu=1000", "robertson"] {
+            let v = verdict(p, target);
+            assert!(v.contains(": adaptive wins"), "{v}");
+        }
+    }
+    assert!(!text.contains("stable Δt × fudge wins"));
+}

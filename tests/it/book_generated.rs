@@ -331,6 +331,7 @@ fn listings() -> Vec<(&'static str, String)> {
                 "\n# (scenes/stiff-drag.toml with dt = \"auto\" and max_substeps = 2)",
             ),
         ),
+        ("adaptive-study.txt", sp(&["adaptive"])),
         ("tvd-step.txt", stepwise_tvd_table()),
         ("zero-stability.txt", zero_stability_table()),
     ]

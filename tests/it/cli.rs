@@ -9,7 +9,8 @@ fn info_json_has_every_key_for_every_scheme() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_str(&stdout(&o)).expect("stdout is JSON only");
     let arr = v.as_array().unwrap();
-    assert_eq!(arr.len(), 11);
+    assert_eq!(arr.len(), stepwise::scheme::SchemeId::ALL.len());
+    assert_eq!(arr.len(), 16); // the 11 of the lecture and the five embedded pairs
     for obj in arr {
         for key in [
             "id",

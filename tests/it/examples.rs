@@ -134,7 +134,9 @@ fn every_file_a_help_text_names_exists() {
     for (_, exe) in bins() {
         for text in help_texts(exe) {
             for word in text.split(|c: char| c.is_whitespace() || c == '`' || c == ',') {
-                let word = word.trim_end_matches(['.', ')', ':']);
+                let word = word
+                    .trim_start_matches('(')
+                    .trim_end_matches(['.', ')', ':']);
                 if word.ends_with(".toml") && word.contains('/') {
                     named += 1;
                     assert!(

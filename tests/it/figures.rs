@@ -86,10 +86,11 @@ fn figure_names_follow_the_book() {
         "zero-stability.svg",
         "energy.svg",
         "wright.svg",
+        "adaptive.svg",
     ] {
         assert!(names.iter().any(|x| x == n), "{n}");
     }
-    assert_eq!(names.len(), 2 * stepwise::scheme::SchemeId::ALL.len() + 13);
+    assert_eq!(names.len(), 2 * stepwise::scheme::SchemeId::ALL.len() + 14);
 }
 
 /// The stiff-drag figure places the shipped scene's z = λΔt = −(k/m)/24 (k/m = 100 in

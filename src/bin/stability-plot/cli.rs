@@ -440,7 +440,9 @@ command says so and exits 1 instead of printing an order. Bad arguments exit 2."
 /// Arguments of `convergence` (examples in [`CONVERGENCE_EXAMPLES`]).
 #[derive(Debug, Args)]
 pub struct ConvergenceArgs {
-    /// Schemes to study (default: the whole catalogue).
+    /// Schemes to study (default: the catalogue but its fifth-order pairs, dormand-prince and
+    /// tsitouras5, which reach round-off within three levels of the default ladder, too few
+    /// for a trustworthy fit: named with --scheme, the run says so and exits 1).
     #[command(flatten)]
     pub schemes: SchemeArgs,
     /// A problem with an exact solution or reference; repeat for several (default: all smooth

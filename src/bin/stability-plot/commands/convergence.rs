@@ -46,12 +46,20 @@ fn fmt_e(v: f64) -> String {
     }
 }
 
+/// Catalogue schemes of this nominal order and above are left out of the default set.
+const MIN_UNFITTABLE_ORDER: u32 = 5;
+
 pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
         // Refuse an unwritable output before the study runs, not after.
         stepwise::plot::check_writable(path)?;
     }
-    let schemes = resolve_schemes(&args.schemes, true)?;
+    let mut schemes = resolve_schemes(&args.schemes, true)?;
+    if args.schemes.schemes.is_empty() && args.schemes.tableaux.is_empty() {
+        // The default set: the fifth-order pairs reach round-off within three levels of the
+        // default ladder, so their fits are never trustworthy there (see --help).
+        schemes.retain(|s| s.nominal_order().is_none_or(|p| p < MIN_UNFITTABLE_ORDER));
+    }
     let study = ConvergenceStudy::default().with_levels(args.levels);
     study.validate().map_err(study_failure)?;
     let cases = resolve_cases(&args.problems)?;

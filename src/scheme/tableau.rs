@@ -141,7 +141,7 @@ impl ButcherTableau {
     /// ```
     /// # use stepwise::scheme::ButcherTableau;
     /// let heun = ButcherTableau::explicit(&[&[], &[1.0]], &[0.5, 0.5]).unwrap();
-    /// let pair = heun.with_embedded(vec![1.0, 0.0], Some(1)).unwrap(); // Heun–Euler 2(1)
+    /// let pair = heun.clone().with_embedded(vec![1.0, 0.0], Some(1)).unwrap(); // Heun–Euler 2(1)
     /// assert_eq!(pair.b_hat(), Some(&[1.0, 0.0][..]));
     /// assert_eq!(pair.embedded().unwrap().b(), &[1.0, 0.0]);
     /// assert!(heun.with_embedded(vec![1.0], None).is_err());

@@ -11,8 +11,10 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Hang guard: a run still going after this long is killed and reported as a hang. Not a speed
-/// assertion: the slowest case takes well under a second.
-const HANG: Duration = Duration::from_secs(60);
+/// assertion: most cases take well under a second; the slowest, `figures` into a folder that
+/// cannot take them, renders the whole figure set first (the adaptive and energy studies
+/// included), which in the test profile on a loaded 2-core machine took over a minute.
+const HANG: Duration = Duration::from_secs(300);
 
 #[derive(Clone, Copy, Debug)]
 enum Bin {

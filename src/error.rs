@@ -240,7 +240,7 @@ pub enum StepError {
         value: f64,
     },
     /// A stepping parameter is out of range.
-    #[error("step parameter `{name}` = {value} is out of range: {expected}")]
+    #[error("step parameter `{name}` = {value:?} is out of range: {expected}")]
     BadParameter {
         /// The parameter (`fudge`, `newton_tol`, …).
         name: &'static str,
@@ -344,7 +344,8 @@ pub enum StudyError {
         known: String,
     },
     /// A study parameter is out of range.
-    #[error("{name} = {value} is out of range: {expected}")]
+    /// (The value prints in Rust's shortest round-trip form: `1e308`, not 309 digits.)
+    #[error("{name} = {value:?} is out of range: {expected}")]
     BadParameter {
         /// The parameter (`levels`, `frames`, `target error`, …).
         name: &'static str,

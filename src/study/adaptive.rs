@@ -827,14 +827,54 @@ pub fn best_constant(case: &dyn StudyCase, scheme: &Scheme, target: f64) -> Opti
 /// `target`, refined by [`BISECTIONS`] bisections in log fudge; `None` when no fudge does
 /// (or every Δt is stable, so the fudge changes nothing, or the step cap is reached).
 pub fn best_stable(case: &dyn StudyCase, scheme: &Scheme, target: f64) -> Option<Run> {
-    let run = |fudge: f64| case.run(scheme, Setting::Stable { fudge });
+    halving_ladder(
+        FUDGE_START,
+        FUDGE_HALVINGS,
+        target,
+        |fudge| case.run(scheme, Setting::Stable { fudge }),
+        |r| r.unbounded,
+    )
+}
+
+/// (c): the loosest tolerance on the ladder `TOL_START · 2⁻ᵏ` at which the pair's adaptive
+/// run reaches `target`, refined by [`BISECTIONS`] bisections in log tolerance; `None` when no
+/// tolerance does (or the step cap is reached first).
+pub fn best_adaptive(case: &dyn StudyCase, pair: &Scheme, target: f64) -> Option<Run> {
+    halving_ladder(
+        TOL_START,
+        TOL_HALVINGS,
+        target,
+        |rtol| {
+            case.run(
+                pair,
+                Setting::Adaptive {
+                    rtol,
+                    atol: case.atol_for(rtol),
+                },
+            )
+        },
+        |_| false,
+    )
+}
+
+/// The search of (b) and (c): run at `start · 2⁻ᵏ` for k = 0..=`halvings` until a run reaches
+/// `target` (stopping with `None` at the step cap, at "no stable Δt", or when `stop` says the
+/// parameter changes nothing), then [`BISECTIONS`] bisections in log parameter between the
+/// first reaching value and the one before it; the cheapest reaching run.
+fn halving_ladder(
+    start: f64,
+    halvings: u32,
+    target: f64,
+    run: impl Fn(f64) -> Run,
+    stop: impl Fn(&Run) -> bool,
+) -> Option<Run> {
     let mut runs = Vec::new();
-    let mut hi = FUDGE_START;
+    let mut hi = start;
     let mut lo = None;
-    for k in 0..=FUDGE_HALVINGS {
-        let f = FUDGE_START * 0.5f64.powi(k as i32);
-        let r = run(f);
-        let stop = r.unbounded
+    for k in 0..=halvings {
+        let p = start * 0.5f64.powi(k as i32);
+        let r = run(p);
+        let stopped = stop(&r)
             || matches!(
                 r.failure_kind,
                 Some(FailureKind::Budget | FailureKind::NoStableDt)
@@ -842,65 +882,15 @@ pub fn best_stable(case: &dyn StudyCase, scheme: &Scheme, target: f64) -> Option
         let reached = r.reaches(target);
         runs.push(r);
         if reached {
-            lo = Some(f);
+            lo = Some(p);
             break;
         }
-        if stop {
+        if stopped {
             return None;
         }
-        hi = f;
+        hi = p;
     }
     let mut lo = lo?; // reaches
-    if lo < hi {
-        for _ in 0..BISECTIONS {
-            let mid = (lo * hi).sqrt();
-            let r = run(mid);
-            if r.reaches(target) {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-            runs.push(r);
-        }
-    }
-    cheapest(&runs, target)
-}
-
-/// (c): the loosest tolerance on the ladder `TOL_START · 2⁻ᵏ` at which the pair's adaptive
-/// run reaches `target`, refined by [`BISECTIONS`] bisections in log tolerance; `None` when no
-/// tolerance does (or the step cap is reached first).
-pub fn best_adaptive(case: &dyn StudyCase, pair: &Scheme, target: f64) -> Option<Run> {
-    let run = |rtol: f64| {
-        case.run(
-            pair,
-            Setting::Adaptive {
-                rtol,
-                atol: case.atol_for(rtol),
-            },
-        )
-    };
-    let mut runs = Vec::new();
-    let mut hi = TOL_START;
-    let mut lo = None;
-    for k in 0..=TOL_HALVINGS {
-        let tol = TOL_START * 0.5f64.powi(k as i32);
-        let r = run(tol);
-        let stop = matches!(
-            r.failure_kind,
-            Some(FailureKind::Budget | FailureKind::NoStableDt)
-        );
-        let reached = r.reaches(target);
-        runs.push(r);
-        if reached {
-            lo = Some(tol);
-            break;
-        }
-        if stop {
-            return None;
-        }
-        hi = tol;
-    }
-    let mut lo = lo?;
     if lo < hi {
         for _ in 0..BISECTIONS {
             let mid = (lo * hi).sqrt();

@@ -10,8 +10,13 @@
 //! E. Hairer and G. Wanner, Solving Ordinary Differential Equations II, 2nd ed., Springer 1996,
 //! Section IV.3, Proposition 3.2 (the determinant formula).
 
-use super::exact_poly::ExactPoly;
+use super::exact_poly::{ExactPoly, Extent};
+use super::isolate::{IntPoly, first_sign_change_int};
 use super::poly::Polynomial;
+use num_bigint::BigInt;
+use num_integer::Integer;
+use num_rational::BigRational;
+use num_traits::{One, Signed, Zero};
 use crate::scheme::ButcherTableau;
 use crate::scheme::exact::Exact;
 use num_complex::Complex64;
@@ -38,6 +43,111 @@ pub struct StabilityFunction {
     /// The exact diagonal of a diagonally implicit tableau: `Q = Π (1 − a_ii z)`, so the poles
     /// of R are known exactly (used by the certified threshold factor).
     diagonal: Option<Vec<Exact>>,
+    /// P on an integer scale, for the exact isolation of many-stage limits.
+    integer: Option<std::sync::Arc<IntegerForm>>,
+}
+
+/// A rational polynomial R on a scale where its coefficients are integers:
+/// `P(Dσ) = N(σ)/N(0)` with coprime integer coefficients of N, `N(0) > 0` and `D > 0` (the
+/// common denominator of an explicit tableau's A, which keeps N small: for SSP(s,2),
+/// `N(σ) = s + (s−1)((1 + σ)^s − 1)`-like binomials instead of `(s−1)^s`-sized numerators).
+/// Every limit of a many-stage method is the first sign change of an integer polynomial built
+/// from N ([`super::isolate`]).
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct IntegerForm {
+    /// N.
+    pub(crate) n: IntPoly,
+    /// D.
+    pub(crate) scale: BigInt,
+}
+
+impl IntegerForm {
+    fn new(p: &ExactPoly, scale: BigInt) -> Option<Self> {
+        let d = BigRational::from_integer(scale.clone());
+        let mut pow = BigRational::one();
+        let mut r = Vec::with_capacity(p.coeffs().len());
+        for v in p.coeffs() {
+            r.push(v.as_rational()? * &pow);
+            pow *= &d;
+        }
+        let n = IntPoly::from_rationals(&r);
+        n.coeffs().first()?.is_positive().then_some(Self { n, scale })
+    }
+
+    /// `N(±σ)` (`negate`: the minus sign).
+    fn along_real(&self, negate: bool) -> IntPoly {
+        IntPoly::new(
+            self.n
+                .coeffs()
+                .iter()
+                .enumerate()
+                .map(|(k, v)| if negate && k % 2 == 1 { -v } else { v.clone() })
+                .collect(),
+        )
+    }
+
+    /// The certified extent of `R(−τ) ≥ 0` from 0 (τ in R's own variable).
+    pub(crate) fn nonnegative_extent(&self) -> Option<Extent> {
+        let d = BigRational::from_integer(self.scale.clone());
+        first_sign_change_int(&self.along_real(true)).map(|e| e.scaled(&d))
+    }
+
+    /// The certified extent of `|R(dτ)| ≤ 1` from 0 along the ray of direction `d`.
+    pub(crate) fn ray_extent(&self, d: Complex64) -> Option<Extent> {
+        let (dr, di) = (BigRational::from_float(d.re)?, BigRational::from_float(d.im)?);
+        let scale = BigRational::from_integer(self.scale.clone());
+        let n0 = self.n.coeffs()[0].clone();
+        let c0 = IntPoly::new(vec![n0.clone()]);
+        if di.is_zero() {
+            // R(dτ) = N(∓σ)/N(0) with σ = |d|τ/D: |R| ≤ 1 exactly where N(0) ∓ N(∓σ) ≥ 0.
+            let m = self.along_real(dr.is_negative());
+            let minus = c0.add_scaled(&m, &BigInt::from(-1));
+            let plus = c0.add_scaled(&m, &BigInt::one());
+            let e = first_sign_change_int(&minus)?.min(first_sign_change_int(&plus)?);
+            return Some(e.scaled(&(scale / dr.abs())));
+        }
+        if dr.is_zero() {
+            // |N(iσ)|² = E(σ²)² + σ² O(σ²)²: a margin of degree s in t = σ².
+            let part = |odd: usize| {
+                IntPoly::new(
+                    self.n
+                        .coeffs()
+                        .iter()
+                        .skip(odd)
+                        .step_by(2)
+                        .enumerate()
+                        .map(|(j, v)| if j % 2 == 1 { -v } else { v.clone() })
+                        .collect(),
+                )
+            };
+            let (e, o) = (part(0), part(1));
+            let t_o2 = IntPoly::new(vec![BigInt::zero(), BigInt::one()]).mul(&o.mul(&o));
+            let margin = IntPoly::new(vec![&n0 * &n0])
+                .add_scaled(&e.mul(&e), &BigInt::from(-1))
+                .add_scaled(&t_o2, &BigInt::from(-1));
+            let ext = first_sign_change_int(&margin)?.sqrt();
+            return Some(ext.scaled(&(scale / di.abs())));
+        }
+        // d = w/L with a Gaussian integer w: σ = dτ/D = wρ, ρ = τ/(LD); the margin
+        // N(0)² − |Σ c_k w^k ρ^k|² has degree 2s.
+        let l = dr.denom().lcm(di.denom());
+        let (wr, wi) = ((&dr * &l).to_integer(), (&di * &l).to_integer());
+        let (mut pr, mut pi) = (BigInt::one(), BigInt::zero());
+        let (mut re, mut im) = (Vec::new(), Vec::new());
+        for c in self.n.coeffs() {
+            re.push(c * &pr);
+            im.push(c * &pi);
+            let nr = &pr * &wr - &pi * &wi;
+            pi = &pr * &wi + &pi * &wr;
+            pr = nr;
+        }
+        let (re, im) = (IntPoly::new(re), IntPoly::new(im));
+        let margin = IntPoly::new(vec![&n0 * &n0])
+            .add_scaled(&re.mul(&re), &BigInt::from(-1))
+            .add_scaled(&im.mul(&im), &BigInt::from(-1));
+        let ext = first_sign_change_int(&margin)?;
+        Some(ext.scaled(&(BigRational::from_integer(l) * scale)))
+    }
 }
 
 /// Above this many stages an explicit method's R is evaluated through its stages (see
@@ -87,18 +197,46 @@ impl StabilityFunction {
             exact: None,
             stages: None,
             diagonal: None,
+            integer: None,
         }
     }
 
     /// From exact numerator and denominator polynomials (the floats are their nearest doubles).
     pub fn from_exact(p: ExactPoly, q: ExactPoly) -> Self {
+        let mut r = Self::from_exact_unscaled(p, q);
+        r.integer = r.integer_form_at(BigInt::one());
+        r
+    }
+
+    fn from_exact_unscaled(p: ExactPoly, q: ExactPoly) -> Self {
         Self {
             p: p.to_float(),
             q: q.to_float(),
             exact: Some((p, q)),
             stages: None,
             diagonal: None,
+            integer: None,
         }
+    }
+
+    /// The [`IntegerForm`] at scale D, for a polynomial R with rational coefficients beyond
+    /// [`MAX_EXACT_MARGIN_DEGREE`].
+    /// Of the scales 1 and D, the one with the smaller integer coefficients is kept: D (the
+    /// common denominator of A) suits SSP(s,2), whose p_k have denominators (s−1)^{k−1}, but not
+    /// a chain tableau, whose p_k are products of different entries.
+    fn integer_form_at(&self, scale: BigInt) -> Option<std::sync::Arc<IntegerForm>> {
+        let (p, q) = self.exact()?;
+        if q.degree() != Some(0) || 2 * p.degree().unwrap_or(0) <= MAX_EXACT_MARGIN_DEGREE {
+            return None;
+        }
+        let p = p.scale(&q.coeffs()[0].inv().expect("Q(0) ≠ 0"));
+        let plain = IntegerForm::new(&p, BigInt::one())?;
+        if scale.is_one() {
+            return Some(std::sync::Arc::new(plain));
+        }
+        let size = |f: &IntegerForm| f.n.coeffs().iter().map(|v| v.bits()).sum::<u64>();
+        let scaled = IntegerForm::new(&p, scale).filter(|f| size(f) < size(&plain));
+        Some(std::sync::Arc::new(scaled.unwrap_or(plain)))
     }
 
     /// The exact P and Q, when the tableau was exact and small enough (see [`MAX_EXACT_WORK`]).
@@ -126,6 +264,17 @@ impl StabilityFunction {
         {
             r.diagonal = Some((0..t.stages()).map(|i| e.a[i][i].clone()).collect());
         }
+        // The common denominator of A keeps the integer form of P small.
+        let scale = t
+            .exact()
+            .filter(|e| e.field == 1)
+            .and_then(|e| {
+                e.a.iter().flatten().try_fold(BigInt::one(), |l, v| {
+                    v.as_rational().map(|r| l.lcm(r.denom()))
+                })
+            })
+            .unwrap_or_else(BigInt::one);
+        r.integer = r.integer_form_at(scale);
         if t.is_explicit() && t.stages() > STAGE_EVALUATION_ABOVE {
             r.stages = Some(std::sync::Arc::new(ExplicitStages {
                 rows: t
@@ -155,6 +304,12 @@ impl StabilityFunction {
     /// (`Q = Π (1 − a_ii z)`).
     pub(crate) fn exact_diagonal(&self) -> Option<&[Exact]> {
         self.diagonal.as_deref()
+    }
+
+    /// P on an integer scale, for a polynomial R with rational coefficients whose margins are
+    /// beyond [`MAX_EXACT_MARGIN_DEGREE`].
+    pub(crate) fn integer_form(&self) -> Option<&IntegerForm> {
+        self.integer.as_deref()
     }
 
     /// The number of stages behind the stage evaluation, if any.
@@ -282,9 +437,14 @@ impl StabilityFunction {
     /// double is an exact dyadic rational), when its degree is at most
     /// [`MAX_EXACT_MARGIN_DEGREE`].
     pub fn exact_ray_margin(&self, d: Complex64) -> Option<ExactPoly> {
+        self.exact_ray_margin_upto(d, MAX_EXACT_MARGIN_DEGREE)
+    }
+
+    /// [`Self::exact_ray_margin`] up to margin degree `max_degree`.
+    pub(crate) fn exact_ray_margin_upto(&self, d: Complex64, max_degree: usize) -> Option<ExactPoly> {
         let (p, q) = self.exact()?;
         let deg = 2 * p.degree().unwrap_or(0).max(q.degree().unwrap_or(0));
-        if deg > MAX_EXACT_MARGIN_DEGREE {
+        if deg > max_degree {
             return None;
         }
         let (dr, di) = (Exact::from_f64(d.re)?, Exact::from_f64(d.im)?);
@@ -329,8 +489,9 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             .map(|r| r.iter().filter(|v| !v.is_zero()).count())
             .sum();
         if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
-            return explicit_integer_path(e, nnz)
-                .map(|p| StabilityFunction::from_exact(p, ExactPoly::constant(Exact::one())));
+            return explicit_integer_path(e, nnz).map(|p| {
+                StabilityFunction::from_exact_unscaled(p, ExactPoly::constant(Exact::one()))
+            });
         }
         let mut v = vec![Exact::one(); s];
         let mut p = vec![Exact::one()];
@@ -338,7 +499,7 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             p.push(dot(b, &v));
             v = a.iter().map(|row| dot(row, &v)).collect();
         }
-        return Some(StabilityFunction::from_exact(
+        return Some(StabilityFunction::from_exact_unscaled(
             ExactPoly::new(p),
             ExactPoly::constant(Exact::one()),
         ));
@@ -350,20 +511,26 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
         .iter()
         .map(|r| r.iter().zip(b).map(|(x, y)| x - y).collect())
         .collect();
-    Some(StabilityFunction::from_exact(
+    Some(StabilityFunction::from_exact_unscaled(
         exact_det_i_minus_zm(&m_p),
         exact_det_i_minus_zm(a),
     ))
 }
 
 /// The most stages for which an explicit rational tableau beyond [`MAX_EXACT_WORK`] still gets
-/// its exact P, by integer arithmetic on a common denominator (see [`explicit_integer_path`]).
-pub const MAX_INTEGER_PATH_STAGES: usize = 128;
+/// its exact P, by integer arithmetic on a common denominator (see [`explicit_integer_path`]):
+/// every tableau the parser accepts.
+pub const MAX_INTEGER_PATH_STAGES: usize = crate::scheme::MAX_STAGES;
+
+/// The most 64-bit word operations spent on [`explicit_integer_path`] (about 10 s at
+/// [`MAX_INTEGER_PATH_STAGES`] stages with 32-bit denominators); beyond it P is float only.
+pub const MAX_INTEGER_PATH_WORDS: f64 = 5e9;
 
 /// `p_k = bᵀA^{k−1}𝟙` for a rational explicit tableau of at most [`MAX_INTEGER_PATH_STAGES`]
-/// stages whose common denominators fit in 64 bits: with `A = Â/D`, `b = b̂/E` (integer Â, b̂),
-/// `v_k = Â v_{k−1}` are integer vectors and `p_k = b̂ᵀ v_{k−1} / (E D^{k−1})`; no gcd is taken
-/// on the way (a 100-stage dense tableau costs s·nnz ≈ 5·10⁵ integer multiply-adds).
+/// stages: with `A = Â/D`, `b = b̂/E` (integer Â, b̂), `v_k = Â v_{k−1}` are integer vectors and
+/// `p_k = b̂ᵀ v_{k−1} / (E D^{k−1})`; no gcd is taken on the way. `v_k` vanishes in its first k
+/// entries (A is strictly lower triangular), so the work is about `s·nnz/3` multiply-adds of
+/// numbers growing by `log₂(D·s)` bits per step (bounded by [`MAX_INTEGER_PATH_WORDS`]).
 fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<ExactPoly> {
     use num_bigint::BigInt;
     use num_integer::Integer;
@@ -377,7 +544,7 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
         for v in vals {
             let r = v.as_rational()?;
             l = l.lcm(r.denom());
-            if l.bits() > 64 {
+            if l.bits() > 4096 {
                 return None;
             }
         }
@@ -399,16 +566,38 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
                     .collect()
             })
             .collect();
+    // Work estimate: s/3 · nnz products of numbers of about s·(bits(D) + log₂ s)/2 bits.
+    let entry_bits = rows
+        .iter()
+        .flatten()
+        .map(|(_, a)| a.bits())
+        .max()
+        .unwrap_or(1) as f64;
+    let growth = entry_bits + (s as f64).log2() + 1.0;
+    let words = s as f64 / 3.0 * nnz as f64 * (s as f64 * growth / 2.0 / 64.0 + 1.0);
+    if words > MAX_INTEGER_PATH_WORDS {
+        return None;
+    }
     let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &eb)).collect();
     let mut v: Vec<BigInt> = vec![BigInt::from(1); s];
     let mut p = vec![Exact::one()];
     let mut den = eb.clone();
     for _ in 0..s {
-        let num: BigInt = bh.iter().zip(&v).map(|(x, y)| x * y).sum();
+        let num: BigInt = bh
+            .iter()
+            .zip(&v)
+            .filter(|(_, y)| !y.is_zero())
+            .map(|(x, y)| x * y)
+            .sum();
         p.push(Exact::rational(BigRational::new(num, den.clone())));
         v = rows
             .iter()
-            .map(|row| row.iter().map(|(j, a)| a * &v[*j]).sum())
+            .map(|row| {
+                row.iter()
+                    .filter(|(j, _)| !v[*j].is_zero())
+                    .map(|(j, a)| a * &v[*j])
+                    .sum()
+            })
             .collect();
         den *= &d;
     }

@@ -336,6 +336,40 @@ impl Extent {
         }
     }
 
+    /// The smaller of two extents (each end the smaller of the two).
+    pub fn min(self, other: Extent) -> Extent {
+        match (self, other) {
+            (Extent::Unbounded, e) | (e, Extent::Unbounded) => e,
+            (Extent::Finite { lo: a, hi: b }, Extent::Finite { lo: c, hi: d }) => Extent::Finite {
+                lo: a.min(c),
+                hi: b.min(d),
+            },
+        }
+    }
+
+    /// The extent of `√τ`: the ends rounded outwards to doubles whose squares bracket them.
+    pub fn sqrt(self) -> Extent {
+        let Extent::Finite { lo, hi } = self else {
+            return self;
+        };
+        let square = |f: f64| BigRational::from_float(f).map(|x| &x * &x);
+        let mut a = rational_to_f64(&lo).sqrt();
+        while a > 0.0 && square(a).is_none_or(|x| x > lo) {
+            a = a.next_down();
+        }
+        let mut b = rational_to_f64(&hi).sqrt();
+        while square(b).is_some_and(|x| x < hi) {
+            b = b.next_up();
+        }
+        let lo_root = BigRational::from_float(a.max(0.0)).unwrap_or_else(BigRational::zero);
+        // √hi ≤ max(hi, 1) when the double overflows.
+        let hi_root = BigRational::from_float(b).unwrap_or_else(|| hi.max(BigRational::one()));
+        Extent::Finite {
+            lo: lo_root,
+            hi: hi_root,
+        }
+    }
+
     /// The extent in units scaled by `1/k` (`k > 0`): for a ray through λ with τ in units of 1/|λ|.
     pub fn scaled(self, k: &BigRational) -> Self {
         match self {
@@ -447,13 +481,25 @@ pub fn first_sign_change(p: &ExactPoly) -> Extent {
     if let Some(tight) = float_bracket(&h, &lo, &hi, s_lo) {
         return tight;
     }
+    bisect_bracket(lo, hi, s_lo, &|x: &BigRational| h.sign_at(x))
+}
+
+/// Bisect `(lo, hi]`, which holds the only sign change of a polynomial whose exact sign is
+/// `sign` (`s_lo` at `lo`), to relative width 2⁻⁵³, then take the largest double left of the
+/// change as the lower end (a double may be the root itself: limits such as 2 or 1 are exact).
+pub(crate) fn bisect_bracket(
+    mut lo: BigRational,
+    mut hi: BigRational,
+    s_lo: Ordering,
+    sign: &dyn Fn(&BigRational) -> Ordering,
+) -> Extent {
     let tol = BigRational::new(BigInt::one(), BigInt::one() << 53usize);
     for _ in 0..2048 {
         if &hi - &lo <= &lo * &tol {
             break;
         }
         let mid = (&lo + &hi) / two();
-        match h.sign_at(&mid) {
+        match sign(&mid) {
             Ordering::Equal => {
                 return Extent::Finite {
                     lo: mid.clone(),
@@ -474,7 +520,7 @@ pub fn first_sign_change(p: &ExactPoly) -> Extent {
         if x > hi {
             break;
         }
-        match h.sign_at(&x) {
+        match sign(&x) {
             Ordering::Equal => {
                 return Extent::Finite {
                     lo: x.clone(),

@@ -8,6 +8,7 @@
 
 mod amplification;
 pub mod exact_poly;
+pub mod isolate;
 mod monotonicity;
 mod order;
 pub mod oscillator;
@@ -23,8 +24,8 @@ pub use order::{
 };
 pub use poly::Polynomial;
 pub use stability::{
-    exact_ray_extent, float_ray_stability_limit, imag_stability_limit, is_a_stable, is_l_stable,
-    ray_stability_limit, real_stability_limit, stable_again_from,
+    MAX_INTEGER_MARGIN_DEGREE, exact_ray_extent, float_ray_stability_limit, imag_stability_limit,
+    is_a_stable, is_l_stable, ray_stability_limit, real_stability_limit, stable_again_from,
 };
 pub use timestep::{DEFAULT_FUDGE, StableDt, max_stable_dt};
 
@@ -295,14 +296,16 @@ pub fn analyze(
     };
     // Each limit once: the monotone limit needs the real one, A-stability the imaginary one,
     // the SSP coefficient the threshold factor (only when its cheap tests pass).
-    let real = real_stability_limit(&r);
-    let imag = imag_stability_limit(&r);
-    let monotone = monotonicity::monotone_limit_within(&r, real);
+    let (real, real_certified) = stability::ray_limit_certified(&r, Complex64::new(-1.0, 0.0));
+    let (imag, imag_certified) = stability::ray_limit_certified(&r, Complex64::new(0.0, 1.0));
+    let (monotone, monotone_certified) = monotonicity::monotone_limit_certified(&r, real);
     let (threshold, threshold_certified) =
         monotonicity::threshold_factor_certified(&r, Some(monotone));
     let a_stable = stability::is_a_stable_given(&r, imag);
     let certified = r.exact().is_some()
-        && r.exact_ray_margin(Complex64::new(0.0, 1.0)).is_some()
+        && real_certified
+        && imag_certified
+        && monotone_certified
         && t.stages() <= monotonicity::MAX_EXACT_SSP_STAGES
         && threshold_certified;
     Ok(Analysis {

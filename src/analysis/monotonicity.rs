@@ -21,6 +21,8 @@
 use super::Limit;
 use super::amplification::{MAX_EXACT_MARGIN_DEGREE, StabilityFunction, series_quotient};
 use super::exact_poly::{ExactPoly, first_sign_change, floor_f64};
+use super::isolate::{IntPoly, first_sign_change_int};
+use super::stability::{MAX_INTEGER_MARGIN_DEGREE, rational_coeffs};
 use super::poly::{Polynomial, march, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
 use crate::scheme::ButcherTableau;
@@ -45,11 +47,36 @@ pub fn monotone_limit(r: &StabilityFunction) -> Limit {
 
 /// [`monotone_limit`] given the real stability limit (computed once by the caller).
 pub(crate) fn monotone_limit_within(r: &StabilityFunction, real: Limit) -> Limit {
+    monotone_limit_certified(r, real).0
+}
+
+/// [`monotone_limit_within`] and whether the sign part `R(−τ) ≥ 0` was isolated exactly (the
+/// real limit passed in carries its own certificate).
+pub(crate) fn monotone_limit_certified(r: &StabilityFunction, real: Limit) -> (Limit, bool) {
     if let Some((p, q)) = exact_small(r) {
         let m1 = Exact::int(-1);
         let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
-        return real.min(first_sign_change(&pq).limit());
+        return (real.min(first_sign_change(&pq).limit()), true);
     }
+    if let Some(e) = r.integer_form().and_then(|f| f.nonnegative_extent()) {
+        return (real.min(e.limit()), true);
+    }
+    if let Some((p, q)) = r.exact()
+        && p.degree().unwrap_or(0) + q.degree().unwrap_or(0) <= MAX_INTEGER_MARGIN_DEGREE
+    {
+        let m1 = Exact::int(-1);
+        let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
+        if let Some(e) = rational_coeffs(&pq)
+            .and_then(|c| first_sign_change_int(&IntPoly::from_rationals(&c)))
+        {
+            return (real.min(e.limit()), true);
+        }
+    }
+    (monotone_limit_float(r, real), false)
+}
+
+/// [`monotone_limit_within`] in floating point (float tableaux, ℚ(√d) beyond degree 40).
+fn monotone_limit_float(r: &StabilityFunction, real: Limit) -> Limit {
     if r.has_stage_evaluation() {
         // Sampled on R(−τ) through the stages, as far as the real limit.
         let Limit::Finite(x) = real else {

@@ -17,19 +17,26 @@
 
 use super::Limit;
 use super::amplification::StabilityFunction;
-use super::exact_poly::{Extent, first_sign_change};
+use super::exact_poly::{ExactPoly, Extent, first_sign_change};
+use super::isolate::{IntPoly, first_sign_change_int};
 use super::poly::{march, nonneg_extent_refined};
 use num_complex::Complex64;
 
 /// The largest τ such that `|R(dτ')| ≤ 1` for all `τ' ∈ [0, τ]`.
 pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
+    ray_limit_certified(r, d).0
+}
+
+/// [`ray_stability_limit`] and whether it is certified (isolated exactly, see
+/// [`exact_ray_extent`]).
+pub(crate) fn ray_limit_certified(r: &StabilityFunction, d: Complex64) -> (Limit, bool) {
     if d.re == 0.0 && d.im == 0.0 {
-        return Limit::Unbounded;
+        return (Limit::Unbounded, true);
     }
     if let Some(extent) = exact_ray_extent(r, d) {
-        return extent.limit();
+        return (extent.limit(), true);
     }
-    float_ray_stability_limit(r, d)
+    (float_ray_stability_limit(r, d), false)
 }
 
 /// [`ray_stability_limit`] in floating point only, without the exact isolation: the roots of
@@ -108,9 +115,33 @@ fn sampled_ray_limit(r: &StabilityFunction, d: Complex64, s: usize) -> Limit {
     Limit::Finite(march(&margin, 0.0, far, 4096).unwrap_or(far))
 }
 
-/// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs).
+/// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs):
+/// Sturm sequences up to margin degree [`MAX_EXACT_MARGIN_DEGREE`]; beyond it, for rational
+/// coefficients, the integer isolation of [`super::isolate`] (modular odd part, Descartes
+/// bisection) — on P's integer form for a polynomial R of any degree, on the exact margin for a
+/// rational R up to margin degree [`MAX_INTEGER_MARGIN_DEGREE`]. `None` when not exact (or in
+/// ℚ(√d) beyond degree 40).
+///
+/// [`MAX_EXACT_MARGIN_DEGREE`]: super::MAX_EXACT_MARGIN_DEGREE
 pub fn exact_ray_extent(r: &StabilityFunction, d: Complex64) -> Option<Extent> {
-    r.exact_ray_margin(d).map(|m| first_sign_change(&m))
+    if let Some(m) = r.exact_ray_margin(d) {
+        return Some(first_sign_change(&m));
+    }
+    if let Some(form) = r.integer_form() {
+        return form.ray_extent(d);
+    }
+    let m = r.exact_ray_margin_upto(d, MAX_INTEGER_MARGIN_DEGREE)?;
+    first_sign_change_int(&IntPoly::from_rationals(&rational_coeffs(&m)?))
+}
+
+/// The highest margin degree of a non-polynomial rational R whose roots are isolated exactly
+/// (the margin itself costs O(deg²) operations on rationals; Q ≠ 1 needs an implicit tableau,
+/// whose exact R is limited to about 25 stages anyway).
+pub const MAX_INTEGER_MARGIN_DEGREE: usize = 120;
+
+/// The coefficients as rationals, when they all are.
+pub(crate) fn rational_coeffs(p: &ExactPoly) -> Option<Vec<num_rational::BigRational>> {
+    p.coeffs().iter().map(|c| c.as_rational().cloned()).collect()
 }
 
 /// Where a ray that leaves the stability region at once comes back for good: the smallest

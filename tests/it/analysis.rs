@@ -760,6 +760,28 @@ mod certified {
                 Limit::Finite((s - 1) as f64),
                 "s = {s}"
             );
+            // With w = 1 − τ/(s−1): |R| ≤ 1 ⇔ −(s+1)/(s−1) ≤ w^s ≤ 1 and R ≥ 0 ⇔ w^s ≥ −1/(s−1),
+            // so for even s both limits are 2(s − 1) (w = −1); for odd s they end where
+            // w^s = −(s+1)/(s−1) and w^s = −1/(s−1). The imaginary limit is 0:
+            // |R(iy)|² = 1 + y⁴(s + 1)/(12(s − 1)²) + O(y⁶).
+            let m = (s - 1) as f64;
+            let (real, mono) = if s % 2 == 0 {
+                (2.0 * m, 2.0 * m)
+            } else {
+                let root = |v: f64| m * (1.0 + v.powf(1.0 / s as f64));
+                (root((m + 2.0) / m), root(1.0 / m))
+            };
+            for (what, got, want) in [
+                ("real", real_stability_limit(&r), real),
+                ("monotone", monotone_limit(&r), mono),
+            ] {
+                let got = finite(got);
+                assert!(
+                    got <= want * (1.0 + 4e-16) && got >= want * (1.0 - CERTIFIED_RTOL),
+                    "s = {s}: {what} {got} vs {want}"
+                );
+            }
+            assert_eq!(imag_stability_limit(&r), Limit::Finite(0.0), "s = {s}");
             // P's exact coefficients: p_k = (s−1)^{1−k} C(s, k)/s for k ≥ 1.
             let (p, _) = r.exact().unwrap();
             let binom = |n: usize, k: usize| -> BigInt {
@@ -779,9 +801,11 @@ mod certified {
     /// tableau (`a_{s−k+1,s−k} = γ_k/γ_{k−1} = (s² − (k−1)²)/((2k−1) k s²)`, `b = e_s`): the
     /// threshold factor is `s²(1 − cos(π/(2s)))` (R and all its derivatives are ≥ 0 exactly
     /// right of T_s's largest root, cos(π/(2s)), in the variable 1 + z/s²), certified at every
-    /// s. The real limit 2s², behind s − 1 points where |R| touches 1, is asserted only where
-    /// the margin is isolated exactly (s ≤ 20): past that the sampled stage evaluation stops
-    /// at a touching point (s = 24 gives 575.3, s = 50 gives 477.0; open, see #15).
+    /// s. The real limit 2s² lies behind s − 1 points where |R| touches 1 (double roots of the
+    /// margin, which a sampled or Sturm-less search stops at: s = 24 gave 575.3, s = 50 gave
+    /// 477.0); past margin degree 40 it comes from the integer isolation (modular odd part,
+    /// Descartes bisection), exactly 2s². The imaginary limit is 0: |R(iy)|² = 1 + y²(1 − 2γ₂) + …
+    /// with γ₂ = (s² − 1)/(6s²) < 1/2.
     #[test]
     fn chebyshev_limits_with_many_stages() {
         for s in [12usize, 24, 50] {
@@ -801,13 +825,14 @@ mod certified {
             let scheme = stepwise::scheme::from_toml_str(&text, "chebyshev").unwrap();
             let r = sf(&scheme);
             assert!(r.exact().is_some(), "s = {s}");
-            if 2 * s <= stepwise::analysis::MAX_EXACT_MARGIN_DEGREE {
-                assert_rel(
-                    finite(real_stability_limit(&r)),
-                    2.0 * (s * s) as f64,
-                    LIMIT_RTOL,
+            for d in [Complex64::new(-1.0, 0.0), Complex64::new(0.0, 1.0)] {
+                assert!(
+                    stepwise::analysis::exact_ray_extent(&r, d).is_some(),
+                    "s = {s}: isolated exactly along {d}"
                 );
             }
+            assert_eq!(real_stability_limit(&r), Limit::Finite(2.0 * (s * s) as f64), "s = {s}");
+            assert_eq!(imag_stability_limit(&r), Limit::Finite(0.0), "s = {s}");
             // 1 − cos x = 2 sin²(x/2), without cancellation.
             let half = (std::f64::consts::PI / (4.0 * s as f64)).sin();
             let want = (s * s) as f64 * 2.0 * half * half;
@@ -816,6 +841,73 @@ mod certified {
                 (got - want).abs() <= 1e-12 * want,
                 "s = {s}: threshold {got} vs {want}"
             );
+            // The monotone limit is the first root of R(−τ), where T_s(1 − τ/s²) first
+            // vanishes: τ = s²(1 − cos(π/(2s))) as well.
+            let got = finite(monotone_limit(&r));
+            assert!(got <= want * (1.0 + 1e-15) && got >= want * (1.0 - 1e-12), "s = {s}: {got}");
+        }
+    }
+
+    /// Damped Chebyshev methods `R(z) = T_s(w₀ + w₁z)/T_s(w₀)` with `w₀ = 1 + ε/s²` (ε = 1/20)
+    /// and `w₁ = T_s(w₀)/T_s'(w₀)` (first order), as exact chain tableaux built here from T_s's
+    /// integer coefficients: for even s the real limit is `2w₀/w₁` exactly (|T_s(w)| < T_s(w₀)
+    /// for |w| < w₀ and T_s(−w₀) = T_s(w₀)), a rational computed here in exact arithmetic.
+    #[test]
+    fn damped_chebyshev_real_limits_are_certified() {
+        use stepwise::analysis::exact_ray_extent;
+        for s in [16usize, 30, 60] {
+            // T_s by T_{k+1} = 2w T_k − T_{k−1}, integer coefficients.
+            let (mut t0, mut t1) = (vec![BigInt::one()], vec![BigInt::zero(), BigInt::one()]);
+            for _ in 1..s {
+                let mut t2 = vec![BigInt::zero(); t1.len() + 1];
+                for (k, c) in t1.iter().enumerate() {
+                    t2[k + 1] += c * 2;
+                }
+                for (k, c) in t0.iter().enumerate() {
+                    t2[k] -= c;
+                }
+                t0 = t1;
+                t1 = t2;
+            }
+            let w0 = BigRational::new(
+                BigInt::from(20 * s * s + 1),
+                BigInt::from(20 * s * s),
+            );
+            // Taylor coefficients of T_s at w₀: t_k = T_s^{(k)}(w₀)/k!, by repeated synthetic division.
+            let mut c: Vec<BigRational> =
+                t1.iter().map(|v| BigRational::from_integer(v.clone())).collect();
+            let n = c.len();
+            for i in 0..n - 1 {
+                for j in (i..n - 1).rev() {
+                    let add = &c[j + 1] * &w0;
+                    c[j] = &c[j] + add;
+                }
+            }
+            let w1 = &c[0] / &c[1];
+            let mut gamma = Vec::with_capacity(s + 1);
+            let mut pow = BigRational::one();
+            for ck in &c {
+                gamma.push(ck * &pow / &c[0]);
+                pow = pow * &w1;
+            }
+            assert!(gamma[1].is_one(), "consistent");
+            let mut a = vec![vec![Exact::zero(); s]; s];
+            for k in 2..=s {
+                a[s - k + 1][s - k] = Exact::rational(&gamma[k] / &gamma[k - 1]);
+            }
+            let mut b = vec![Exact::zero(); s];
+            b[s - 1] = Exact::one();
+            let t = ButcherTableau::from_exact(a, b, None).unwrap();
+            let r = StabilityFunction::from_tableau(&t);
+            let (p, _) = r.exact().unwrap();
+            assert_eq!(p.coeffs().len(), s + 1, "s = {s}");
+            assert!(exact_ray_extent(&r, Complex64::new(-1.0, 0.0)).is_some());
+            let want = BigRational::from_integer(2.into()) * &w0 / &w1;
+            let got = finite(real_stability_limit(&r));
+            let e = BigRational::from_float(got).unwrap();
+            assert!(e <= want, "s = {s}: {got} above the exact {want}");
+            let tol = BigRational::from_float(CERTIFIED_RTOL).unwrap();
+            assert!(e >= &want - &want * tol, "s = {s}: {got} too far below {want}");
         }
     }
 
@@ -1147,6 +1239,53 @@ mod certified {
             );
             let scheme = stepwise::scheme::from_toml_str(&toml, "random").unwrap();
             let r = sf(&scheme);
+            let p = exact_p(&a, &b);
+            let (real, imag) = axis_margins(&p);
+            assert_matches("real", real_stability_limit(&r), first_sign_change_descartes(&real));
+            assert_matches("imag", imag_stability_limit(&r), first_sign_change_descartes(&imag));
+        }
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(6))]
+
+        /// Random sparse explicit rational tableaux of 21–23 stages: margins of degree 42–46,
+        /// past Sturm's limit, so the library isolates them with its integer path (modular odd
+        /// part, Descartes bisection on integer coefficients); they match the exact Descartes
+        /// isolation over ℚ written here.
+        #[test]
+        fn many_stage_random_tableaux_match_descartes(
+            s in 21usize..=23,
+            sub in proptest::collection::vec((1i64..=6, 1i64..=6), 23),
+            skip in proptest::collection::vec(rational(), 23),
+            weights in proptest::collection::vec(1i64..=5, 3),
+        ) {
+            let mut a = vec![vec![Q::zero(); s]; s];
+            for i in 1..s {
+                a[i][i - 1] = q(sub[i].0, sub[i].1);
+                if i >= 2 {
+                    a[i][i - 2] = q(skip[i].0, skip[i].1);
+                }
+            }
+            let total: i64 = weights.iter().sum();
+            let mut b = vec![Q::zero(); s];
+            for (k, w) in weights.iter().enumerate() {
+                b[s - 3 + k] = q(*w, total);
+            }
+            let text = |v: &Q| format!("\"{v}\"");
+            let toml = format!(
+                "a = [{}]\nb = [{}]\n",
+                a.iter()
+                    .map(|r| format!("[{}]", r.iter().map(text).collect::<Vec<_>>().join(", ")))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                b.iter().map(text).collect::<Vec<_>>().join(", ")
+            );
+            let scheme = stepwise::scheme::from_toml_str(&toml, "random").unwrap();
+            let r = sf(&scheme);
+            prop_assert!(
+                stepwise::analysis::exact_ray_extent(&r, Complex64::new(-1.0, 0.0)).is_some()
+            );
             let p = exact_p(&a, &b);
             let (real, imag) = axis_margins(&p);
             assert_matches("real", real_stability_limit(&r), first_sign_change_descartes(&real));

@@ -13,13 +13,13 @@
 use super::exact_poly::{ExactPoly, Extent};
 use super::isolate::{IntPoly, first_sign_change_int};
 use super::poly::Polynomial;
+use crate::scheme::ButcherTableau;
+use crate::scheme::exact::Exact;
 use num_bigint::BigInt;
+use num_complex::Complex64;
 use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, Zero};
-use crate::scheme::ButcherTableau;
-use crate::scheme::exact::Exact;
-use num_complex::Complex64;
 
 /// The most field operations spent on the exact P and Q of one tableau (about s·nnz(A) for an
 /// explicit tableau, s⁴ for an implicit one); beyond it R is computed in floating point only.
@@ -71,7 +71,10 @@ impl IntegerForm {
             pow *= &d;
         }
         let n = IntPoly::from_rationals(&r);
-        n.coeffs().first()?.is_positive().then_some(Self { n, scale })
+        n.coeffs()
+            .first()?
+            .is_positive()
+            .then_some(Self { n, scale })
     }
 
     /// `N(±σ)` (`negate`: the minus sign).
@@ -94,7 +97,10 @@ impl IntegerForm {
 
     /// The certified extent of `|R(dτ)| ≤ 1` from 0 along the ray of direction `d`.
     pub(crate) fn ray_extent(&self, d: Complex64) -> Option<Extent> {
-        let (dr, di) = (BigRational::from_float(d.re)?, BigRational::from_float(d.im)?);
+        let (dr, di) = (
+            BigRational::from_float(d.re)?,
+            BigRational::from_float(d.im)?,
+        );
         let scale = BigRational::from_integer(self.scale.clone());
         let n0 = self.n.coeffs()[0].clone();
         let c0 = IntPoly::new(vec![n0.clone()]);
@@ -231,7 +237,8 @@ impl StabilityFunction {
         }
         let p = p.scale(&q.coeffs()[0].inv().expect("Q(0) ≠ 0"));
         let plain = IntegerForm::new(&p, BigInt::one())?;
-        if scale.is_one() {
+        // D^k grows by bits(D) per power: only a small D can pay off.
+        if scale.is_one() || scale.bits() > 64 {
             return Some(std::sync::Arc::new(plain));
         }
         let size = |f: &IntegerForm| f.n.coeffs().iter().map(|v| v.bits()).sum::<u64>();
@@ -441,7 +448,11 @@ impl StabilityFunction {
     }
 
     /// [`Self::exact_ray_margin`] up to margin degree `max_degree`.
-    pub(crate) fn exact_ray_margin_upto(&self, d: Complex64, max_degree: usize) -> Option<ExactPoly> {
+    pub(crate) fn exact_ray_margin_upto(
+        &self,
+        d: Complex64,
+        max_degree: usize,
+    ) -> Option<ExactPoly> {
         let (p, q) = self.exact()?;
         let deg = 2 * p.degree().unwrap_or(0).max(q.degree().unwrap_or(0));
         if deg > max_degree {

@@ -335,12 +335,12 @@ fn is_prime(n: u64) -> bool {
     }
     const BASES: [u64; 12] = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37];
     for p in BASES {
-        if n % p == 0 {
+        if n.is_multiple_of(p) {
             return n == p;
         }
     }
     let (mut d, mut r) = (n - 1, 0);
-    while d % 2 == 0 {
+    while d.is_multiple_of(2) {
         d /= 2;
         r += 1;
     }
@@ -475,12 +475,12 @@ fn descartes(q: &[BigInt]) -> usize {
 /// `2ⁿ q(y/2)`, divided by the largest common power of two.
 fn half(q: &[BigInt]) -> Vec<BigInt> {
     let n = q.len() - 1;
-    let mut out: Vec<BigInt> = q
+    let mut out: Vec<BigInt> = q.iter().enumerate().map(|(i, v)| v << (n - i)).collect();
+    let tz = out
         .iter()
-        .enumerate()
-        .map(|(i, v)| v << (n - i))
-        .collect();
-    let tz = out.iter().filter_map(BigInt::trailing_zeros).min().unwrap_or(0);
+        .filter_map(BigInt::trailing_zeros)
+        .min()
+        .unwrap_or(0);
     if tz > 0 {
         for v in &mut out {
             *v >>= tz;
@@ -512,27 +512,27 @@ fn leftmost_positive_root(u: &IntPoly) -> Option<Leftmost> {
     let n = u.c.len() - 1;
     let lead_bits = u.c[n].bits() as i64;
     // Fujiwara: every root has |z| < 2 max_i |c_{n−i}/c_n|^{1/i} < 2^k.
-    let k = 1 + (1..=n)
-        .filter(|&i| !u.c[n - i].is_zero())
-        .map(|i| {
-            let e = u.c[n - i].bits() as i64 - lead_bits + 1;
-            -((-e).div_euclid(i as i64))
-        })
-        .max()
-        .unwrap_or(0);
+    let k = 1
+        + (1..=n)
+            .filter(|&i| !u.c[n - i].is_zero())
+            .map(|i| {
+                let e = u.c[n - i].bits() as i64 - lead_bits + 1;
+                -((-e).div_euclid(i as i64))
+            })
+            .max()
+            .unwrap_or(0);
     // q(x) = u(2^k x), integer: roots in (0, 1).
-    let q: Vec<BigInt> = u
-        .c
-        .iter()
-        .enumerate()
-        .map(|(i, v)| {
-            if k >= 0 {
-                v << (k as usize * i)
-            } else {
-                v << ((-k) as usize * (n - i))
-            }
-        })
-        .collect();
+    let q: Vec<BigInt> =
+        u.c.iter()
+            .enumerate()
+            .map(|(i, v)| {
+                if k >= 0 {
+                    v << (k as usize * i)
+                } else {
+                    v << ((-k) as usize * (n - i))
+                }
+            })
+            .collect();
     enum Node {
         Interval(Vec<BigInt>, BigInt, u32),
         Root(BigInt, u32),
@@ -592,7 +592,10 @@ pub fn first_sign_change_int(p: &IntPoly) -> Option<Extent> {
     let sign = |x: &BigRational| u.sign_at(x);
     match leftmost_positive_root(&u)? {
         Leftmost::None => Some(Extent::Unbounded),
-        Leftmost::Exact(x) => Some(Extent::Finite { lo: x.clone(), hi: x }),
+        Leftmost::Exact(x) => Some(Extent::Finite {
+            lo: x.clone(),
+            hi: x,
+        }),
         Leftmost::Between(lo, hi) => {
             let s_lo = sign(&lo);
             Some(bisect_bracket(lo, hi, s_lo, &sign))

@@ -139,11 +139,16 @@ pub struct Analysis {
     /// The order claimed by the literature or declared in the tableau file, if known.
     pub nominal_order: Option<u32>,
     /// True when R's coefficients are exact and every limit below is certified: a lower bound of
-    /// its exact value within 1e-12 relative. The threshold factor of a rational R is certified
-    /// when R has no positive real pole (it is then 0) or the tableau is diagonally implicit
-    /// (exact partial fractions); for other rational R (e.g. three-stage Radau IIA) it is a
-    /// floating-point Taylor test and this is false. False also for float tableaux and for
-    /// tableaux too large for exact arithmetic.
+    /// its exact value within 1e-12 relative. The real, imaginary and monotone limits are
+    /// certified for every exact R (Sturm sequences up to margin degree 40, integer isolation
+    /// beyond it for rational coefficients). The threshold factor of a rational R is certified
+    /// when R has no positive real pole (it is then 0), when Q is a cubic with one real pole
+    /// that dominates (three-stage Radau IIA: the distance-equality point), or the tableau is
+    /// diagonally implicit (exact partial fractions); for other rational R it is a
+    /// floating-point Taylor test and this is false. The SSP coefficient is certified up to
+    /// [`monotonicity::MAX_EXACT_SSP_STAGES`] stages; beyond, this is false although the
+    /// stability limits are still certified. False also for float tableaux and for tableaux
+    /// too large for exact arithmetic.
     pub certified: bool,
     /// Diagnoses for the user (a declared order that disagrees, decimals that are not exact).
     pub warnings: Vec<String>,

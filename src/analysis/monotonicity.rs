@@ -22,9 +22,9 @@ use super::Limit;
 use super::amplification::{MAX_EXACT_MARGIN_DEGREE, StabilityFunction, series_quotient};
 use super::exact_poly::{ExactPoly, first_sign_change, floor_f64};
 use super::isolate::{IntPoly, first_sign_change_int};
-use super::stability::{MAX_INTEGER_MARGIN_DEGREE, rational_coeffs};
 use super::poly::{Polynomial, march, nonneg_extent, nonneg_extent_refined};
 use super::stability::real_stability_limit;
+use super::stability::{MAX_INTEGER_MARGIN_DEGREE, rational_coeffs};
 use crate::scheme::ButcherTableau;
 use crate::scheme::exact::Exact;
 use num_rational::BigRational;
@@ -32,6 +32,7 @@ use num_traits::{One, Zero};
 
 use nalgebra::DMatrix;
 
+mod cubic;
 mod rational;
 
 /// The largest r with `0 ≤ R(x) ≤ 1` for all `x ∈ [−r, 0]`.
@@ -66,8 +67,8 @@ pub(crate) fn monotone_limit_certified(r: &StabilityFunction, real: Limit) -> (L
     {
         let m1 = Exact::int(-1);
         let pq = p.scale_argument(&m1).mul(&q.scale_argument(&m1));
-        if let Some(e) = rational_coeffs(&pq)
-            .and_then(|c| first_sign_change_int(&IntPoly::from_rationals(&c)))
+        if let Some(e) =
+            rational_coeffs(&pq).and_then(|c| first_sign_change_int(&IntPoly::from_rationals(&c)))
         {
             return (real.min(e.limit()), true);
         }
@@ -191,11 +192,14 @@ fn nonnegative_coefficients(c: &[f64]) -> bool {
 /// * polynomial R (explicit methods): the smallest of the exact non-negativity extents of the
 ///   finitely many derivatives (Sturm), or, past margin degree 40, the largest radius at which
 ///   one integer Taylor shift of P shows every coefficient ≥ 0;
-/// * rational R: exactly 0 when R has no positive real pole (Pringsheim), and for diagonally
-///   implicit tableaux an exact decision from R's partial fractions (`rational.rs`).
+/// * rational R: exactly 0 when R has no positive real pole (Pringsheim); for Q a cubic with a
+///   dominant real pole and a complex pair (three-stage Radau IIA) the point where the complex
+///   poles become the nearer ones (`cubic.rs`); and for diagonally implicit tableaux an exact
+///   decision from R's partial fractions (`rational.rs`).
 ///
-/// Other rational R (fully implicit with a real pole, float tableaux) fall back to checking 200
-/// Taylor coefficients at −r in floating point and bisecting to round-off, which is not a proof.
+/// Other rational R (fully implicit with real poles beyond these cases, float tableaux) fall
+/// back to checking 200 Taylor coefficients at −r in floating point and bisecting to round-off,
+/// which is not a proof (for Radau IIA 3 it said 1.712, above the exact 1.70342).
 ///
 /// ```
 /// # use stepwise::analysis::{StabilityFunction, threshold_factor, Limit};
@@ -235,6 +239,20 @@ pub(crate) fn threshold_factor_certified(
             return (l, true);
         }
         return (float(), false);
+    }
+    if let Some(form) = r.integer_form() {
+        // Many stages, exact: on P's integer form, τ = Dσ, the Taylor shifts run on N's small
+        // coefficients at dyadic σ; the largest good σ (a double) times D, rounded down, is a
+        // lower bound of the threshold factor (the good set is an interval from 0).
+        let n = rational::IntegerPoly::from_integers(form.n.coeffs().to_vec());
+        let d = BigRational::from_integer(form.scale.clone());
+        let limit = match largest_good_dyadic(|x| n.shift_nonnegative(x)) {
+            Limit::Finite(sigma) => Limit::Finite(floor_f64(
+                &(BigRational::from_float(sigma).expect("finite") * d),
+            )),
+            Limit::Unbounded => Limit::Unbounded,
+        };
+        return (limit, true);
     }
     if let Some((p, q)) = r.exact()
         && r.is_polynomial()

@@ -141,7 +141,10 @@ pub const MAX_INTEGER_MARGIN_DEGREE: usize = 120;
 
 /// The coefficients as rationals, when they all are.
 pub(crate) fn rational_coeffs(p: &ExactPoly) -> Option<Vec<num_rational::BigRational>> {
-    p.coeffs().iter().map(|c| c.as_rational().cloned()).collect()
+    p.coeffs()
+        .iter()
+        .map(|c| c.as_rational().cloned())
+        .collect()
 }
 
 /// Where a ray that leaves the stability region at once comes back for good: the smallest

@@ -209,11 +209,61 @@ fn field_of(x: &Exact, y: &Exact) -> u64 {
     })
 }
 
+/// The gcd of two integers, with Euclid's remainder steps while their sizes differ:
+/// num-integer's binary gcd takes O(n²) word operations on an n-word number and a small one,
+/// which is what exact products of a many-stage tableau's entries meet at every step.
+pub fn gcd_big(a: &BigInt, b: &BigInt) -> BigInt {
+    let (mut x, mut y) = (a.abs(), b.abs());
+    loop {
+        if x < y {
+            std::mem::swap(&mut x, &mut y);
+        }
+        if y.is_zero() {
+            return x;
+        }
+        if x.bits() <= y.bits() + 64 {
+            return x.gcd(&y);
+        }
+        x = &x % &y;
+    }
+}
+
+/// `x·y` for reduced rationals, reduced by cross gcds ([`gcd_big`]).
+fn rat_mul(x: &BigRational, y: &BigRational) -> BigRational {
+    if x.is_zero() || y.is_zero() {
+        return BigRational::zero();
+    }
+    let g1 = gcd_big(x.numer(), y.denom());
+    let g2 = gcd_big(y.numer(), x.denom());
+    BigRational::new_raw(
+        (x.numer() / &g1) * (y.numer() / &g2),
+        (x.denom() / &g2) * (y.denom() / &g1),
+    )
+}
+
+/// `x + y` for reduced rationals (Knuth's method, gcds by [`gcd_big`]).
+fn rat_add(x: &BigRational, y: &BigRational) -> BigRational {
+    if x.is_zero() {
+        return y.clone();
+    }
+    if y.is_zero() {
+        return x.clone();
+    }
+    let (b, d) = (x.denom(), y.denom());
+    let g = gcd_big(b, d);
+    let t = x.numer() * (d / &g) + y.numer() * (b / &g);
+    if t.is_zero() {
+        return BigRational::zero();
+    }
+    let g2 = gcd_big(&t, &g);
+    BigRational::new_raw(t / &g2, (b / &g) * (d / &g2))
+}
+
 impl std::ops::Add for &Exact {
     type Output = Exact;
     fn add(self, o: &Exact) -> Exact {
         let d = field_of(self, o);
-        Exact::with_root(&self.a + &o.a, &self.b + &o.b, d)
+        Exact::with_root(rat_add(&self.a, &o.a), rat_add(&self.b, &o.b), d)
     }
 }
 
@@ -221,7 +271,7 @@ impl std::ops::Sub for &Exact {
     type Output = Exact;
     fn sub(self, o: &Exact) -> Exact {
         let d = field_of(self, o);
-        Exact::with_root(&self.a - &o.a, &self.b - &o.b, d)
+        Exact::with_root(rat_add(&self.a, &-&o.a), rat_add(&self.b, &-&o.b), d)
     }
 }
 
@@ -230,7 +280,7 @@ impl std::ops::Mul for &Exact {
     fn mul(self, o: &Exact) -> Exact {
         let d = field_of(self, o);
         if self.b.is_zero() && o.b.is_zero() {
-            return Exact::rational(&self.a * &o.a);
+            return Exact::rational(rat_mul(&self.a, &o.a));
         }
         let dd = BigRational::from_integer(BigInt::from(d));
         Exact::with_root(

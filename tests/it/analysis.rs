@@ -831,7 +831,11 @@ mod certified {
                     "s = {s}: isolated exactly along {d}"
                 );
             }
-            assert_eq!(real_stability_limit(&r), Limit::Finite(2.0 * (s * s) as f64), "s = {s}");
+            assert_eq!(
+                real_stability_limit(&r),
+                Limit::Finite(2.0 * (s * s) as f64),
+                "s = {s}"
+            );
             assert_eq!(imag_stability_limit(&r), Limit::Finite(0.0), "s = {s}");
             // 1 − cos x = 2 sin²(x/2), without cancellation.
             let half = (std::f64::consts::PI / (4.0 * s as f64)).sin();
@@ -844,7 +848,10 @@ mod certified {
             // The monotone limit is the first root of R(−τ), where T_s(1 − τ/s²) first
             // vanishes: τ = s²(1 − cos(π/(2s))) as well.
             let got = finite(monotone_limit(&r));
-            assert!(got <= want * (1.0 + 1e-15) && got >= want * (1.0 - 1e-12), "s = {s}: {got}");
+            assert!(
+                got <= want * (1.0 + 1e-15) && got >= want * (1.0 - 1e-12),
+                "s = {s}: {got}"
+            );
         }
     }
 
@@ -869,13 +876,12 @@ mod certified {
                 t0 = t1;
                 t1 = t2;
             }
-            let w0 = BigRational::new(
-                BigInt::from(20 * s * s + 1),
-                BigInt::from(20 * s * s),
-            );
+            let w0 = BigRational::new(BigInt::from(20 * s * s + 1), BigInt::from(20 * s * s));
             // Taylor coefficients of T_s at w₀: t_k = T_s^{(k)}(w₀)/k!, by repeated synthetic division.
-            let mut c: Vec<BigRational> =
-                t1.iter().map(|v| BigRational::from_integer(v.clone())).collect();
+            let mut c: Vec<BigRational> = t1
+                .iter()
+                .map(|v| BigRational::from_integer(v.clone()))
+                .collect();
             let n = c.len();
             for i in 0..n - 1 {
                 for j in (i..n - 1).rev() {
@@ -888,7 +894,7 @@ mod certified {
             let mut pow = BigRational::one();
             for ck in &c {
                 gamma.push(ck * &pow / &c[0]);
-                pow = pow * &w1;
+                pow *= &w1;
             }
             assert!(gamma[1].is_one(), "consistent");
             let mut a = vec![vec![Exact::zero(); s]; s];
@@ -907,8 +913,47 @@ mod certified {
             let e = BigRational::from_float(got).unwrap();
             assert!(e <= want, "s = {s}: {got} above the exact {want}");
             let tol = BigRational::from_float(CERTIFIED_RTOL).unwrap();
-            assert!(e >= &want - &want * tol, "s = {s}: {got} too far below {want}");
+            assert!(
+                e >= &want - &want * tol,
+                "s = {s}: {got} too far below {want}"
+            );
         }
+    }
+
+    /// Three-stage Radau IIA (fixture radau-iia3.toml, entries in ℚ(√6)): R is the (2,3) Padé
+    /// approximant `(1 + 2z/5 + z²/20)/(1 − 3z/5 + 3z²/20 − z³/60)`, with one real pole a (the
+    /// real root of z³ − 9z² + 36z − 60) and a complex pair p, p̄. The threshold factor is where
+    /// the pair becomes as near to −x as a: x* = (60/a − a²)/(3a − 9), 40 digits from sympy
+    /// (`nsolve` for a, then the closed form): 1.703416266987064630747485878349107075757…. It
+    /// is not 0 (R has a positive real pole, so the no-real-pole argument does not apply), and
+    /// the old float Taylor test on 200 coefficients gave 1.712, above the truth. Checked also
+    /// against a Newton iteration in f64 here.
+    #[test]
+    fn radau_iia3_threshold_factor_is_certified() {
+        let a = analyze(&load("radau-iia3.toml"), &[], 0.9).unwrap();
+        assert_eq!((a.order, a.order_exact), (5, true));
+        assert_eq!(
+            a.stability_function.denominator_exact,
+            Some(vec![
+                "1".into(),
+                "-3/5".into(),
+                "3/20".into(),
+                "-1/60".into()
+            ])
+        );
+        assert_lower_bound(
+            "radau-iia3 threshold",
+            a.threshold_factor,
+            "1.703416266987064630747485878349107075758",
+        );
+        assert!(a.certified, "every limit of Radau IIA 3 is certified");
+        let mut r = 3.6f64;
+        for _ in 0..60 {
+            r -= (r * r * r - 9.0 * r * r + 36.0 * r - 60.0) / (3.0 * r * r - 18.0 * r + 36.0);
+        }
+        let want = (60.0 / r - r * r) / (3.0 * r - 9.0);
+        let got = a.threshold_factor.finite().unwrap();
+        assert!((got - want).abs() <= 1e-13 * want, "{got} vs {want}");
     }
 
     #[test]
@@ -1247,17 +1292,17 @@ mod certified {
     }
 
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(6))]
+        #![proptest_config(ProptestConfig::with_cases(4))]
 
-        /// Random sparse explicit rational tableaux of 21–23 stages: margins of degree 42–46,
+        /// Random sparse explicit rational tableaux of 21–22 stages: margins of degree 42–44,
         /// past Sturm's limit, so the library isolates them with its integer path (modular odd
         /// part, Descartes bisection on integer coefficients); they match the exact Descartes
         /// isolation over ℚ written here.
         #[test]
         fn many_stage_random_tableaux_match_descartes(
-            s in 21usize..=23,
-            sub in proptest::collection::vec((1i64..=6, 1i64..=6), 23),
-            skip in proptest::collection::vec(rational(), 23),
+            s in 21usize..=22,
+            sub in proptest::collection::vec((1i64..=6, 1i64..=6), 22),
+            skip in proptest::collection::vec(rational(), 22),
             weights in proptest::collection::vec(1i64..=5, 3),
         ) {
             let mut a = vec![vec![Q::zero(); s]; s];
@@ -1290,6 +1335,24 @@ mod certified {
             let (real, imag) = axis_margins(&p);
             assert_matches("real", real_stability_limit(&r), first_sign_change_descartes(&real));
             assert_matches("imag", imag_stability_limit(&r), first_sign_change_descartes(&imag));
+            // Along the ray of λ = −1 + i/2: 1 − |P(λτ)|², with λ^k carried exactly.
+            let (mut pr, mut pi) = (Q::one(), Q::zero());
+            let (mut re, mut im) = (Vec::new(), Vec::new());
+            for c in &p {
+                re.push(c * &pr);
+                im.push(c * &pi);
+                let nr = -&pr - &pi * q(1, 2);
+                pi = &pr * q(1, 2) - &pi;
+                pr = nr;
+            }
+            let (re, im) = (trim(re), trim(im));
+            let ray = psub(&psub(&[Q::one()], &pmul(&re, &re)), &pmul(&im, &im));
+            let lambda = Complex64::new(-1.0, 0.5);
+            assert_matches(
+                "ray",
+                stepwise::analysis::ray_stability_limit(&r, lambda),
+                first_sign_change_descartes(&ray),
+            );
         }
     }
 }

@@ -63,6 +63,11 @@ impl IntegerPoly {
         })
     }
 
+    /// From integer coefficients (increasing powers).
+    pub(crate) fn from_integers(c: Vec<BigInt>) -> Self {
+        Self { c }
+    }
+
     /// True when every Taylor coefficient of the polynomial at `−x` (`x ≥ 0` rational) is ≥ 0.
     ///
     /// With `x = a/b`: `P(−a/b + w)` has the signs of the coefficients of
@@ -342,6 +347,9 @@ pub(crate) fn certified_threshold(
     }
     if q_red.count_positive_roots() == 0 {
         return Some(Limit::Finite(0.0));
+    }
+    if let Some(l) = super::cubic::cubic_threshold(&p.div_rem(&g).0, &q_red) {
+        return Some(l);
     }
     let pf = PartialFractions::new(p, q, r.exact_diagonal()?)?;
     if pf.good_for_every_radius() {

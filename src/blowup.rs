@@ -2,17 +2,36 @@
 //! against the exact `e^{λt}`. With Forward Euler, λ = −1 and Δt = 11 it prints
 //! 1, −10, 100, −1000, … instead of 1, 1.7·10⁻⁵, 2.8·10⁻¹⁰.
 //!
-//! Steps are taken by solving the scheme's stage equations (explicit stages in order, implicit
-//! stages by a complex linear solve, Shu–Osher forms as written), not by evaluating `R(z)`, so the
-//! demo also checks the analysis: one step must multiply x by exactly `R(λΔt)`.
+//! Steps are taken by the crate's one time stepper ([`Stepper`], through the scheme's
+//! [`Method`](crate::integrate::Method)) on the real 2 × 2 form of `dx/dt = λx`, not by
+//! evaluating `R(z)`, so the demo also checks the analysis: one step must multiply x by `R(λΔt)`.
 
-use crate::error::Error;
+use crate::error::{Error, StepError};
+use crate::integrate::{StepParams, Stepper};
 use crate::scheme::Scheme;
-use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 use serde::Serialize;
 
-/// One step of `scheme` on `dx/dt = λx` from `x` with `z = λΔt`: `x_{n+1}`.
+/// The stepper of the demo: Newton converged to round-off (the system is linear, so one
+/// iteration solves it), no retries.
+fn stepper(scheme: &Scheme) -> Result<Stepper, StepError> {
+    let params = StepParams::default()
+        .with_newton_tol(1e-14)
+        .with_max_halvings(0);
+    Stepper::new(scheme, params)
+}
+
+/// One step of `stepper` on `dx/dt = λx` (as the real system `(u, w)' = (a u − b w, b u + a w)`)
+/// from `x` with step `dt`; `None` when the result is not finite.
+fn step(stepper: &mut Stepper, lambda: Complex64, dt: f64, x: Complex64) -> Option<Complex64> {
+    let sys = crate::integrate::ComplexLinear { lambda };
+    let (mut t, mut s) = (0.0, [x.re, x.im]);
+    stepper.step(&sys, &mut t, &mut s, dt).ok()?;
+    Some(Complex64::new(s[0], s[1]))
+}
+
+/// One step of `scheme` on `dx/dt = λx` from `x` with `z = λΔt` (Δt = 1, λ = z): `x_{n+1}`, or
+/// NaN when the step fails (the result overflows).
 ///
 /// ```
 /// # use num_complex::Complex64;
@@ -21,47 +40,10 @@ use serde::Serialize;
 /// assert_eq!(x1, Complex64::new(-10.0, 0.0));
 /// ```
 pub fn linear_step(scheme: &Scheme, z: Complex64, x: Complex64) -> Complex64 {
-    if let Some(form) = scheme.shu_osher() {
-        // y_i = Σ_j α_ij y_j + Δt β_ij λ y_j
-        let mut y = vec![x];
-        for (ra, rb) in form.alpha().iter().zip(form.beta()) {
-            let yi = ra
-                .iter()
-                .zip(rb)
-                .zip(&y)
-                .map(|((&a, &b), &yj)| a * yj + b * z * yj)
-                .sum();
-            y.push(yi);
-        }
-        return *y.last().expect("at least one stage");
-    }
-    let t = scheme.tableau();
-    let s = t.stages();
-    // Stage slopes k_i = λ (x + Δt Σ_j a_ij k_j); write Δt k_i = κ_i: κ = z (x 𝟙 + A κ).
-    let kappa: Vec<Complex64> = if t.is_explicit() {
-        let mut k = Vec::with_capacity(s);
-        for i in 0..s {
-            let acc: Complex64 = (0..i).map(|j| t.a()[i][j] * k[j]).sum();
-            k.push(z * (x + acc));
-        }
-        k
-    } else {
-        let m = DMatrix::from_fn(s, s, |i, j| {
-            let delta = if i == j { 1.0 } else { 0.0 };
-            Complex64::new(delta, 0.0) - z * t.a()[i][j]
-        });
-        let rhs = DVector::from_element(s, z * x);
-        match m.lu().solve(&rhs) {
-            Some(k) => k.iter().copied().collect(),
-            None => vec![Complex64::new(f64::NAN, f64::NAN); s],
-        }
-    };
-    x + t
-        .b()
-        .iter()
-        .zip(&kappa)
-        .map(|(&b, &k)| b * k)
-        .sum::<Complex64>()
+    stepper(scheme)
+        .ok()
+        .and_then(|mut st| step(&mut st, z, 1.0, x))
+        .unwrap_or(Complex64::new(f64::NAN, f64::NAN))
 }
 
 /// A value that is a plain number when real, `{"re", "im"}` otherwise.
@@ -118,7 +100,8 @@ pub struct Row {
     pub error: f64,
 }
 
-/// Run the demo: `steps` steps of size `dt` from `x_0 = 1` (rows for n = 0 … steps).
+/// Run the demo: `steps` steps of size `dt` from `x_0 = 1` (rows for n = 0 … steps). When
+/// the state overflows the table ends at the last finite row (fewer than `steps + 1` rows).
 ///
 /// ```
 /// let rows = stepwise::blowup::run(&stepwise::scheme::forward_euler(), num_complex::Complex64::new(-1.0, 0.0), 11.0, 5).unwrap();
@@ -138,7 +121,7 @@ pub fn run(scheme: &Scheme, lambda: Complex64, dt: f64, steps: usize) -> Result<
         return Err(Error::Input(format!("at most 1000000 steps, got {steps}")));
     }
     let real = lambda.im == 0.0;
-    let z = lambda * dt;
+    let mut st = stepper(scheme).map_err(|e| Error::Input(e.to_string()))?;
     let mut x = Complex64::new(1.0, 0.0);
     let mut rows = Vec::with_capacity(steps + 1);
     for n in 0..=steps {
@@ -151,7 +134,13 @@ pub fn run(scheme: &Scheme, lambda: Complex64, dt: f64, steps: usize) -> Result<
             exact: Value::of(exact, real),
             error: (x - exact).norm(),
         });
-        x = linear_step(scheme, z, x);
+        if n == steps {
+            break;
+        }
+        match step(&mut st, lambda, dt, x) {
+            Some(next) => x = next,
+            None => break, // overflowed: the table ends here
+        }
     }
     Ok(rows)
 }

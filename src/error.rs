@@ -170,7 +170,8 @@ pub enum StepError {
     },
     /// The run would take more steps than `StepParams::max_steps` at the current Δt.
     #[error(
-        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {steps:.3e} steps; at most {limit:e} are allowed (the step cap)"
+        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {} steps; at most {limit:e} are allowed (the step cap)",
+        count(.steps)
     )]
     TooManySteps {
         /// The time at which the projection was made.
@@ -184,6 +185,31 @@ pub enum StepError {
         /// The projected number of steps.
         steps: f64,
         /// The cap.
+        limit: u64,
+    },
+    /// The run would do more work than `StepParams::max_work` at the current Δt: evaluations
+    /// of v and of the Jacobian (each stability-based Δt costs one of each), projected from the
+    /// work per step so far.
+    #[error(
+        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {} more steps and {} evaluations of v and the Jacobian in all; at most {limit:e} are allowed (the work budget){}",
+        count(.steps),
+        count(.work),
+        work_hint(.why)
+    )]
+    TooMuchWork {
+        /// The time at which the projection was made.
+        t: f64,
+        /// The Δt in force.
+        dt: f64,
+        /// Why that Δt (`fixed`, `stability-based`, …).
+        why: &'static str,
+        /// The run's end time.
+        end: f64,
+        /// The projected number of steps still to take.
+        steps: f64,
+        /// The projected work of the whole run.
+        work: f64,
+        /// The budget.
         limit: u64,
     },
     /// Δt must be positive and finite.
@@ -247,6 +273,24 @@ pub enum StepError {
         /// The limitation, in words.
         reason: String,
     },
+}
+
+/// A count for a message: `4.000e8`, or `more than 1e308` when it overflowed.
+fn count(v: &f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3e}")
+    } else {
+        "more than 1e308".to_string()
+    }
+}
+
+/// What to do about a run over the work budget, by why its Δt is what it is.
+fn work_hint(why: &str) -> &'static str {
+    if why.starts_with("stability") {
+        ": the stability limit forces this Δt, so the problem is stiff for this scheme; an implicit scheme (backward-euler, sdirk2) with a fixed Δt takes far fewer steps"
+    } else {
+        ": give a larger Δt, or an implicit scheme (backward-euler, sdirk2) if the problem is stiff"
+    }
 }
 
 /// A built-in problem that does not exist or has a bad parameter.

@@ -121,6 +121,68 @@ fn existing_ancestor(dir: &Path) -> PathBuf {
     }
 }
 
+/// The name of every staging folder starts with this, then the pid of the run that made it and
+/// a dash: `.stepwise-4711-AbC123`.
+const STAGING_PREFIX: &str = ".stepwise-";
+
+/// The pid in a staging folder's name (`.stepwise-4711-AbC123` → 4711).
+fn staging_pid(name: &str) -> Option<u32> {
+    let rest = name.strip_prefix(STAGING_PREFIX)?;
+    let (pid, tail) = rest.split_once('-')?;
+    if tail.is_empty() || pid.is_empty() || !pid.bytes().all(|b| b.is_ascii_digit()) {
+        return None;
+    }
+    pid.parse().ok()
+}
+
+/// Whether process `pid` is running, when this machine can tell (Linux's `/proc`); `None`
+/// where it cannot.
+fn process_alive(pid: u32) -> Option<bool> {
+    if !Path::new("/proc/self").exists() {
+        return None;
+    }
+    Some(Path::new(&format!("/proc/{pid}")).exists())
+}
+
+/// Remove the staging folders in `dir` that a run killed before it could clean up (SIGKILL,
+/// Ctrl-C) left behind: folders named by [`STAGING_PREFIX`] with the pid of a process that is
+/// no longer running, holding nothing but staged files (`N-name`, `N-name.old`). Anything else
+/// — a live run's folder, a name not of that form, a folder with other content, a machine
+/// without `/proc` — is left alone. Errors are ignored: cleaning is a courtesy, not the run.
+fn remove_stale_staging(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let me = std::process::id();
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(pid) = name.to_str().and_then(staging_pid) else {
+            continue;
+        };
+        if pid == me || process_alive(pid) != Some(false) {
+            continue;
+        }
+        let path = e.path();
+        // symlink_metadata: a symlink named like a staging folder is not followed
+        if !std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_dir()) {
+            continue;
+        }
+        let only_staged_files = std::fs::read_dir(&path).is_ok_and(|files| {
+            files.flatten().all(|f| {
+                let n = f.file_name();
+                let n = n.to_string_lossy();
+                let numbered = n
+                    .split_once('-')
+                    .is_some_and(|(k, _)| !k.is_empty() && k.bytes().all(|b| b.is_ascii_digit()));
+                numbered && f.file_type().is_ok_and(|t| t.is_file())
+            })
+        });
+        if only_staged_files {
+            let _ = std::fs::remove_dir_all(&path);
+        }
+    }
+}
+
 /// One file staged for a commit.
 #[derive(Debug)]
 struct Staged {
@@ -130,9 +192,11 @@ struct Staged {
 
 /// A set of output files written all-or-nothing (see the [module docs](self)).
 ///
-/// Files are staged in a hidden folder `.stepwise-XXXXXX` (unique per run) inside the nearest
-/// existing folder of each destination, so the final move is a same-file-system rename. Dropping
-/// an `Output` without committing removes every staged file.
+/// Files are staged in a hidden folder `.stepwise-PID-XXXXXX` (unique per run, named by the
+/// process id) inside the nearest existing folder of each destination, so the final move is a
+/// same-file-system rename. Dropping an `Output` without committing removes every staged file;
+/// a run killed before it could (SIGKILL, Ctrl-C) leaves its folder, and the next run that
+/// stages into the same folder removes it once that process is gone.
 #[derive(Debug, Default)]
 pub struct Output {
     staging: BTreeMap<PathBuf, tempfile::TempDir>,
@@ -181,8 +245,9 @@ impl Output {
         }
         let anchor = existing_ancestor(&dir);
         if !self.staging.contains_key(&anchor) {
+            remove_stale_staging(&anchor);
             let t = tempfile::Builder::new()
-                .prefix(".stepwise-")
+                .prefix(&format!("{STAGING_PREFIX}{}-", std::process::id()))
                 .tempdir_in(&anchor)
                 .map_err(|e| {
                     // tempfile appends the staging folder's name: the folder given is enough.
@@ -405,6 +470,40 @@ mod tests {
         undo.roll_back();
         drop(out);
         assert_eq!(tree(dir.path()), before);
+    }
+
+    #[test]
+    fn staging_folders_of_dead_runs_are_removed_by_the_next_run() {
+        let dir = tempfile::tempdir().unwrap();
+        // a process that has ended: its pid names a stale folder
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let dead = child.id();
+        child.wait().unwrap();
+        let stale = dir.path().join(format!(".stepwise-{dead}-AbC123"));
+        std::fs::create_dir(&stale).unwrap();
+        std::fs::write(stale.join("0-a.svg"), b"half").unwrap();
+        std::fs::write(stale.join("1-b.svg.old"), b"backup").unwrap();
+        // left alone: a live process's folder (pid 1 always runs), a dead one's holding a file
+        // that is not a staged file, a name not of the staging form
+        let live = dir.path().join(".stepwise-1-XyZ789");
+        let foreign = dir.path().join(format!(".stepwise-{dead}-QqQ000"));
+        let odd = dir.path().join(".stepwise-notapid");
+        for d in [&live, &foreign, &odd] {
+            std::fs::create_dir(d).unwrap();
+            std::fs::write(d.join("0-a.svg"), b"x").unwrap();
+        }
+        std::fs::write(foreign.join("notes.txt"), b"mine").unwrap();
+        assert_eq!(staging_pid(&format!(".stepwise-{dead}-AbC123")), Some(dead));
+        assert_eq!(staging_pid(".stepwise-notapid"), None);
+        assert_eq!(staging_pid(".stepwise-12-"), None);
+        let mut out = Output::new();
+        out.add(&dir.path().join("new.svg"), b"new").unwrap();
+        out.commit().unwrap();
+        assert!(!stale.exists(), "the dead run's folder is removed");
+        for d in [&live, &foreign, &odd] {
+            assert!(d.join("0-a.svg").is_file(), "{} kept", d.display());
+        }
+        assert_eq!(std::fs::read(dir.path().join("new.svg")).unwrap(), b"new");
     }
 
     #[test]

@@ -368,6 +368,29 @@ pub fn format_polynomial(coeffs: &[Exact], var: &str) -> String {
     if out.is_empty() { "0".to_string() } else { out }
 }
 
+/// A number for messages and tables: up to 10 significant digits without trailing zeros
+/// between 10⁻⁴ and 10¹⁰ (`0.1`, `2.5`, `1234.5678`), scientific outside (`1.000000000e-5`).
+///
+/// ```
+/// # use stepwise::numbers::format_number;
+/// assert_eq!(format_number(0.1), "0.1");
+/// assert_eq!(format_number(1.0 / 3.0), "0.333333333");
+/// assert_eq!(format_number(1e-5), "1.000000000e-5");
+/// ```
+pub fn format_number(v: f64) -> String {
+    if v == 0.0 || (1e-4..1e10).contains(&v.abs()) {
+        let digits = (9 - v.abs().log10().floor().max(0.0) as i32).max(0) as usize;
+        let s = format!("{v:.digits$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{v:.9e}")
+    }
+}
+
 /// Format a complex number the way [`parse_complex`] reads it back (`-3+4i`).
 pub fn format_complex(z: Complex64) -> String {
     match (z.re == 0.0, z.im == 0.0) {

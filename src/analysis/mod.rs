@@ -22,8 +22,8 @@ pub use order::{
 };
 pub use poly::Polynomial;
 pub use stability::{
-    exact_ray_extent, imag_stability_limit, is_a_stable, is_l_stable, ray_stability_limit,
-    real_stability_limit, stable_again_from,
+    exact_ray_extent, float_ray_stability_limit, imag_stability_limit, is_a_stable, is_l_stable,
+    ray_stability_limit, real_stability_limit, stable_again_from,
 };
 pub use timestep::{DEFAULT_FUDGE, StableDt, max_stable_dt};
 

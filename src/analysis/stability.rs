@@ -29,6 +29,27 @@ pub fn ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
     if let Some(extent) = exact_ray_extent(r, d) {
         return extent.limit();
     }
+    float_ray_stability_limit(r, d)
+}
+
+/// [`ray_stability_limit`] in floating point only, without the exact isolation: the roots of
+/// the margin polynomial polished on `|Q| − |P|` (sampled through the stages for many-stage
+/// explicit methods). Agrees with the exact limit to about 1e-10 relative on the catalogue but
+/// is not certified; it costs microseconds where the exact isolation of a double's direction
+/// costs up to a tenth of a second. The stepper's stability-based Δt uses it (the result is
+/// multiplied by a fudge factor anyway).
+///
+/// ```
+/// # use stepwise::analysis::{StabilityFunction, float_ray_stability_limit, Limit};
+/// # use num_complex::Complex64;
+/// let rk4 = StabilityFunction::from_tableau(stepwise::scheme::rk4().tableau());
+/// let Limit::Finite(x) = float_ray_stability_limit(&rk4, Complex64::new(-1.0, 0.0)) else { panic!() };
+/// assert!((x - 2.785293563405282).abs() < 1e-10);
+/// ```
+pub fn float_ray_stability_limit(r: &StabilityFunction, d: Complex64) -> Limit {
+    if d.re == 0.0 && d.im == 0.0 {
+        return Limit::Unbounded;
+    }
     if let Some(s) = r.stage_count() {
         return sampled_ray_limit(r, d, s);
     }

@@ -32,7 +32,10 @@
 //! **Budget.** Before every step the controller projects the steps still needed to the run's
 //! end at the current Δt; more than [`StepParams::max_steps`] stops the run at once with
 //! [`StepError::TooManySteps`] naming the time, the Δt and why it was chosen — for every policy,
-//! so a stability-based Δt of 10⁻¹⁰ fails in microseconds instead of running for hours.
+//! so a stability-based Δt of 10⁻¹⁰ fails in microseconds instead of running for hours. The
+//! same projection in work ([`Stats::work`](super::Stats::work): evaluations of v and of the
+//! Jacobian) against [`StepParams::max_work`] bounds the wall time of runs whose steps are
+//! costly (a stability-based Δt evaluates a Jacobian every step): [`StepError::TooMuchWork`].
 
 #[allow(unused_imports)]
 use super::StepParams;
@@ -277,6 +280,8 @@ pub fn check_step_budget(t0: f64, end: f64, dt: f64, max_steps: u64) -> Result<(
 pub(super) struct Budget {
     pub horizon: f64,
     pub start_steps: u64,
+    /// [`Stats::work`](super::Stats::work) at the run's start.
+    pub start_work: u64,
 }
 
 impl Stepper {
@@ -360,6 +365,7 @@ impl Stepper {
         let budget = Budget {
             horizon: t_frame,
             start_steps: self.stats.steps,
+            start_work: self.stats.work(),
         };
         super::stepper::with_dyn(sys, |sys| {
             self.advance(sys, t, x, t_frame, frame_dt, policy, hook, budget)
@@ -420,11 +426,6 @@ impl Stepper {
             } else {
                 (next, false)
             };
-            let dt = end - *t;
-            if dt.is_nan() || dt <= 0.0 || end <= *t {
-                // Δt below the resolution of t: would loop forever
-                return Err(StepError::BadDt { dt });
-            }
             let taken = (self.stats.steps - budget.start_steps) as f64;
             let needed = taken + ((budget.horizon - *t) / good.min(budget.horizon - *t)).ceil();
             if needed > self.params.max_steps as f64 {
@@ -437,6 +438,13 @@ impl Stepper {
                     limit: self.params.max_steps,
                 });
             }
+            let why = reason(policy, recovering);
+            self.check_work(&budget, needed - taken, policy, (*t, good, why))?;
+            let dt = end - *t;
+            if dt.is_nan() || dt <= 0.0 || end <= *t {
+                // Δt below the resolution of t: would loop forever
+                return Err(StepError::BadDt { dt });
+            }
             hook.before_step(x);
             if self.attempt(sys, *t, x, dt)? {
                 *t = if lands { t_frame } else { end };
@@ -446,8 +454,10 @@ impl Stepper {
                 if let Some((cap, depth)) = self.recovery {
                     // grow back by at most 2× per accepted step toward the requested Δt; not
                     // on the first step after a rejection (Hairer–Nørsett–Wanner's rule: the
-                    // size that just failed is not retried at once)
-                    if std::mem::take(&mut self.just_rejected) {
+                    // size that just failed is not retried at once), nor after a step whose
+                    // Newton solve was hard (near the edge of its reach at this Δt)
+                    let hold = std::mem::take(&mut self.just_rejected);
+                    if hold || self.last_step_hard {
                         self.recovery = Some((cap, depth));
                     } else {
                         self.recovery = (depth > 1).then_some((2.0 * cap, depth - 1));
@@ -483,6 +493,7 @@ impl Stepper {
         let budget = Budget {
             horizon: t0 + frames as f64 * frame_dt,
             start_steps: self.stats.steps,
+            start_work: self.stats.work(),
         };
         super::stepper::with_dyn(sys, |sys| {
             let mut t = t0;
@@ -513,6 +524,7 @@ impl Stepper {
         let budget = Budget {
             horizon: t0 + frames as f64 * frame_dt,
             start_steps: self.stats.steps,
+            start_work: self.stats.work(),
         };
         Frames {
             stepper: self,

@@ -396,12 +396,8 @@ impl SpectrumBound {
                 self.add(Complex64::new(centre, 0.0));
                 continue;
             }
-            for s in 0..Self::SAMPLES {
-                let th = std::f64::consts::TAU * s as f64 / Self::SAMPLES as f64;
-                self.add(Complex64::new(
-                    centre + radius * th.cos(),
-                    radius * th.sin(),
-                ));
+            for &(c, s) in circle_samples() {
+                self.add(Complex64::new(centre + radius * c, radius * s));
             }
         }
     }
@@ -410,6 +406,18 @@ impl SpectrumBound {
     pub fn candidates(&self) -> Vec<Complex64> {
         self.bins.iter().flatten().copied().collect()
     }
+}
+
+/// `(cos θ, sin θ)` at the [`SpectrumBound::SAMPLES`] angles `θ = 2πk / SAMPLES`, computed once.
+fn circle_samples() -> &'static [(f64, f64); SpectrumBound::SAMPLES] {
+    static SAMPLES: std::sync::OnceLock<[(f64, f64); SpectrumBound::SAMPLES]> =
+        std::sync::OnceLock::new();
+    SAMPLES.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let th = std::f64::consts::TAU * k as f64 / SpectrumBound::SAMPLES as f64;
+            (th.cos(), th.sin())
+        })
+    })
 }
 
 /// Parlett–Reinsch balancing of a `k × k` column-major matrix by powers of two (an exact

@@ -63,6 +63,7 @@ pub use method::{
     DiagonallyImplicitRk, ExplicitRk, FullyImplicitRk, Method, Partition, ShuOsherRk, StepContext,
     StepFailure, StepReport, method_for,
 };
+pub(crate) use stepper::ComplexLinear;
 pub use stepper::{Stepper, measured_amplification};
 
 use crate::error::StepError;
@@ -140,7 +141,9 @@ pub struct StepParams {
     pub line_search: bool,
     /// Backtracks (reductions of λ, by Deuflhard's prediction, at least halving) allowed per
     /// Newton iteration before the step counts as failed and the controller halves Δt instead.
-    /// Default 3: a step that needs heavier damping is cheaper to retry at half the size.
+    /// Default 1: a step that needs heavier damping is cheaper to retry at half the size (on
+    /// Van der Pol μ = 1000 with Backward Euler at Δt = 0.1, 3 backtracks cost 4 343
+    /// v-evaluations, 2 cost 4 185 and 1 costs 3 835).
     pub max_backtracks: u32,
     /// How deep the controller may halve Δt after failed steps (the lecture's remedy): `k`
     /// allows steps down to `Δt / 2^k`. Δt then grows back by at most 2× per accepted step.
@@ -149,6 +152,12 @@ pub struct StepParams {
     /// The most steps one run may take (projected before every step from the current Δt and
     /// the time left, for every Δt policy). Default 10⁸.
     pub max_steps: u64,
+    /// The most work one run may do, in evaluations of v plus evaluations of the Jacobian
+    /// ([`Stats::work`]), projected before every step from the steps still needed and the work
+    /// per step so far (for every Δt policy). Default 10⁷: about a second or two on a small
+    /// system, whatever the step costs (a stability-based Δt evaluates a Jacobian every step,
+    /// so the step cap alone would allow minutes).
+    pub max_work: u64,
     /// Fudge factor in (0, 1] scaling the stability-based Δt. Default 0.9.
     pub fudge: f64,
     /// Newton to convergence, or the semi-implicit single linearised solve. Default Newton.
@@ -162,9 +171,10 @@ impl Default for StepParams {
             newton_atol: f64::MIN_POSITIVE,
             max_newton_iters: 50,
             line_search: true,
-            max_backtracks: 3,
+            max_backtracks: 1,
             max_halvings: 16,
             max_steps: 100_000_000,
+            max_work: 10_000_000,
             fudge: crate::analysis::DEFAULT_FUDGE,
             implicit: ImplicitSolve::Newton,
         }
@@ -185,6 +195,11 @@ impl StepParams {
     /// Set [`max_steps`](Self::max_steps).
     pub fn with_max_steps(mut self, n: u64) -> Self {
         self.max_steps = n;
+        self
+    }
+    /// Set [`max_work`](Self::max_work).
+    pub fn with_max_work(mut self, n: u64) -> Self {
+        self.max_work = n;
         self
     }
     /// Set [`max_newton_iters`](Self::max_newton_iters).
@@ -236,6 +251,9 @@ impl StepParams {
         if self.max_steps == 0 {
             return bad("max_steps", 0.0, "at least 1");
         }
+        if self.max_work == 0 {
+            return bad("max_work", 0.0, "at least 1");
+        }
         if self.max_newton_iters == 0 {
             return bad("max_newton_iters", 0.0, "at least 1");
         }
@@ -275,6 +293,18 @@ pub struct Stats {
 }
 
 impl Stats {
+    /// The work done, as the budget [`StepParams::max_work`] counts it: evaluations of v
+    /// (finite-difference Jacobians included) plus Jacobian evaluations.
+    ///
+    /// ```
+    /// # use stepwise::integrate::Stats;
+    /// let s = Stats { v_evaluations: 40, jacobian_evaluations: 10, ..Stats::default() };
+    /// assert_eq!(s.work(), 50);
+    /// ```
+    pub fn work(&self) -> u64 {
+        self.v_evaluations + self.jacobian_evaluations
+    }
+
     /// The counts since `earlier` (field by field `self − earlier`).
     pub fn minus(&self, earlier: &Stats) -> Stats {
         Stats {

@@ -6,12 +6,11 @@
 use super::linear::JacobianWork;
 use super::method::{Method, StepContext, StepFailure, method_for};
 use super::{Stats, StepParams, System};
-use crate::analysis::{Limit, StabilityFunction, StableDt, max_stable_dt, ray_stability_limit};
+use crate::analysis::{Limit, StabilityFunction, StableDt, float_ray_stability_limit};
 use crate::error::StepError;
 use crate::scheme::Scheme;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
-use std::collections::HashMap;
 
 /// Advances a [`System`] with one [`Method`]. Stage buffers are allocated when the dimension
 /// changes, never per step.
@@ -42,20 +41,41 @@ pub struct Stepper {
     pub(super) recovery: Option<(f64, u32)>,
     /// The last attempt was rejected (the next accepted step does not grow Δt).
     pub(super) just_rejected: bool,
+    /// The last accepted attempt needed more than [`HARD_ITERATIONS`] Newton iterations per
+    /// implicit solve: while recovering from a failure, the controller does not grow Δt after it.
+    pub(super) last_step_hard: bool,
+    /// Newton solves per step (implicit stages of a DIRK tableau; 1 for a coupled solve).
+    solves_per_step: u64,
     /// What the controller did over the latest frame (see [`Stepper::frame_steps`]).
     pub(super) frame_steps: super::frames::FrameSteps,
-    /// `ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` (key k).
-    limits: HashMap<i64, Limit>,
+    /// `float_ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` at index
+    /// `k + 2¹²` (`None`: not computed yet; empty until the first stability-based Δt).
+    limits: Vec<Option<Limit>>,
 }
-
-/// Entries of the stability-limit cache before it is cleared (a system whose spectrum wanders
-/// through many directions costs root finding, never unbounded memory).
-const LIMIT_CACHE: usize = 16_384;
 
 /// Grid of directions for the cached stability limits: `π / 2¹²` (2.4·10⁻⁴ rad).
 const DIRECTION_STEP: f64 = std::f64::consts::PI / 4096.0;
 const GRID_PI: i64 = 4096;
 const GRID_HALF: i64 = 2048;
+
+/// Newton iterations per implicit solve above which an accepted step counts as hard: while the
+/// controller recovers from a failed solve, it holds Δt after such a step instead of doubling
+/// it (on Van der Pol μ = 1000 at Δt = 0.1 this avoids failing again at every jump; 3 measured
+/// best among 2–5).
+pub(super) const HARD_ITERATIONS: u64 = 3;
+
+/// The Newton solves one step of `tab` makes: its implicit diagonal stages (DIRK), or one
+/// coupled solve (fully implicit), or none (explicit).
+fn implicit_solves(tab: &crate::scheme::ButcherTableau) -> u64 {
+    if tab.is_explicit() {
+        0
+    } else if tab.is_diagonally_implicit() {
+        (0..tab.stages()).filter(|&i| tab.a()[i][i] != 0.0).count() as u64
+    } else {
+        1
+    }
+    .max(1)
+}
 
 /// A [`System`] behind a reference, as a sized type (so any `S: ?Sized` becomes `&dyn System`).
 struct AsDyn<'a, S: ?Sized>(&'a S);
@@ -101,6 +121,7 @@ impl Stepper {
     /// A stepper for any [`Method`], e.g. one defined outside this crate.
     pub fn with_method(method: Box<dyn Method>, params: StepParams) -> Result<Self, StepError> {
         params.validate()?;
+        let solves_per_step = method.scheme().map_or(1, |s| implicit_solves(s.tableau()));
         Ok(Self {
             method,
             params,
@@ -112,8 +133,10 @@ impl Stepper {
             jac_needed: false,
             recovery: None,
             just_rejected: false,
+            last_step_hard: false,
+            solves_per_step,
             frame_steps: super::frames::FrameSteps::none(),
-            limits: HashMap::new(),
+            limits: Vec::new(),
         })
     }
 
@@ -196,6 +219,96 @@ impl Stepper {
         Ok(())
     }
 
+    /// The least work ([`Stats::work`]) one step of the method can cost: one evaluation per
+    /// explicit stage; an implicit solve adds a Jacobian and at least one more evaluation per
+    /// stage it solves for. 1 for a user method without a tableau.
+    pub fn min_work_per_step(&self) -> u64 {
+        match self.method.scheme() {
+            None => 1,
+            Some(s) => {
+                let tab = s.tableau();
+                let stages = tab.stages() as u64;
+                if tab.is_explicit() {
+                    stages
+                } else if tab.is_diagonally_implicit() {
+                    stages + 2 * self.solves_per_step
+                } else {
+                    3 * stages
+                }
+            }
+        }
+    }
+
+    /// The step cap and the work budget of a run from `t0` to `end` at the fixed `dt`, checked
+    /// before it starts (the same errors the controller gives when it projects them during the
+    /// run, so a caller can call them bad input): [`StepError::TooManySteps`], or
+    /// [`StepError::TooMuchWork`] at the method's least work per step.
+    ///
+    /// ```
+    /// # use stepwise::integrate::{Stepper, StepParams};
+    /// let st = Stepper::new(&stepwise::scheme::rk4(), StepParams::default()).unwrap();
+    /// assert!(st.check_fixed_dt(0.0, 1.0, 1e-6).is_ok()); // 10⁶ steps, 4·10⁶ evaluations
+    /// let e = st.check_fixed_dt(0.0, 1.0, 1e-7).unwrap_err(); // 4·10⁷ evaluations
+    /// assert!(e.to_string().contains("the work budget"), "{e}");
+    /// ```
+    pub fn check_fixed_dt(&self, t0: f64, end: f64, dt: f64) -> Result<(), StepError> {
+        super::frames::check_step_budget(t0, end, dt, self.params.max_steps)?;
+        let steps = ((end - t0) / dt).ceil();
+        let per_step = self.min_work_per_step() as f64;
+        if steps * per_step > self.params.max_work as f64 {
+            return Err(StepError::TooMuchWork {
+                t: t0,
+                dt,
+                why: "fixed",
+                end,
+                steps,
+                work: steps * per_step,
+                limit: self.params.max_work,
+            });
+        }
+        Ok(())
+    }
+
+    /// The work budget ([`StepParams::max_work`]) before a step at `(t, dt)`: the work so far
+    /// in the run plus `remaining` steps at the run's average work per step (at the method's
+    /// least, plus a v-evaluation and a Jacobian for the stability-based Δt, until the run has
+    /// taken 100 steps or spent a hundredth of the budget).
+    pub(super) fn check_work(
+        &self,
+        budget: &super::frames::Budget,
+        remaining: f64,
+        policy: super::DtPolicy,
+        (t, dt, why): (f64, f64, &'static str),
+    ) -> Result<(), StepError> {
+        let limit = self.params.max_work;
+        let done = (self.stats.work() - budget.start_work) as f64;
+        let taken = (self.stats.steps - budget.start_steps) as f64;
+        let least = self.min_work_per_step() as f64
+            + if policy == super::DtPolicy::Stable {
+                2.0
+            } else {
+                0.0
+            };
+        let per_step = if taken >= 100.0 || done * 100.0 >= limit as f64 {
+            done / taken.max(1.0)
+        } else {
+            least
+        };
+        let work = done + remaining * per_step;
+        if work > limit as f64 {
+            return Err(StepError::TooMuchWork {
+                t,
+                dt,
+                why,
+                end: budget.horizon,
+                steps: remaining,
+                work,
+                limit,
+            });
+        }
+        Ok(())
+    }
+
     /// One attempt of the method (no retry): `Ok(true)` accepted, `Ok(false)` retry at a
     /// smaller Δt, `Err` stop. On anything but `Ok(true)` `x` is unchanged.
     pub(super) fn attempt(
@@ -211,8 +324,12 @@ impl Stepper {
             stats: &mut self.stats,
             jac: &mut self.jac,
         };
-        match self.method.try_step(sys, &mut ctx, t, x, dt) {
+        let iterations = ctx.stats.newton_iterations;
+        let r = self.method.try_step(sys, &mut ctx, t, x, dt);
+        let iterations = self.stats.newton_iterations - iterations;
+        match r {
             Ok(_) => {
+                self.last_step_hard = iterations > HARD_ITERATIONS * self.solves_per_step;
                 self.stats.steps += 1;
                 self.step_index += 1;
                 Ok(true)
@@ -268,6 +385,7 @@ impl Stepper {
             let budget = super::frames::Budget {
                 horizon: t_end,
                 start_steps: self.stats.steps,
+                start_work: self.stats.work(),
             };
             let policy = super::DtPolicy::Constant(dt);
             self.advance(sys, t, x, t_end, dt, policy, &mut (), budget)
@@ -318,14 +436,15 @@ impl Stepper {
         let candidates = self.jac.spectrum_candidates();
         let res = self.cached_stable_dt(&candidates)?;
         if let StableDt::NoneStable { eigenvalue } = res {
+            // the catalogue schemes with a stable Δt along every candidate's ray
             let suggestion = crate::scheme::catalogue()
                 .iter()
                 .filter(|s| {
                     let r = StabilityFunction::from_tableau(s.tableau());
-                    !matches!(
-                        max_stable_dt(&r, &candidates, self.params.fudge),
-                        Ok(StableDt::NoneStable { .. }) | Err(_)
-                    )
+                    candidates.iter().all(|z| {
+                        *z == Complex64::new(0.0, 0.0)
+                            || !matches!(float_ray_stability_limit(&r, *z), Limit::Finite(t) if t <= 0.0)
+                    })
                 })
                 .map(|s| s.id().to_string())
                 .collect::<Vec<_>>()
@@ -344,14 +463,14 @@ impl Stepper {
     /// of the limits at the two neighbouring directions of a grid of `π/2¹²` (exact at grid
     /// directions, which include the real and imaginary axes), each root-found once.
     fn direction_limit(&mut self, theta: f64) -> Limit {
-        if self.limits.len() > LIMIT_CACHE {
-            self.limits.clear();
+        if self.limits.is_empty() {
+            self.limits = vec![None; (2 * GRID_PI + 1) as usize];
         }
-        let u = theta / DIRECTION_STEP;
+        let u = (theta / DIRECTION_STEP).clamp(-GRID_PI as f64, GRID_PI as f64);
         let (lo, hi) = (u.floor() as i64, u.ceil() as i64);
         let mut at = |k: i64| -> Limit {
             let r = self.method.stability_function().expect("checked by caller");
-            *self.limits.entry(k).or_insert_with(|| {
+            *self.limits[(k + GRID_PI) as usize].get_or_insert_with(|| {
                 let a = k as f64 * DIRECTION_STEP;
                 // exact axes where the grid meets them
                 let d = match k {
@@ -362,13 +481,14 @@ impl Stepper {
                     k if k == -GRID_PI => Complex64::new(-1.0, 0.0),
                     _ => Complex64::new(a.cos(), a.sin()),
                 };
-                ray_stability_limit(r, d)
+                float_ray_stability_limit(r, d)
             })
         };
         if lo == hi { at(lo) } else { at(lo).min(at(hi)) }
     }
 
-    /// [`max_stable_dt`] with the per-direction limits from the cache.
+    /// [`max_stable_dt`](crate::analysis::max_stable_dt) with the per-direction limits from the
+    /// cache.
     fn cached_stable_dt(&mut self, eigenvalues: &[Complex64]) -> Result<StableDt, StepError> {
         let mut best: Option<(f64, Complex64)> = None;
         for &lambda in eigenvalues {

@@ -327,6 +327,63 @@ fn cases() -> Vec<(Bin, Vec<String>, i32, &'static str)> {
             2,
             "Δt",
         ),
+        // Within the step cap but over the work budget (a Jacobian every step): at once.
+        (
+            Plot,
+            v(&[
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "van-der-pol:mu=1e6",
+                "--frames",
+                "2",
+            ]),
+            1,
+            "work budget",
+        ),
+        (
+            Plot,
+            v(&[
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "rotation:omega=1e6",
+            ]),
+            1,
+            "work budget",
+        ),
+        (
+            Plot,
+            v(&[
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "decay",
+                "--dt",
+                "1e-320",
+            ]),
+            2,
+            "more than 1e308 steps",
+        ),
+        (
+            Plot,
+            v(&[
+                "simulate",
+                "--scheme",
+                "backward-euler",
+                "--problem",
+                "robertson",
+                "--dt",
+                "1e-2",
+                "--t-end",
+                "1e5",
+            ]),
+            2,
+            "work budget",
+        ),
         (
             Plot,
             v(&[

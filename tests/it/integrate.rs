@@ -2128,3 +2128,82 @@ fn simulate_warns_when_a_run_is_inaccurate_or_diverging() {
         stderr(&o)
     );
 }
+
+// ------------------------------------------------------------------ the work budget (issue 14)
+
+#[test]
+fn the_work_budget_bounds_stability_based_runs_that_the_step_cap_allows() {
+    // Van der Pol at μ = 10⁶ with RK4 at the stability-based Δt needs ≈ 6·10⁶ steps (within the
+    // step cap), each with a Jacobian: the work projection refuses it before the first step.
+    let p = Problem::by_name("van-der-pol:mu=1e6").unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let mut x = p.initial_state();
+    let e = st
+        .run_frames(&p, 0.0, &mut x, 2.5, 2, DtPolicy::Stable, |_, _, _| {})
+        .unwrap_err();
+    assert!(matches!(e, StepError::TooMuchWork { .. }), "{e}");
+    assert!(st.stats().work() < 100, "refused at once: {:?}", st.stats());
+    assert_eq!(st.stats().steps, 0);
+    let m = e.to_string();
+    assert!(
+        m.contains("work budget") && m.contains("implicit scheme") && m.contains("stability-based"),
+        "{m}"
+    );
+    // a stability-based run within it is not hurt: stiff-decay (λ = −1000) with RK4
+    let p = Problem::by_name("stiff-decay").unwrap();
+    let mut st = stepper(&scheme::rk4());
+    let mut x = p.initial_state();
+    st.run_frames(&p, 0.0, &mut x, 0.01, 5, DtPolicy::Stable, |_, _, _| {})
+        .unwrap();
+    assert!(st.stats().steps > 1000, "{:?}", st.stats());
+    // a fixed Δt over the budget is known up front; under a small budget a run stops during it
+    let st = stepper(&scheme::rk4());
+    let e = st.check_fixed_dt(0.0, 1.0, 1e-7).unwrap_err();
+    assert!(matches!(e, StepError::TooMuchWork { .. }), "{e}");
+    st.check_fixed_dt(0.0, 1.0, 1e-6).unwrap();
+    let params = StepParams::default().with_max_work(500);
+    let p = Problem::by_name("van-der-pol").unwrap();
+    let mut small = Stepper::new(&scheme::backward_euler(), params).unwrap();
+    let mut x = p.initial_state();
+    let e = small
+        .run_frames(
+            &p,
+            0.0,
+            &mut x,
+            1.0,
+            10,
+            DtPolicy::Constant(0.001),
+            |_, _, _| {},
+        )
+        .unwrap_err();
+    assert!(
+        matches!(e, StepError::TooMuchWork { limit: 500, .. }),
+        "{e}"
+    );
+    assert!(small.stats().work() <= 500, "{:?}", small.stats());
+    // a Δt below the resolution of any count says so plainly
+    let e = stepwise::integrate::frames::check_step_budget(0.0, 1.0, 1e-320, 100).unwrap_err();
+    assert!(e.to_string().contains("more than 1e308 steps"), "{e}");
+}
+
+#[test]
+fn van_der_pol_at_a_tenth_with_the_damping_stays_under_five_thousand_evaluations() {
+    // issue 10: Backward Euler, μ = 1000, Δt = 0.1, t ∈ [0, 10], damping on: < 5 000
+    // v-evaluations (it was 7 204, and 7 370 before the rate test and the hold after hard steps)
+    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
+    let mut st = stepper(&scheme::backward_euler());
+    let mut x = p.initial_state();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        0.1,
+        100,
+        DtPolicy::Constant(0.1),
+        |_, _, _| {},
+    )
+    .unwrap();
+    let s = *st.stats();
+    assert!(s.v_evaluations < 5000, "{s:?}");
+    assert!(x.iter().all(|v| v.is_finite()) && x[0].abs() <= 2.0 + 1e-9);
+}

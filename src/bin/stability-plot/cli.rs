@@ -322,8 +322,9 @@ pub struct SimulateArgs {
         verbatim_doc_comment
     )]
     pub t_end: Option<f64>,
-    /// Number of frames between 0 and the end time, 1..=1000000; the state is printed at each.
-    /// A run may take at most 1e8 steps.
+    /// Number of frames between 0 and the end time, 1..=100000; the state is printed at each.
+    /// A run may take at most 1e8 steps and 1e7 evaluations of v and the Jacobian (the work
+    /// budget: a stability-based Δt evaluates a Jacobian every step).
     /// Example: --frames 24
     #[arg(long, default_value_t = 10, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub frames: usize,

@@ -11,6 +11,12 @@ pub fn run(args: BlowupArgs) -> Result<(), Failure> {
         None => stepwise::scheme::by_spec(&args.scheme)?,
     };
     let rows = stepwise::blowup::run(&scheme, args.lambda, args.dt, args.steps)?;
+    if rows.len() <= args.steps {
+        eprintln!(
+            "note: x_n overflows after step {}: the table ends at the last finite value",
+            rows.len() - 1
+        );
+    }
     if args.json {
         return print_json(&rows);
     }

@@ -90,17 +90,7 @@ pub fn fmt_limit(l: stepwise::analysis::Limit) -> String {
 
 /// A number for a table with 10 significant digits, trailing zeros trimmed.
 pub fn fmt_num(v: f64) -> String {
-    if v == 0.0 || (1e-4..1e10).contains(&v.abs()) {
-        let digits = (9 - v.abs().log10().floor().max(0.0) as i32).max(0) as usize;
-        let s = format!("{v:.digits$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    } else {
-        format!("{v:.9e}")
-    }
+    stepwise::numbers::format_number(v)
 }
 
 /// Print `value` as pretty JSON on stdout. A closed pipe (`| head`) ends the output quietly.

@@ -48,6 +48,11 @@ pub struct Stepper {
     solves_per_step: u64,
     /// What the controller did over the latest frame (see [`Stepper::frame_steps`]).
     pub(super) frame_steps: super::frames::FrameSteps,
+    /// The error-based controller's memory (its proposal and the previous error), kept from
+    /// one frame to the next.
+    pub(super) adaptive: Option<super::frames::AdaptiveState>,
+    /// The state before an error-controlled attempt, put back when it is rejected.
+    pub(super) x_save: Vec<f64>,
     /// `float_ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` at index
     /// `k + 2¹²` (`None`: not computed yet; empty until the first stability-based Δt).
     limits: Vec<Option<Limit>>,
@@ -100,6 +105,9 @@ impl<S: System + ?Sized> System for AsDyn<'_, S> {
     fn partition(&self) -> Option<super::Partition> {
         self.0.partition()
     }
+    fn blocks(&self) -> Option<&dyn super::block::BlockStep> {
+        self.0.blocks()
+    }
 }
 
 /// Call `f` with `sys` as `&dyn System`.
@@ -136,6 +144,8 @@ impl Stepper {
             last_step_hard: false,
             solves_per_step,
             frame_steps: super::frames::FrameSteps::none(),
+            adaptive: None,
+            x_save: Vec::new(),
             limits: Vec::new(),
         })
     }
@@ -143,6 +153,10 @@ impl Stepper {
     /// The method being stepped.
     pub fn method(&self) -> &dyn Method {
         &*self.method
+    }
+
+    pub(super) fn method_mut(&mut self) -> &mut dyn Method {
+        &mut *self.method
     }
 
     /// The catalogue scheme being stepped (`None` for a user [`Method`] without one).
@@ -214,6 +228,7 @@ impl Stepper {
             self.method.resize(n);
             self.method.reset();
             self.v0 = vec![0.0; n];
+            self.x_save = vec![0.0; n];
             self.n = n;
         }
         Ok(())
@@ -318,25 +333,43 @@ impl Stepper {
         x: &mut [f64],
         dt: f64,
     ) -> Result<bool, StepError> {
+        let accepted = self.try_attempt(sys, t, x, dt, None)?.is_some();
+        if accepted {
+            self.stats.steps += 1;
+            self.step_index += 1;
+        }
+        Ok(accepted)
+    }
+
+    /// One attempt with the error estimate wanted at `tolerance`: `Ok(Some(report))` when the
+    /// method succeeded (not counted as a step: the caller decides on acceptance),
+    /// `Ok(None)` retry at a smaller Δt (x unchanged), `Err` stop.
+    pub(super) fn try_attempt(
+        &mut self,
+        sys: &dyn System,
+        t: f64,
+        x: &mut [f64],
+        dt: f64,
+        tolerance: Option<super::frames::Tolerance>,
+    ) -> Result<Option<super::method::StepReport>, StepError> {
         self.ensure(sys, x.len())?;
         let mut ctx = StepContext {
             params: &self.params,
             stats: &mut self.stats,
             jac: &mut self.jac,
+            tolerance,
         };
         let iterations = ctx.stats.newton_iterations;
         let r = self.method.try_step(sys, &mut ctx, t, x, dt);
         let iterations = self.stats.newton_iterations - iterations;
         match r {
-            Ok(_) => {
+            Ok(report) => {
                 self.last_step_hard = iterations > HARD_ITERATIONS * self.solves_per_step;
-                self.stats.steps += 1;
-                self.step_index += 1;
-                Ok(true)
+                Ok(Some(report))
             }
             Err(StepFailure::Retry) => {
                 self.method.reset();
-                Ok(false)
+                Ok(None)
             }
             Err(StepFailure::NonFinite) => Err(StepError::NonFiniteState {
                 step: self.step_index,
@@ -382,11 +415,7 @@ impl Stepper {
                 }
                 self.reject(*t, dt)?;
             }
-            let budget = super::frames::Budget {
-                horizon: t_end,
-                start_steps: self.stats.steps,
-                start_work: self.stats.work(),
-            };
+            let budget = super::frames::Budget::new(t_end, &self.stats);
             let policy = super::DtPolicy::Constant(dt);
             self.advance(sys, t, x, t_end, dt, policy, &mut (), budget)
                 .map(|_| ())

@@ -220,9 +220,17 @@ impl Tally {
             ),
             DtPolicy::Constant(dt) => format!("fixed Δt = {}, as given", fmt_num(dt)),
             DtPolicy::FrameFraction(f) => format!("a fraction {} of the frame", fmt_num(f)),
+            DtPolicy::Adaptive { rtol, atol } => format!(
+                "error-based: each step's weighted RMS error estimate within atol {} + rtol {} × \
+                 |x| (PI controller; {} steps rejected); steps near a frame time are shortened \
+                 to land on it",
+                fmt_num(atol),
+                fmt_num(rtol),
+                self.rejected
+            ),
             DtPolicy::Stable => self.stable_reason(frame_dt),
         };
-        if self.rejected > 0 {
+        if self.rejected > 0 && !matches!(policy, DtPolicy::Adaptive { .. }) {
             why.push_str(&format!(
                 "; {} attempts rejected (Newton failed) and retried at half the Δt, which then \
                  grows back by at most 2× per step ({} steps below the Δt asked for)",

@@ -35,6 +35,11 @@ struct Output<'a> {
     stats: &'a Stats,
 }
 
+/// `--rtol` when not given (SciPy's and MATLAB's default).
+const DEFAULT_RTOL: f64 = 1e-3;
+/// `--atol` when not given (SciPy's and MATLAB's default).
+const DEFAULT_ATOL: f64 = 1e-6;
+
 /// Bad input (exit 2) or a failed run (exit 1).
 fn classify(e: StepError) -> Failure {
     match e {
@@ -54,12 +59,30 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     let problem = Problem::by_name(&args.problem)?;
     let policy = match args.dt.trim() {
         "stable" => DtPolicy::Stable,
+        "adaptive" => DtPolicy::Adaptive {
+            rtol: args.rtol.unwrap_or(DEFAULT_RTOL),
+            atol: args.atol.unwrap_or(DEFAULT_ATOL),
+        },
         s => DtPolicy::Constant(s.parse().map_err(|_| {
             Failure::Usage(format!(
                 "--dt must be a positive number or `stable`, got `{s}`"
             ))
         })?),
     };
+    if !matches!(policy, DtPolicy::Adaptive { .. }) && (args.rtol.is_some() || args.atol.is_some())
+    {
+        return Err(Failure::Usage(
+            "--rtol and --atol are the tolerances of --dt adaptive; give --dt adaptive".into(),
+        ));
+    }
+    if matches!(policy, DtPolicy::Adaptive { .. }) && scheme.tableau().b_hat().is_none() {
+        return Err(Failure::Usage(format!(
+            "--dt adaptive needs an error estimate, and {} has no embedded weights b_hat; use a \
+             pair (dormand-prince, bogacki-shampine, tsitouras5, heun-euler, tr-bdf2) or a \
+             tableau with b_hat",
+            scheme.id()
+        )));
+    }
     let t_end = args.t_end.unwrap_or(problem.default_t_end());
     if !(t_end > 0.0 && t_end.is_finite()) {
         return Err(Failure::Usage(format!(
@@ -164,6 +187,9 @@ fn header(
 ) -> String {
     let requested = match policy {
         DtPolicy::Constant(dt) => fmt_num(dt),
+        DtPolicy::Adaptive { rtol, atol } => {
+            format!("adaptive (rtol {}, atol {})", fmt_num(rtol), fmt_num(atol))
+        }
         _ => "stable".to_string(),
     };
     let mut text = format!(

@@ -15,9 +15,12 @@ use serde::Serialize;
 /// The stepper of the demo: Newton converged to round-off (the system is linear, so one
 /// iteration solves it), no retries.
 fn stepper(scheme: &Scheme) -> Result<Stepper, StepError> {
+    // one exact linear solve per implicit stage: the system is linear, so this is Newton's
+    // answer without a convergence test that could fail
     let params = StepParams::default()
         .with_newton_tol(1e-14)
-        .with_max_halvings(0);
+        .with_max_halvings(0)
+        .with_implicit(crate::integrate::ImplicitSolve::Linearised);
     Stepper::new(scheme, params)
 }
 

@@ -712,6 +712,7 @@ impl Stepper {
             let (mut good, bound) = self.policy_dt(sys, *t, x, frame_dt, policy)?;
             self.frame_steps.record_policy(good, bound);
             let recovering = self.recovery.is_some_and(|(cap, _)| cap < good);
+            let requested = good;
             if let Some((cap, _)) = self.recovery {
                 good = good.min(cap);
             }
@@ -741,7 +742,10 @@ impl Stepper {
                 });
             }
             let why = reason(policy, recovering);
-            self.check_work(&budget, needed - taken, policy, (*t, good, why))?;
+            // the work at the Δt the policy asks for: a Δt halved after a failed Newton solve
+            // grows back, so it is not projected over the rest of the run
+            let left = ((budget.horizon - *t) / requested.min(budget.horizon - *t)).ceil();
+            self.check_work(&budget, left, policy, (*t, requested, why))?;
             let dt = end - *t;
             if dt.is_nan() || dt <= 0.0 || end <= *t {
                 // Δt below the resolution of t: would loop forever

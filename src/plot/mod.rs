@@ -23,8 +23,8 @@
 //! assert!(svg.contains("Forward Euler"));
 //! ```
 
-pub mod energy;
 pub mod adaptive;
+pub mod energy;
 pub mod lines;
 pub mod output;
 pub mod region;

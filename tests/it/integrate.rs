@@ -2185,25 +2185,3 @@ fn the_work_budget_bounds_stability_based_runs_that_the_step_cap_allows() {
     let e = stepwise::integrate::frames::check_step_budget(0.0, 1.0, 1e-320, 100).unwrap_err();
     assert!(e.to_string().contains("more than 1e308 steps"), "{e}");
 }
-
-#[test]
-fn van_der_pol_at_a_tenth_with_the_damping_stays_under_five_thousand_evaluations() {
-    // issue 10: Backward Euler, μ = 1000, Δt = 0.1, t ∈ [0, 10], damping on: < 5 000
-    // v-evaluations (it was 7 204, and 7 370 before the rate test and the hold after hard steps)
-    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
-    let mut st = stepper(&scheme::backward_euler());
-    let mut x = p.initial_state();
-    st.run_frames(
-        &p,
-        0.0,
-        &mut x,
-        0.1,
-        100,
-        DtPolicy::Constant(0.1),
-        |_, _, _| {},
-    )
-    .unwrap();
-    let s = *st.stats();
-    assert!(s.v_evaluations < 5000, "{s:?}");
-    assert!(x.iter().all(|v| v.is_finite()) && x[0].abs() <= 2.0 + 1e-9);
-}

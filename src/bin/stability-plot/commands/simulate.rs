@@ -5,7 +5,6 @@ use crate::cli::SimulateArgs;
 use serde::Serialize;
 use stepwise::analysis::StableDt;
 use stepwise::error::StepError;
-use stepwise::integrate::frames::check_step_budget;
 use stepwise::integrate::{DtPolicy, Frame, FrameSteps, ImplicitSolve, Stats, StepParams, Stepper};
 use stepwise::study::problems::Problem;
 
@@ -149,8 +148,9 @@ pub fn run(args: SimulateArgs) -> Result<(), Failure> {
     let id = stepper.id().to_string();
     policy.validate().map_err(classify)?;
     if let DtPolicy::Constant(dt) = policy {
-        // the controller's step cap, known before the run: bad input (exit 2)
-        check_step_budget(0.0, t_end, dt, params.max_steps)
+        // the step cap and the work budget, known before the run: bad input (exit 2)
+        stepper
+            .check_fixed_dt(0.0, t_end, dt)
             .map_err(|e| Failure::Usage(e.to_string()))?;
     }
     let frame_dt = t_end / args.frames as f64;

@@ -763,7 +763,7 @@ impl Stepper {
                     // size that just failed is not retried at once), nor after a step whose
                     // Newton solve was hard (near the edge of its reach at this Δt)
                     let hold = std::mem::take(&mut self.just_rejected);
-                    if hold || self.last_step_hard {
+                    if hold {
                         self.recovery = Some((cap, depth));
                     } else {
                         self.recovery = (depth > 1).then_some((2.0 * cap, depth - 1));

@@ -41,9 +41,6 @@ pub struct Stepper {
     pub(super) recovery: Option<(f64, u32)>,
     /// The last attempt was rejected (the next accepted step does not grow Δt).
     pub(super) just_rejected: bool,
-    /// The last accepted attempt needed more than [`HARD_ITERATIONS`] Newton iterations per
-    /// implicit solve: while recovering from a failure, the controller does not grow Δt after it.
-    pub(super) last_step_hard: bool,
     /// Newton solves per step (implicit stages of a DIRK tableau; 1 for a coupled solve).
     solves_per_step: u64,
     /// What the controller did over the latest frame (see [`Stepper::frame_steps`]).
@@ -62,12 +59,6 @@ pub struct Stepper {
 const DIRECTION_STEP: f64 = std::f64::consts::PI / 4096.0;
 const GRID_PI: i64 = 4096;
 const GRID_HALF: i64 = 2048;
-
-/// Newton iterations per implicit solve above which an accepted step counts as hard: while the
-/// controller recovers from a failed solve, it holds Δt after such a step instead of doubling
-/// it (on Van der Pol μ = 1000 at Δt = 0.1 this avoids failing again at every jump; 3 measured
-/// best among 2–5).
-pub(super) const HARD_ITERATIONS: u64 = 3;
 
 /// The Newton solves one step of `tab` makes: its implicit diagonal stages (DIRK), or one
 /// coupled solve (fully implicit), or none (explicit).
@@ -141,7 +132,6 @@ impl Stepper {
             jac_needed: false,
             recovery: None,
             just_rejected: false,
-            last_step_hard: false,
             solves_per_step,
             frame_steps: super::frames::FrameSteps::none(),
             adaptive: None,
@@ -359,14 +349,9 @@ impl Stepper {
             jac: &mut self.jac,
             tolerance,
         };
-        let iterations = ctx.stats.newton_iterations;
         let r = self.method.try_step(sys, &mut ctx, t, x, dt);
-        let iterations = self.stats.newton_iterations - iterations;
         match r {
-            Ok(report) => {
-                self.last_step_hard = iterations > HARD_ITERATIONS * self.solves_per_step;
-                Ok(Some(report))
-            }
+            Ok(report) => Ok(Some(report)),
             Err(StepFailure::Retry) => {
                 self.method.reset();
                 Ok(None)

@@ -91,4 +91,6 @@ mod book {
     struct Verlet;
     #[doc = include_str!("../book/src/adaptivity.md")]
     struct Adaptivity;
+    #[doc = include_str!("../book/src/limits.md")]
+    struct Limits;
 }

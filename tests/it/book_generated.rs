@@ -336,7 +336,46 @@ fn listings() -> Vec<(&'static str, String)> {
         ("adaptive-study.txt", sp(&["adaptive"])),
         ("tvd-step.txt", stepwise_tvd_table()),
         ("zero-stability.txt", zero_stability_table()),
+        ("limits-stability-plot.txt", help_limits(Bin::StabilityPlot)),
+        ("limits-particles.txt", help_limits(Bin::Particles)),
+        (
+            "work-budget.txt",
+            sp(&[
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "van-der-pol:mu=1e6",
+                "--frames",
+                "2",
+            ]),
+        ),
+        (
+            "step-cap.txt",
+            sp(&[
+                "simulate",
+                "--scheme",
+                "rk4",
+                "--problem",
+                "decay",
+                "--dt",
+                "1e-320",
+            ]),
+        ),
     ]
+}
+
+/// The "Limits" paragraph of a binary's `--help` (from its `Limits` line to the next blank
+/// line), so the book lists exactly the limits the tool enforces and prints.
+fn help_limits(bin: Bin) -> String {
+    let out = Command::new(bin.exe())
+        .arg("--help")
+        .output()
+        .expect("the binary runs");
+    let help = String::from_utf8(out.stdout).expect("help is UTF-8");
+    let start = help.find("Limits").expect("--help has a Limits paragraph");
+    let para = help[start..].split("\n\n").next().unwrap_or_default();
+    format!("$ {} --help   # the Limits paragraph\n{para}\n", bin.name())
 }
 
 fn stepwise_tvd_table() -> String {

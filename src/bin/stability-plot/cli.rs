@@ -28,7 +28,8 @@ use std::path::PathBuf;
 ///   tableau files: at most 4 MiB (regular files only: no FIFO or device) and 500 stages;
 ///   region: --resolution 1..=10000 (1..=1000 with --measured), --re/--im finite with a
 ///   finite width;
-///   simulate: --frames 1..=1000000, at most 1e8 steps; blowup: --steps at most 1000000;
+///   simulate: --frames 1..=1000000, at most 1e8 steps and 1e7 evaluations of v and the
+///   Jacobian per run (projected before every step); blowup: --steps at most 1000000;
 ///   convergence/cost: --levels 6..=20, --repeats 1..=1000.
 /// Every output (-o/--out) is written all-or-nothing: staged in a private folder and moved into
 /// place only when the whole command succeeded; on failure nothing changes.
@@ -409,7 +410,9 @@ pub struct SimulateArgs {
     )]
     pub t_end: Option<f64>,
     /// Number of frames between 0 and the end time, 1..=1000000; the state is printed at each.
-    /// A run may take at most 1e8 steps.
+    /// A run may take at most 1e8 steps and 1e7 evaluations of v and the Jacobian (the work
+    /// budget): a fixed --dt over it exits 2 before the run; a Δt chosen during the run is
+    /// projected before every step and stops it with exit 1, naming the time and the Δt.
     /// Example: --frames 24
     #[arg(long, default_value_t = 10, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub frames: usize,

@@ -2,6 +2,52 @@
 //! form) plus metadata. No numerics here beyond validation; the analysis lives in
 //! [`crate::analysis`] and the stepping in the integrators.
 
+/// The metadata every kind of scheme carries (fields `id`, `name`, `description`, `citation`,
+/// `nominal_order`), with one set of builders and accessors for [`Scheme`] and
+/// [`SplittingScheme`].
+macro_rules! scheme_metadata {
+    () => {
+        /// Set the citation (author, year, title).
+        pub fn with_citation(mut self, citation: impl Into<String>) -> Self {
+            self.citation = citation.into();
+            self
+        }
+
+        /// Set the order the literature claims (the analysis checks it rather than trusting it).
+        pub fn with_nominal_order(mut self, order: u32) -> Self {
+            self.nominal_order = Some(order);
+            self
+        }
+
+        /// The id users type (`tvd-rk3`, `modified-euler:alpha=0.6`, `verlet`, or a tableau
+        /// file's name).
+        pub fn id(&self) -> &str {
+            &self.id
+        }
+
+        /// The display name.
+        pub fn name(&self) -> &str {
+            &self.name
+        }
+
+        /// A one-line description, from the lecture where it has one.
+        pub fn description(&self) -> &str {
+            &self.description
+        }
+
+        /// Where the method comes from.
+        pub fn citation(&self) -> &str {
+            &self.citation
+        }
+
+        /// The order of accuracy the literature claims, if known.
+        pub fn nominal_order(&self) -> Option<u32> {
+            self.nominal_order
+        }
+    };
+}
+pub(crate) use scheme_metadata;
+
 mod catalogue;
 pub mod exact;
 mod file;
@@ -74,42 +120,7 @@ impl Scheme {
         self
     }
 
-    /// Set the citation (author, year, title).
-    pub fn with_citation(mut self, citation: impl Into<String>) -> Self {
-        self.citation = citation.into();
-        self
-    }
-
-    /// Set the nominal order of accuracy.
-    pub fn with_nominal_order(mut self, order: u32) -> Self {
-        self.nominal_order = Some(order);
-        self
-    }
-
-    /// The id users type (`tvd-rk3`, `modified-euler:alpha=0.6`, or a tableau file's name).
-    pub fn id(&self) -> &str {
-        &self.id
-    }
-
-    /// The display name.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// A one-line description, from the lecture where it has one.
-    pub fn description(&self) -> &str {
-        &self.description
-    }
-
-    /// Where the method comes from.
-    pub fn citation(&self) -> &str {
-        &self.citation
-    }
-
-    /// The order of accuracy the literature claims, if known.
-    pub fn nominal_order(&self) -> Option<u32> {
-        self.nominal_order
-    }
+    scheme_metadata!();
 
     /// The Butcher tableau.
     pub fn tableau(&self) -> &ButcherTableau {

@@ -97,42 +97,7 @@ impl SplittingScheme {
         })
     }
 
-    /// Set the citation.
-    pub fn with_citation(mut self, citation: impl Into<String>) -> Self {
-        self.citation = citation.into();
-        self
-    }
-
-    /// Set the order the literature claims (the analysis checks it on the oscillator).
-    pub fn with_nominal_order(mut self, order: u32) -> Self {
-        self.nominal_order = Some(order);
-        self
-    }
-
-    /// The id users type (`verlet`).
-    pub fn id(&self) -> &str {
-        &self.id
-    }
-
-    /// The display name.
-    pub fn name(&self) -> &str {
-        &self.name
-    }
-
-    /// A one-line description.
-    pub fn description(&self) -> &str {
-        &self.description
-    }
-
-    /// Where the method comes from.
-    pub fn citation(&self) -> &str {
-        &self.citation
-    }
-
-    /// The order the literature claims.
-    pub fn nominal_order(&self) -> Option<u32> {
-        self.nominal_order
-    }
+    super::scheme_metadata!();
 
     /// The drift coefficients `cᵢ`.
     pub fn drift(&self) -> &[f64] {

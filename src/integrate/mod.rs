@@ -149,7 +149,9 @@ pub struct StepParams {
     pub max_newton_iters: u32,
     /// Damp Newton (the lecture's "include line-search for more robustness"): choose
     /// `0 < λ ≤ 1` (halving from 1) by Deuflhard's natural monotonicity test, which never
-    /// refuses a full step that makes the (simplified) Newton correction shrink. Default `true`.
+    /// refuses a full step that makes the (simplified) Newton correction shrink; a solve whose
+    /// Newton corrections grow from one iteration to the next gives up at once (the controller
+    /// halves Δt). Default `true`.
     pub line_search: bool,
     /// Backtracks (reductions of λ, by Deuflhard's prediction, at least halving) allowed per
     /// Newton iteration before the step counts as failed and the controller halves Δt instead.

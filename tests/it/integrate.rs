@@ -335,6 +335,13 @@ fn atan_decay_needs_the_line_search_or_the_halving() {
     r.unwrap();
     assert_rel(x, atan_be_root(10.0, 100.0), 1e-9);
     assert!(s.line_search_backtracks > 0 && s.rejected_steps == 0);
+    // The work: the first iteration backtracks from λ = 1 to λ ≈ 0.03; later, when a full step
+    // is refused, the first backtrack goes straight to Deuflhard's a-priori λ instead of the
+    // a-posteriori 0.3 that is refused too (before: 24 v-evaluations and 12 backtracks).
+    assert!(
+        s.v_evaluations <= 12 && s.line_search_backtracks <= 4,
+        "{s:?}"
+    );
     let (r, x, s) = step(plain.with_max_halvings(10));
     r.unwrap();
     assert!(s.halvings > 0 && s.rejected_steps == s.halvings);
@@ -1802,6 +1809,11 @@ fn van_der_pol_at_a_tenth_costs_no_more_with_the_damping_than_without() {
         damped.v_evaluations <= plain.v_evaluations,
         "{damped:?} vs {plain:?}"
     );
+    // The work (issue 10): under 5 000 v-evaluations with the damping. At the folds the
+    // damped iteration gives up as soon as a Newton correction is larger than the one before
+    // (a few evaluations, then the controller halves) instead of backtracking to λ ≈ 10⁻⁴ three
+    // times per iteration first: 7 032 v-evaluations and 2 328 backtracks before.
+    assert!(damped.v_evaluations < 5_000, "{damped:?}");
     // A finding: plain Newton is cheap here because from the fold it converges to a spurious
     // Backward Euler root on the repelling middle branch (|x| < 1 at most frames after the
     // first jump), while the damped iteration follows the relaxation oscillation (|x| > 1).

@@ -13,6 +13,7 @@
 //! computed.
 
 use super::attributes::Attribute;
+use crate::simd::LANES;
 use num_complex::Complex64;
 use std::fmt::Debug;
 
@@ -31,6 +32,24 @@ pub struct ForceInput<'a> {
     pub mass: Option<&'a [f64]>,
 }
 
+/// [`ForceInput`] for coordinates stored as three arrays (structure of arrays): component `c`
+/// of particle `i` is `position[c][i]` (and likewise for the velocity and the flow). Every
+/// slice has one entry per particle.
+#[derive(Debug, Clone, Copy)]
+pub struct ForceInputSoa<'a> {
+    /// Time of each particle (s).
+    pub t: &'a [f64],
+    /// Positions, one array per component.
+    pub position: [&'a [f64]; 3],
+    /// Velocities, one array per component.
+    pub velocity: [&'a [f64]; 3],
+    /// The fields' velocity `u(x, t)`, one array per component (zeros when no force needs it
+    /// or the scene has no field).
+    pub flow: [&'a [f64]; 3],
+    /// Masses, when the scene stores them (otherwise every mass is 1 kg).
+    pub mass: Option<&'a [f64]>,
+}
+
 /// A force per unit mass acting on every particle.
 pub trait Force: Debug + Send + Sync {
     /// The effect's name in scene files.
@@ -38,6 +57,46 @@ pub trait Force: Debug + Send + Sync {
 
     /// Add the acceleration of every particle into `out` (interleaved xyz).
     fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]);
+
+    /// [`add_acceleration`](Self::add_acceleration) for a batch stored as three arrays per
+    /// vector (structure of arrays, the layout the fused particle stepping keeps a block of
+    /// particles in): `out[c][i] += a_c(particle i)`. The default transposes groups of
+    /// [`LANES`] particles into [`ForceInput`] and calls `add_acceleration`, so a force that
+    /// implements only that gets the same bits either way; the built-in forces add lane loops
+    /// that vectorise.
+    fn add_acceleration_soa(&self, input: &ForceInputSoa<'_>, out: [&mut [f64]; 3]) {
+        let n = input.t.len();
+        let [ox, oy, oz] = out;
+        let out = [ox, oy, oz];
+        for first in (0..n).step_by(LANES) {
+            let m = LANES.min(n - first);
+            let mut pos = [0.0; 3 * LANES];
+            let mut vel = [0.0; 3 * LANES];
+            let mut flow = [0.0; 3 * LANES];
+            let mut acc = [0.0; 3 * LANES];
+            for i in 0..m {
+                for c in 0..3 {
+                    pos[3 * i + c] = input.position[c][first + i];
+                    vel[3 * i + c] = input.velocity[c][first + i];
+                    flow[3 * i + c] = input.flow[c][first + i];
+                    acc[3 * i + c] = out[c][first + i];
+                }
+            }
+            let group = ForceInput {
+                t: &input.t[first..first + m],
+                position: &pos[..3 * m],
+                velocity: &vel[..3 * m],
+                flow: &flow[..3 * m],
+                mass: input.mass.map(|mass| &mass[first..first + m]),
+            };
+            self.add_acceleration(&group, &mut acc[..3 * m]);
+            for i in 0..m {
+                for c in 0..3 {
+                    out[c][first + i] = acc[3 * i + c];
+                }
+            }
+        }
+    }
 
     /// The attributes the force reads (beyond position and velocity, which second-order motion
     /// always stores).
@@ -73,6 +132,14 @@ impl Force for Gravity {
             a[2] += self.g[2];
         }
     }
+    fn add_acceleration_soa(&self, input: &ForceInputSoa<'_>, out: [&mut [f64]; 3]) {
+        let n = input.t.len();
+        for (o, g) in out.into_iter().zip(self.g) {
+            for a in &mut o[..n] {
+                *a += g;
+            }
+        }
+    }
     fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
         Vec::new()
     }
@@ -98,6 +165,25 @@ impl Force for Drag {
             let r = self.k / mass_of(input.mass, i);
             for (c, ac) in a.iter_mut().enumerate() {
                 *ac += r * (input.flow[3 * i + c] - input.velocity[3 * i + c]);
+            }
+        }
+    }
+    fn add_acceleration_soa(&self, input: &ForceInputSoa<'_>, out: [&mut [f64]; 3]) {
+        let n = input.t.len();
+        for (c, o) in out.into_iter().enumerate() {
+            let (u, v) = (&input.flow[c][..n], &input.velocity[c][..n]);
+            match input.mass {
+                None => {
+                    let r = self.k / 1.0;
+                    for i in 0..n {
+                        o[i] += r * (u[i] - v[i]);
+                    }
+                }
+                Some(m) => {
+                    for i in 0..n {
+                        o[i] += self.k / m[i] * (u[i] - v[i]);
+                    }
+                }
             }
         }
     }
@@ -133,6 +219,20 @@ impl Force for Spring {
             for (c, ac) in a.iter_mut().enumerate() {
                 *ac += -(self.stiffness / m) * (input.position[3 * i + c] - self.anchor[c])
                     - (self.damping / m) * input.velocity[3 * i + c];
+            }
+        }
+    }
+    fn add_acceleration_soa(&self, input: &ForceInputSoa<'_>, out: [&mut [f64]; 3]) {
+        let n = input.t.len();
+        for (c, o) in out.into_iter().enumerate() {
+            let (x, v, anchor) = (
+                &input.position[c][..n],
+                &input.velocity[c][..n],
+                self.anchor[c],
+            );
+            for i in 0..n {
+                let m = input.mass.map_or(1.0, |m| m[i]);
+                o[i] += -(self.stiffness / m) * (x[i] - anchor) - (self.damping / m) * v[i];
             }
         }
     }

@@ -25,6 +25,7 @@
 mod attributes;
 pub mod collide;
 pub mod emit;
+mod fast;
 pub mod field;
 pub mod force;
 pub mod health;
@@ -35,7 +36,7 @@ pub use attributes::{Attribute, AttributeSet, Particles};
 pub use collide::Collider;
 pub use emit::{Death, Defaults, Emitter, SceneRng, Shape};
 pub use field::{CurlNoise, Field, Plume, Vortex, Wind};
-pub use force::{Cooling, Drag, Force, ForceInput, Gravity, Spring};
+pub use force::{Cooling, Drag, Force, ForceInput, ForceInputSoa, Gravity, Spring};
 pub use scene::{Scene, SceneError};
 
 use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
@@ -442,6 +443,8 @@ impl ParticleWorld {
         let stepper = self.stepper.as_mut().expect("set above");
         let (counts, collisions) = if stepper.is_implicit() {
             integrate_whole(stepper, &run, effects, &times, &mut self.particles)?
+        } else if fast::supports(stepper) {
+            fast::integrate(stepper, &run, effects, &times, &mut self.particles)?
         } else {
             integrate_chunks(
                 stepper,

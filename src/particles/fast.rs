@@ -1,0 +1,802 @@
+//! The fused explicit integration of a frame: every substep and every stage of an explicit
+//! Runge–Kutta tableau run on a tile of [`TILE`] particles while it sits in L1, read from the
+//! attribute columns once and written back once per frame.
+//!
+//! The generic path ([`integrate_chunks`](super::integrate_chunks)) copies each chunk of
+//! particles into an ODE state, steps it through the shared [`Stepper`] with whole-chunk stage
+//! buffers, zero-fills the flow and acceleration arrays at every evaluation and copies the
+//! chunk back. That costs several times the physics when the physics is cheap (a gravity-only
+//! scene). Here:
+//!
+//! * **The controller still picks every Δt.** The world's stepper takes the frame's substeps
+//!   on an empty system (no particles, so nothing but the controller and the method's own
+//!   bookkeeping runs) and a [`StepHook`] records the time at the end of each step. Substep `k`
+//!   starts at `s_k` and lasts `s_{k+1} − s_k`, exactly the `(t, Δt)` the controller hands the
+//!   method (it computes `Δt = end − t` and then sets `t = end`). The counters are that run's:
+//!   the same steps and velocity evaluations the generic path reports.
+//! * **The stages are the tableau's, in [`ExplicitRk`](crate::integrate::method::ExplicitRk)'s
+//!   order.** `Yᵢ = x + Σⱼ (Δt aᵢⱼ) Kⱼ` summed left to right over the nonzero `aᵢⱼ` (Y = x
+//!   itself when the row is zero), `Kᵢ = v(Yᵢ, s + cᵢ Δt)`, `x ← x + Σᵢ (Δt bᵢ) Kᵢ`, and the
+//!   velocity in normalised time is the generic path's expression for expression (fields summed
+//!   from zero, forces added from zero, both scaled by τ). Every particle therefore gets the
+//!   same bits as on the generic path, on any number of threads: particles are independent and
+//!   no operation mixes them (tests: `fast::tests`).
+//! * **Effects are evaluated a tile at a time** through their structure-of-arrays entry points
+//!   ([`Field::add_velocity_soa`](super::Field::add_velocity_soa),
+//!   [`Force::add_acceleration_soa`](super::Force::add_acceleration_soa)), one dynamic call per
+//!   effect per stage per tile, each running its lanes in the instruction set
+//!   [`simd::dispatch`](crate::simd::dispatch) picks.
+//! * Collisions are resolved after every substep as in the generic path (from each particle's
+//!   position before the substep). A substep whose new state is not finite stops its tile (the
+//!   tile is left as it was) and the frame fails with the earliest such substep.
+//!
+//! The path is taken for explicit Butcher tableaux stepped by `ExplicitRk` that are not
+//! first-same-as-last (an FSAL pair reuses slopes across substeps, which the counters would
+//! show) with at most [`MAX_STAGES`] stages, under the world's fixed-substeps policy; everything
+//! else (Shu–Osher forms, FSAL pairs, implicit schemes) takes the generic path.
+
+// Tile loops index by particle on purpose: that is the shape LLVM vectorises.
+#![allow(clippy::needless_range_loop)]
+
+use super::{Columns, Effects, ForceInputSoa, ParticleError, Particles, Substeps, Times};
+use crate::integrate::{DtPolicy, StepHook, Stepper, System};
+use crate::scheme::Scheme;
+use rayon::prelude::*;
+
+/// Particles per tile: the state, the stage slopes and the scratch of a tile of RK4 with
+/// second-order motion and a temperature take ≈ 20 KB, inside a 32 KB L1 data cache.
+pub(super) const TILE: usize = 64;
+
+/// Particles per parallel task (a multiple of [`TILE`]); the result does not depend on it.
+const TASK: usize = 4096;
+
+/// The most stages of a tableau this path steps.
+pub(super) const MAX_STAGES: usize = crate::integrate::block::MAX_STAGES;
+
+/// The most state components per particle: position, velocity, temperature.
+const WIDTH: usize = 7;
+
+/// True when `stepper` steps an explicit Butcher tableau with [`ExplicitRk`] (the method
+/// [`method_for`](crate::integrate::method::method_for) picks for it) that this path reproduces
+/// bit for bit: not first-same-as-last, at most [`MAX_STAGES`] stages.
+pub(super) fn supports(stepper: &Stepper) -> bool {
+    #[cfg(test)]
+    if tests::REFERENCE.with(std::cell::Cell::get) {
+        return false;
+    }
+    stepper.scheme().is_some_and(|s| {
+        let tab = s.tableau();
+        stepper.id() == s.id()
+            && !stepper.is_implicit()
+            && s.shu_osher().is_none()
+            && tab.is_explicit()
+            && !tab.is_fsal()
+            && tab.stages() <= MAX_STAGES
+    })
+}
+
+/// A system with no particles: the controller and the method run, nothing is evaluated.
+struct NoParticles;
+
+impl System for NoParticles {
+    fn dim(&self) -> usize {
+        0
+    }
+    fn velocity(&self, _t: f64, _x: &[f64], _out: &mut [f64]) {}
+}
+
+/// Records the time at the end of every accepted step.
+struct StepEnds<'a>(&'a mut Vec<f64>);
+
+impl StepHook for StepEnds<'_> {
+    fn after_step(&mut self, t: f64, _x: &mut [f64]) -> bool {
+        self.0.push(t);
+        false
+    }
+}
+
+/// One frame's steps with the tableau's coefficients multiplied out: per substep `k`, the
+/// stage times `s_k + cᵢ Δt_k`, the nonzero `Δt_k aᵢⱼ` stage by stage, and the nonzero
+/// `Δt_k bᵢ`.
+struct Plan {
+    stages: usize,
+    /// Per stage: the `j` of its nonzero `aᵢⱼ`, in order (`a_cols[a_start[i]..a_start[i + 1]]`).
+    a_cols: Vec<usize>,
+    a_start: Vec<usize>,
+    /// The `i` of the nonzero `bᵢ`.
+    b_cols: Vec<usize>,
+    /// Per substep: `stages` stage times.
+    times: Vec<f64>,
+    /// Per substep: `a_cols.len()` coefficients `Δt aᵢⱼ`.
+    a: Vec<f64>,
+    /// Per substep: `b_cols.len()` coefficients `Δt bᵢ`.
+    b: Vec<f64>,
+    substeps: usize,
+}
+
+impl Plan {
+    /// The coefficients of `scheme` for the steps `(s_k, s_{k+1} − s_k)` between `0` and the
+    /// recorded step ends.
+    fn new(scheme: &Scheme, ends: &[f64]) -> Self {
+        let tab = scheme.tableau();
+        let (a, b, c) = (tab.a(), tab.b(), tab.c());
+        let s = tab.stages();
+        let mut a_cols = Vec::new();
+        let mut a_start = vec![0];
+        for (i, row) in a.iter().enumerate().take(s) {
+            a_cols.extend((0..i).filter(|&j| row[j] != 0.0));
+            a_start.push(a_cols.len());
+        }
+        let b_cols: Vec<usize> = (0..s).filter(|&i| b[i] != 0.0).collect();
+        let mut plan = Plan {
+            stages: s,
+            times: Vec::with_capacity(ends.len() * s),
+            a: Vec::with_capacity(ends.len() * a_cols.len()),
+            b: Vec::with_capacity(ends.len() * b_cols.len()),
+            a_cols,
+            a_start,
+            b_cols,
+            substeps: ends.len(),
+        };
+        let mut t = 0.0;
+        for &end in ends {
+            let dt = end - t;
+            plan.times.extend(c.iter().map(|&ci| t + ci * dt));
+            for i in 0..s {
+                for &j in &plan.a_cols[plan.a_start[i]..plan.a_start[i + 1]] {
+                    plan.a.push(dt * a[i][j]);
+                }
+            }
+            plan.b.extend(plan.b_cols.iter().map(|&i| dt * b[i]));
+            t = end;
+        }
+        plan
+    }
+}
+
+/// What a task did: collisions, and the earliest substep whose state was not finite.
+#[derive(Debug, Default, Clone, Copy)]
+struct TaskRun {
+    collisions: u64,
+    failed: Option<u32>,
+}
+
+/// Integrate every particle over the frame (see the [module docs](self)); returns the
+/// controller's counters for the frame and the collision count.
+pub(super) fn integrate(
+    stepper: &mut Stepper,
+    run: &Substeps<'_>,
+    effects: Effects<'_>,
+    times: &Times<'_>,
+    particles: &mut Particles,
+) -> Result<(crate::integrate::Stats, u64), ParticleError> {
+    let scheme = stepper.scheme().expect("checked by supports").clone();
+    // 1. The controller's steps over s ∈ [0, 1].
+    let mut ends = Vec::with_capacity(run.substeps as usize);
+    let before = *stepper.stats();
+    stepper.state_changed();
+    let mut s = 0.0;
+    let policy = DtPolicy::FrameFraction(1.0 / f64::from(run.substeps));
+    stepper
+        .advance_to_with(
+            &NoParticles,
+            &mut s,
+            &mut [],
+            1.0,
+            1.0,
+            policy,
+            &mut StepEnds(&mut ends),
+        )
+        .map_err(|source| ParticleError::Step {
+            frame: run.frame,
+            t: run.t0,
+            scheme: run.scheme.to_string(),
+            source,
+        })?;
+    let counts = stepper.stats().minus(&before);
+    #[cfg(test)]
+    tests::FUSED_FRAMES.with(|c| c.set(c.get() + 1));
+    let plan = Plan::new(&scheme, &ends);
+    // 2. Every particle, a task of whole tiles at a time.
+    let lay = effects.layout;
+    let mut rest = Columns::of(particles, lay);
+    let mut tasks = Vec::with_capacity(rest.len.div_ceil(TASK));
+    while rest.len > 0 {
+        let m = rest.len.min(TASK);
+        tasks.push(rest.split_off(m));
+    }
+    let runs: Vec<TaskRun> = tasks
+        .into_par_iter()
+        .map(|cols| {
+            crate::simd::dispatch(
+                #[inline(always)]
+                || run_task(&plan, run, &effects, times, cols),
+            )
+        })
+        .collect();
+    let mut collisions = 0;
+    let mut failed: Option<u32> = None;
+    for r in runs {
+        collisions += r.collisions;
+        if let Some(k) = r.failed {
+            failed = Some(failed.map_or(k, |f| f.min(k)));
+        }
+    }
+    match failed {
+        Some(_) => Err(ParticleError::NonFinite {
+            frame: run.frame,
+            t: run.t0,
+            scheme: run.scheme.to_string(),
+            dt: 1.0 / f64::from(run.substeps) / run.fps,
+        }),
+        None => Ok((counts, collisions)),
+    }
+}
+
+/// `[f64; TILE]` per state component.
+type Lanes = [[f64; TILE]; WIDTH];
+
+/// The per-particle times of a tile and the evaluation's scratch.
+struct TileTimes {
+    /// Each particle's start `t₀ᵢ` and duration `τᵢ` in the frame.
+    start: [f64; TILE],
+    tau: [f64; TILE],
+    /// Each particle's time `t₀ᵢ + s τᵢ` at the stage being evaluated.
+    t: [f64; TILE],
+    /// The fields' velocity, when a force needs it.
+    flow: [[f64; TILE]; 3],
+    /// The flow a force sees when none is needed (never written).
+    zeros: [f64; TILE],
+}
+
+/// The state of a tile: at the start of the substep (`x`), at the stage (`y`), the slopes.
+struct TileState {
+    x: Lanes,
+    y: Lanes,
+    k: Vec<Lanes>,
+    /// Positions before the substep (collisions).
+    prev: [[f64; TILE]; 3],
+}
+
+/// `k = dy/ds` for the first `n` particles of a tile at normalised time `s`: the generic
+/// path's `chunk_velocity`, expression for expression, on structure-of-arrays lanes.
+#[inline(always)]
+fn velocity_tile(
+    e: &Effects<'_>,
+    mass: Option<&[f64]>,
+    s: f64,
+    n: usize,
+    y: &Lanes,
+    k: &mut Lanes,
+    sc: &mut TileTimes,
+) {
+    let (start, tau) = (&sc.start[..n], &sc.tau[..n]);
+    for i in 0..n {
+        sc.t[i] = start[i] + s * tau[i];
+    }
+    let t = &sc.t[..n];
+    let pos = [&y[0][..n], &y[1][..n], &y[2][..n]];
+    let (kp, kr) = k.split_at_mut(3);
+    let [k0, k1, k2] = kp else {
+        unreachable!("three position components")
+    };
+    match e.layout.vel {
+        None => {
+            for kc in [&mut *k0, &mut *k1, &mut *k2] {
+                kc[..n].fill(0.0);
+            }
+            for f in e.fields {
+                f.add_velocity_soa(t, pos, [&mut k0[..n], &mut k1[..n], &mut k2[..n]]);
+            }
+            for kc in [k0, k1, k2] {
+                for i in 0..n {
+                    kc[i] *= tau[i];
+                }
+            }
+        }
+        Some(o) => {
+            for (c, kc) in [k0, k1, k2].into_iter().enumerate() {
+                let v = &y[o + c];
+                for i in 0..n {
+                    kc[i] = tau[i] * v[i];
+                }
+            }
+            let flow: [&[f64]; 3] =
+                if !e.fields.is_empty() && e.forces.iter().any(|f| f.needs_flow()) {
+                    let [f0, f1, f2] = &mut sc.flow;
+                    for fc in [&mut *f0, &mut *f1, &mut *f2] {
+                        fc[..n].fill(0.0);
+                    }
+                    for f in e.fields {
+                        f.add_velocity_soa(t, pos, [&mut f0[..n], &mut f1[..n], &mut f2[..n]]);
+                    }
+                    [&f0[..n], &f1[..n], &f2[..n]]
+                } else {
+                    [&sc.zeros[..n]; 3]
+                };
+            let (ka, _) = kr[o - 3..].split_at_mut(3);
+            let [a0, a1, a2] = ka else {
+                unreachable!("three velocity components")
+            };
+            for ac in [&mut *a0, &mut *a1, &mut *a2] {
+                ac[..n].fill(0.0);
+            }
+            let input = ForceInputSoa {
+                t,
+                position: pos,
+                velocity: [&y[o][..n], &y[o + 1][..n], &y[o + 2][..n]],
+                flow,
+                mass,
+            };
+            for f in e.forces {
+                f.add_acceleration_soa(&input, [&mut a0[..n], &mut a1[..n], &mut a2[..n]]);
+            }
+            for ac in [a0, a1, a2] {
+                for i in 0..n {
+                    ac[i] *= tau[i];
+                }
+            }
+        }
+    }
+    if let (Some(cool), Some(o)) = (e.cooling, e.layout.temp) {
+        let (kt, temp) = (&mut kr[o - 3], &y[o]);
+        for i in 0..n {
+            kt[i] = tau[i] * cool.rate_of_change(temp[i]);
+        }
+    }
+}
+
+/// Step the particles of `cols` over the frame, tile by tile (the body run inside
+/// [`crate::simd::dispatch`]).
+#[inline(always)]
+fn run_task(
+    plan: &Plan,
+    run: &Substeps<'_>,
+    e: &Effects<'_>,
+    times: &Times<'_>,
+    cols: Columns<'_>,
+) -> TaskRun {
+    let lay = e.layout;
+    let (w, vel, temp) = (lay.block, lay.vel, lay.temp);
+    let mut st = Box::new(TileState {
+        x: [[0.0; TILE]; WIDTH],
+        y: [[0.0; TILE]; WIDTH],
+        k: vec![[[0.0; TILE]; WIDTH]; plan.stages],
+        prev: [[0.0; TILE]; 3],
+    });
+    let mut sc = Box::new(TileTimes {
+        start: [0.0; TILE],
+        tau: [0.0; TILE],
+        t: [0.0; TILE],
+        flow: [[0.0; TILE]; 3],
+        zeros: [0.0; TILE],
+    });
+    let (st, sc) = (&mut *st, &mut *sc);
+    let mut out = TaskRun::default();
+    let Columns {
+        first,
+        len,
+        position,
+        mut velocity,
+        mut temperature,
+        mut age,
+        mass,
+    } = cols;
+    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
+    let (mut start_buf, mut tau_buf) = (Vec::with_capacity(TILE), Vec::with_capacity(TILE));
+    'tiles: for f in (0..len).step_by(TILE) {
+        let n = TILE.min(len - f);
+        times.fill(first + f, n, &mut start_buf, &mut tau_buf);
+        sc.start[..n].copy_from_slice(&start_buf);
+        sc.tau[..n].copy_from_slice(&tau_buf);
+        // columns → lanes
+        let p = &position[3 * f..3 * (f + n)];
+        for i in 0..n {
+            for c in 0..3 {
+                st.x[c][i] = p[3 * i + c];
+            }
+        }
+        if let (Some(o), Some(v)) = (vel, velocity.as_deref()) {
+            let v = &v[3 * f..3 * (f + n)];
+            for i in 0..n {
+                for c in 0..3 {
+                    st.x[o + c][i] = v[3 * i + c];
+                }
+            }
+        }
+        if let (Some(o), Some(tc)) = (temp, temperature.as_deref()) {
+            st.x[o][..n].copy_from_slice(&tc[f..f + n]);
+        }
+        let mass = mass.map(|m| &m[f..f + n]);
+        for k in 0..plan.substeps {
+            if !run.colliders.is_empty() {
+                for c in 0..3 {
+                    st.prev[c][..n].copy_from_slice(&st.x[c][..n]);
+                }
+            }
+            let ts = &plan.times[k * plan.stages..(k + 1) * plan.stages];
+            let ak = &plan.a[k * na..(k + 1) * na];
+            let bk = &plan.b[k * nb..(k + 1) * nb];
+            for i in 0..plan.stages {
+                let (lo, hi) = (plan.a_start[i], plan.a_start[i + 1]);
+                let (done, rest) = st.k.split_at_mut(i);
+                if lo == hi {
+                    velocity_tile(e, mass, ts[i], n, &st.x, &mut rest[0], sc);
+                } else {
+                    for c in 0..w {
+                        let y = &mut st.y[c];
+                        y[..n].copy_from_slice(&st.x[c][..n]);
+                        for (&j, &aij) in plan.a_cols[lo..hi].iter().zip(&ak[lo..hi]) {
+                            let kj = &done[j][c];
+                            for l in 0..n {
+                                y[l] += aij * kj[l];
+                            }
+                        }
+                    }
+                    velocity_tile(e, mass, ts[i], n, &st.y, &mut rest[0], sc);
+                }
+            }
+            let mut bad = 0u64;
+            for c in 0..w {
+                let x = &mut st.x[c];
+                for (&i, &bi) in plan.b_cols.iter().zip(bk) {
+                    let ki = &st.k[i][c];
+                    for l in 0..n {
+                        x[l] += bi * ki[l];
+                    }
+                }
+                for l in 0..n {
+                    bad |= u64::from((x[l].to_bits() & EXP) == EXP);
+                }
+            }
+            if bad != 0 {
+                let k = k as u32;
+                out.failed = Some(out.failed.map_or(k, |f| f.min(k)));
+                continue 'tiles;
+            }
+            if !run.colliders.is_empty() {
+                out.collisions += collide(run, vel, n, st);
+            }
+        }
+        // lanes → columns
+        let p = &mut position[3 * f..3 * (f + n)];
+        for i in 0..n {
+            for c in 0..3 {
+                p[3 * i + c] = st.x[c][i];
+            }
+        }
+        if let (Some(o), Some(v)) = (vel, velocity.as_deref_mut()) {
+            let v = &mut v[3 * f..3 * (f + n)];
+            for i in 0..n {
+                for c in 0..3 {
+                    v[3 * i + c] = st.x[o + c][i];
+                }
+            }
+        }
+        if let (Some(o), Some(tc)) = (temp, temperature.as_deref_mut()) {
+            tc[f..f + n].copy_from_slice(&st.x[o][..n]);
+        }
+        if let Some(age) = age.as_deref_mut() {
+            for (a, t) in age[f..f + n].iter_mut().zip(&sc.tau[..n]) {
+                *a += t;
+            }
+        }
+    }
+    out
+}
+
+/// The collisions of the first `n` particles of a tile after a substep, from their positions
+/// before it: each particle against every collider in order, as the generic path does.
+fn collide(run: &Substeps<'_>, vel: Option<usize>, n: usize, st: &mut TileState) -> u64 {
+    let mut hits = 0;
+    for l in 0..n {
+        let prev = [st.prev[0][l], st.prev[1][l], st.prev[2][l]];
+        let mut pos = [st.x[0][l], st.x[1][l], st.x[2][l]];
+        let mut v = vel.map(|o| [st.x[o][l], st.x[o + 1][l], st.x[o + 2][l]]);
+        for c in run.colliders {
+            if c.resolve(prev, &mut pos, v.as_mut().map(|v| &mut v[..])) {
+                hits += 1;
+            }
+        }
+        for c in 0..3 {
+            st.x[c][l] = pos[c];
+        }
+        if let (Some(o), Some(v)) = (vel, v) {
+            for c in 0..3 {
+                st.x[o + c][l] = v[c];
+            }
+        }
+    }
+    hits
+}
+
+const EXP: u64 = 0x7ff0_0000_0000_0000;
+
+#[cfg(test)]
+mod tests {
+    use super::super::{
+        Attribute, Collider, Cooling, DtPolicy, Field, Force, ForceInput, Gravity, ParticleWorld,
+        Plume, Scene, SceneRng, Spring, Wind, simulate,
+    };
+    use crate::scheme::{Scheme, backward_euler, by_spec, catalogue};
+    use num_complex::Complex64;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// Set by a test to run the generic path on this thread (the reference).
+        pub(super) static REFERENCE: Cell<bool> = const { Cell::new(false) };
+        /// Frames integrated by the fused path on this thread.
+        pub(super) static FUSED_FRAMES: Cell<u64> = const { Cell::new(0) };
+    }
+
+    fn scene(name: &str) -> Scene {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name);
+        Scene::load(&path).unwrap()
+    }
+
+    /// What a run leaves: the dump (or the error's message), the counters, and how many frames
+    /// the fused path integrated.
+    type Outcome = (String, super::super::Stats, u64);
+
+    /// Run `frames` frames of the world `make` builds, on the generic path (`reference`) or
+    /// the fused one, on `threads` rayon threads.
+    fn outcome(
+        make: &dyn Fn() -> ParticleWorld,
+        frames: u32,
+        reference: bool,
+        threads: usize,
+    ) -> Outcome {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut w = make();
+        pool.install(move || {
+            REFERENCE.with(|r| r.set(reference));
+            FUSED_FRAMES.with(|c| c.set(0));
+            let dump = match simulate(&mut w, frames, true) {
+                Ok(sim) => sim.dump.unwrap(),
+                Err(e) => format!("error: {e}"),
+            };
+            REFERENCE.with(|r| r.set(false));
+            (dump, w.stats, FUSED_FRAMES.with(Cell::get))
+        })
+    }
+
+    /// The fused path on 1 and 2 threads gives the generic path's dump byte for byte and its
+    /// counters; returns the fused frames of the 1-thread run.
+    fn assert_same(what: &str, make: &dyn Fn() -> ParticleWorld, frames: u32) -> u64 {
+        let (ref_dump, ref_stats, ref_fused) = outcome(make, frames, true, 1);
+        assert_eq!(
+            ref_fused, 0,
+            "{what}: the reference run took the generic path"
+        );
+        let one = outcome(make, frames, false, 1);
+        let two = outcome(make, frames, false, 2);
+        assert!(ref_dump.len() > 100, "{what}: {ref_dump}");
+        assert!(
+            ref_dump == one.0,
+            "{what}: fused dump differs from the generic path's"
+        );
+        assert_eq!(ref_stats, one.1, "{what}: counters");
+        assert!(one.0 == two.0, "{what}: 1 and 2 threads differ");
+        assert_eq!(one.1, two.1, "{what}: counters on 2 threads");
+        one.2
+    }
+
+    /// `n` extra particles spread over the scene (more than a parallel task, tiles cut short).
+    fn with_particles(mut w: ParticleWorld, n: usize) -> ParticleWorld {
+        let mut rng = SceneRng::new(3, 9);
+        for _ in 0..n {
+            let p = [
+                rng.range(-0.6, 0.6),
+                rng.range(0.0, 1.5),
+                rng.range(-0.6, 0.6),
+            ];
+            let v = [
+                rng.range(-1.0, 1.0),
+                rng.range(0.0, 3.0),
+                rng.range(-1.0, 1.0),
+            ];
+            let (temp, mass, life) = (rng.range(1200.0, 1900.0), rng.range(0.5, 2.0), 3.0);
+            w.particles.push(|a| match a {
+                Attribute::Position => p.to_vec(),
+                Attribute::Velocity => v.to_vec(),
+                Attribute::Temperature => vec![temp],
+                Attribute::Mass => vec![mass],
+                Attribute::Lifetime => vec![life],
+                _ => vec![0.0; a.width()],
+            });
+        }
+        w
+    }
+
+    #[test]
+    fn every_shipped_scene_gives_the_generic_paths_bytes_on_one_and_two_threads() {
+        for name in [
+            "campfire.toml",
+            "fountain.toml",
+            "rain.toml",
+            "smoke.toml",
+            "snow.toml",
+            "stiff-drag.toml",
+        ] {
+            let sc = scene(name);
+            let frames = sc.scene.frames;
+            let fused = assert_same(name, &|| sc.build(None, None).unwrap().0, frames);
+            assert_eq!(fused, u64::from(frames), "{name}: every frame fused");
+        }
+    }
+
+    #[test]
+    fn every_explicit_scheme_and_substep_count_matches_on_many_particles() {
+        // The campfire (fields, cooling, deaths, births) and the fountain (gravity, colliders,
+        // ages) with 5000 extra particles: two parallel tasks and a short last tile.
+        let campfire = scene("campfire.toml");
+        let fountain = scene("fountain.toml");
+        let mut fused_schemes = Vec::new();
+        for scheme in catalogue() {
+            if !scheme.is_explicit() {
+                continue;
+            }
+            for substeps in [1, 3] {
+                for (sc, name) in [(&campfire, "campfire"), (&fountain, "fountain")] {
+                    let make = || {
+                        let (w, _) = sc.build(None, Some(scheme.clone())).unwrap();
+                        let mut w = with_particles(w, 5000);
+                        w.resolve_substeps(DtPolicy::Substeps(substeps), 10, &backward_euler())
+                            .unwrap();
+                        w
+                    };
+                    let what = format!("{name} {} × {substeps}", scheme.id());
+                    let fused = assert_same(&what, &make, 4);
+                    if fused > 0 {
+                        assert_eq!(fused, 4, "{what}");
+                        fused_schemes.push(scheme.id().to_string());
+                    }
+                }
+            }
+        }
+        fused_schemes.dedup();
+        // the Butcher tableaux that are not first-same-as-last are fused; the Shu–Osher form
+        // (tvd-rk3) and the FSAL pairs take the generic path
+        for id in [
+            "forward-euler",
+            "midpoint",
+            "heun",
+            "rk3",
+            "rk4",
+            "heun-euler",
+        ] {
+            assert!(
+                fused_schemes.iter().any(|s| s == id),
+                "{id}: {fused_schemes:?}"
+            );
+        }
+        for id in [
+            "tvd-rk3",
+            "bogacki-shampine",
+            "dormand-prince",
+            "tsitouras5",
+        ] {
+            assert!(
+                !fused_schemes.iter().any(|s| s == id),
+                "{id}: {fused_schemes:?}"
+            );
+        }
+    }
+
+    /// A force that implements only the interleaved entry point (the structure-of-arrays one
+    /// is the trait's default): a velocity- and time-dependent swirl.
+    #[derive(Debug)]
+    struct Swirl;
+
+    impl Force for Swirl {
+        fn name(&self) -> &'static str {
+            "swirl"
+        }
+        fn add_acceleration(&self, input: &ForceInput<'_>, out: &mut [f64]) {
+            for (i, a) in out.chunks_exact_mut(3).enumerate() {
+                let (v, t) = (&input.velocity[3 * i..3 * i + 3], input.t[i]);
+                a[0] += -v[2] * (1.0 + t);
+                a[2] += v[0] * (1.0 + t) - input.position[3 * i];
+            }
+        }
+        fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
+            Vec::new()
+        }
+    }
+
+    /// A mixed world: gravity, a spring, drag toward a wind plus a plume (the flow), a force
+    /// without a structure-of-arrays entry point, masses, cooling, a ground and a sphere.
+    fn mixed(scheme: Scheme) -> ParticleWorld {
+        let fields: Vec<Box<dyn Field>> = vec![
+            Box::new(Wind {
+                velocity: [0.5, 0.0, -0.2],
+            }),
+            Box::new(Plume {
+                center: [0.0; 3],
+                radius: 0.4,
+                rise: 1.0,
+            }),
+        ];
+        let forces: Vec<Box<dyn Force>> = vec![
+            Box::new(Gravity {
+                g: [0.0, -9.81, 0.0],
+            }),
+            Box::new(Spring {
+                anchor: [0.0, 1.0, 0.0],
+                stiffness: 3.0,
+                damping: 0.2,
+            }),
+            Box::new(super::super::Drag { k: 0.7 }),
+            Box::new(Swirl),
+        ];
+        let mut w = ParticleWorld::builder(scheme, 24.0)
+            .fields(fields)
+            .forces(forces)
+            .cooling(Some(Cooling {
+                rate: 0.5,
+                ambient: 300.0,
+            }))
+            .colliders([
+                Collider::Ground {
+                    height: 0.0,
+                    restitution: 0.5,
+                    friction: 0.1,
+                },
+                Collider::Sphere {
+                    center: [0.2, 0.4, 0.0],
+                    radius: 0.25,
+                    restitution: 0.8,
+                    friction: 0.0,
+                },
+            ])
+            .build()
+            .unwrap();
+        // a mass column, as emitters with a mass would make
+        w.particles = super::super::Particles::new(w.particles.attributes().with(Attribute::Mass));
+        w.resolve_substeps(DtPolicy::Substeps(2), 10, &backward_euler())
+            .unwrap();
+        with_particles(w, 3000)
+    }
+
+    #[test]
+    fn forces_flow_masses_cooling_and_collisions_match_the_generic_path() {
+        for id in ["rk4", "heun", "forward-euler"] {
+            let scheme = by_spec(id).unwrap();
+            let make = || mixed(scheme.clone());
+            assert!(make().particles.column(Attribute::Mass).is_some());
+            assert_eq!(assert_same(id, &make, 6), 6, "{id}: fused");
+            let collisions = outcome(&make, 6, false, 1).1.collisions;
+            assert!(
+                collisions > 100,
+                "{id}: the colliders are hit ({collisions})"
+            );
+        }
+    }
+
+    #[test]
+    fn a_state_that_blows_up_fails_the_frame_as_on_the_generic_path() {
+        // Forward Euler with drag k/m = 1000 at Δt = 1/24: |1 − Δt k/m| ≈ 41 per step.
+        let make = || {
+            let mut w = ParticleWorld::builder(by_spec("forward-euler").unwrap(), 24.0)
+                .force(Box::new(super::super::Drag { k: 1000.0 }))
+                .build()
+                .unwrap();
+            w.resolve_substeps(DtPolicy::Substeps(1), 10, &backward_euler())
+                .unwrap();
+            with_particles(w, 300)
+        };
+        let reference = outcome(&make, 400, true, 1);
+        let fused = outcome(&make, 400, false, 1);
+        assert!(
+            reference.0.starts_with("error: state became non-finite"),
+            "{}",
+            reference.0
+        );
+        assert_eq!(reference.0, fused.0);
+    }
+}

@@ -11,35 +11,23 @@
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use std::hint::black_box;
-use stepwise::particles::{
-    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, SceneRng,
-};
+use stepwise::particles::{Attribute, CurlNoise, DtPolicy, Field, ParticleWorld, Scene};
 use stepwise::scheme::{backward_euler, rk4};
 
-const DT: f64 = 1.0 / 24.0;
+#[path = "common/gravity.rs"]
+mod gravity;
+
+use gravity::{DT, gravity_world, hand_gravity_rk4, positions, velocities};
 
 fn noise() -> CurlNoise {
     CurlNoise::new(0.7, 0.35, 2, 4, 1.0, 1)
 }
 
-fn positions(n: usize) -> Vec<f64> {
-    let mut rng = SceneRng::new(0, 0);
-    (0..3 * n).map(|_| rng.range(-1.0, 1.0)).collect()
-}
-
-fn world(n: usize, gravity_only: bool) -> ParticleWorld {
-    let mut fields: Vec<Box<dyn Field>> = vec![];
-    let mut forces: Vec<Box<dyn stepwise::particles::Force>> = vec![];
-    if gravity_only {
-        forces.push(Box::new(Gravity {
-            g: [0.0, -9.81, 0.0],
-        }));
-    } else {
-        fields.push(Box::new(noise()));
-    }
+/// The curl-noise world (RK4, one step per frame) with `n` particles at [`positions`].
+fn world(n: usize) -> ParticleWorld {
+    let fields: Vec<Box<dyn Field>> = vec![Box::new(noise())];
     let mut w = ParticleWorld::builder(rk4(), 24.0)
         .fields(fields)
-        .forces(forces)
         .build()
         .unwrap();
     w.resolve_substeps(DtPolicy::Substeps(1), 1, &backward_euler())
@@ -120,7 +108,7 @@ fn curl_noise_rk4(c: &mut Criterion) {
         g.throughput(Throughput::Elements(n as u64));
         for threads in [1usize, 2] {
             let pool = pool(threads);
-            let mut w = world(n, false);
+            let mut w = world(n);
             g.bench_function(
                 BenchmarkId::new(format!("machinery/{threads}-thread"), n),
                 |b| b.iter(|| pool.install(|| w.step_frame().unwrap())),
@@ -141,54 +129,6 @@ fn curl_noise_rk4(c: &mut Criterion) {
         }
     }
     g.finish();
-}
-
-const G: [f64; 3] = [0.0, -9.81, 0.0];
-
-/// Plain RK4 for `dx/dt = v, dv/dt = g` over the interleaved position and velocity columns,
-/// one particle at a time with every stage in registers, chunks on rayon: what a user would
-/// write by hand for this scene.
-fn hand_gravity_rk4(h: f64, pos: &mut [f64], vel: &mut [f64]) {
-    const CHUNK: usize = 2048;
-    let accel = |_x: f64, _v: f64, c: usize| G[c];
-    pos.par_chunks_mut(3 * CHUNK)
-        .zip(vel.par_chunks_mut(3 * CHUNK))
-        .for_each(|(p, v)| {
-            for (x, u) in p.chunks_exact_mut(3).zip(v.chunks_exact_mut(3)) {
-                for c in 0..3 {
-                    let (x0, v0) = (x[c], u[c]);
-                    let (k1x, k1v) = (v0, accel(x0, v0, c));
-                    let (x2, v2) = (x0 + 0.5 * h * k1x, v0 + 0.5 * h * k1v);
-                    let (k2x, k2v) = (v2, accel(x2, v2, c));
-                    let (x3, v3) = (x0 + 0.5 * h * k2x, v0 + 0.5 * h * k2v);
-                    let (k3x, k3v) = (v3, accel(x3, v3, c));
-                    let (x4, v4) = (x0 + h * k3x, v0 + h * k3v);
-                    let (k4x, k4v) = (v4, accel(x4, v4, c));
-                    x[c] = x0 + h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
-                    u[c] = v0 + h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
-                }
-            }
-        });
-}
-
-/// Initial velocities of the gravity scene (the positions are [`positions`]).
-fn velocities(n: usize) -> Vec<f64> {
-    let mut rng = SceneRng::new(1, 0);
-    (0..3 * n).map(|_| rng.range(-2.0, 2.0)).collect()
-}
-
-/// The gravity-only world with `n` particles at [`positions`] and [`velocities`].
-fn gravity_world(n: usize) -> ParticleWorld {
-    let mut w = world(0, true);
-    let (p, v) = (positions(n), velocities(n));
-    for i in 0..n {
-        w.particles.push(|a| match a {
-            Attribute::Position => p[3 * i..3 * i + 3].to_vec(),
-            Attribute::Velocity => v[3 * i..3 * i + 3].to_vec(),
-            _ => vec![0.0; a.width()],
-        });
-    }
-    w
 }
 
 fn gravity_rk4(c: &mut Criterion) {

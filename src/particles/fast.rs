@@ -44,8 +44,8 @@ use crate::scheme::Scheme;
 use rayon::prelude::*;
 
 /// Particles per tile: the state, the stage slopes and the scratch of a tile of RK4 with
-/// second-order motion and a temperature take ≈ 20 KB, inside a 32 KB L1 data cache.
-pub(super) const TILE: usize = 64;
+/// second-order motion and a temperature take ≈ 12 KB, well inside a 32 KB L1 data cache.
+pub(super) const TILE: usize = 32;
 
 /// Particles per parallel task (a multiple of [`TILE`]); the result does not depend on it.
 const TASK: usize = 4096;
@@ -236,13 +236,17 @@ pub(super) fn integrate(
 /// `[f64; TILE]` per state component.
 type Lanes = [[f64; TILE]; WIDTH];
 
-/// The per-particle times of a tile and the evaluation's scratch.
+/// The per-particle times of a tile and the evaluation's scratch. Lanes past the tile's last
+/// particle (in a task's last tile) hold copies of it: every loop runs over the whole tile,
+/// and only the live lanes are written back.
 struct TileTimes {
     /// Each particle's start `t₀ᵢ` and duration `τᵢ` in the frame.
     start: [f64; TILE],
     tau: [f64; TILE],
     /// Each particle's time `t₀ᵢ + s τᵢ` at the stage being evaluated.
     t: [f64; TILE],
+    /// Masses, when stored.
+    mass: [f64; TILE],
     /// The fields' velocity, when a force needs it.
     flow: [[f64; TILE]; 3],
     /// The flow a force sees when none is needed (never written).
@@ -258,24 +262,20 @@ struct TileState {
     prev: [[f64; TILE]; 3],
 }
 
-/// `k = dy/ds` for the first `n` particles of a tile at normalised time `s`: the generic
-/// path's `chunk_velocity`, expression for expression, on structure-of-arrays lanes.
+/// `k = dy/ds` for a tile at normalised time `s`: the generic path's `chunk_velocity`,
+/// expression for expression, on structure-of-arrays lanes.
 #[inline(always)]
 fn velocity_tile(
     e: &Effects<'_>,
-    mass: Option<&[f64]>,
+    has_mass: bool,
     s: f64,
-    n: usize,
     y: &Lanes,
     k: &mut Lanes,
     sc: &mut TileTimes,
 ) {
-    let (start, tau) = (&sc.start[..n], &sc.tau[..n]);
-    for i in 0..n {
-        sc.t[i] = start[i] + s * tau[i];
-    }
-    let t = &sc.t[..n];
-    let pos = [&y[0][..n], &y[1][..n], &y[2][..n]];
+    sc.t = affine(&sc.start, s, &sc.tau);
+    let (t, tau) = (&sc.t, &sc.tau);
+    let pos = [&y[0][..], &y[1][..], &y[2][..]];
     let (kp, kr) = k.split_at_mut(3);
     let [k0, k1, k2] = kp else {
         unreachable!("three position components")
@@ -283,66 +283,139 @@ fn velocity_tile(
     match e.layout.vel {
         None => {
             for kc in [&mut *k0, &mut *k1, &mut *k2] {
-                kc[..n].fill(0.0);
+                *kc = [0.0; TILE];
             }
             for f in e.fields {
-                f.add_velocity_soa(t, pos, [&mut k0[..n], &mut k1[..n], &mut k2[..n]]);
+                f.add_velocity_soa(t, pos, [&mut k0[..], &mut k1[..], &mut k2[..]]);
             }
             for kc in [k0, k1, k2] {
-                for i in 0..n {
-                    kc[i] *= tau[i];
-                }
+                *kc = mul(kc, tau);
             }
         }
         Some(o) => {
             for (c, kc) in [k0, k1, k2].into_iter().enumerate() {
-                let v = &y[o + c];
-                for i in 0..n {
-                    kc[i] = tau[i] * v[i];
-                }
+                *kc = mul(tau, &y[o + c]);
             }
             let flow: [&[f64]; 3] =
                 if !e.fields.is_empty() && e.forces.iter().any(|f| f.needs_flow()) {
                     let [f0, f1, f2] = &mut sc.flow;
                     for fc in [&mut *f0, &mut *f1, &mut *f2] {
-                        fc[..n].fill(0.0);
+                        *fc = [0.0; TILE];
                     }
                     for f in e.fields {
-                        f.add_velocity_soa(t, pos, [&mut f0[..n], &mut f1[..n], &mut f2[..n]]);
+                        f.add_velocity_soa(t, pos, [&mut f0[..], &mut f1[..], &mut f2[..]]);
                     }
-                    [&f0[..n], &f1[..n], &f2[..n]]
+                    [&f0[..], &f1[..], &f2[..]]
                 } else {
-                    [&sc.zeros[..n]; 3]
+                    [&sc.zeros[..]; 3]
                 };
             let (ka, _) = kr[o - 3..].split_at_mut(3);
             let [a0, a1, a2] = ka else {
                 unreachable!("three velocity components")
             };
             for ac in [&mut *a0, &mut *a1, &mut *a2] {
-                ac[..n].fill(0.0);
+                *ac = [0.0; TILE];
             }
             let input = ForceInputSoa {
                 t,
                 position: pos,
-                velocity: [&y[o][..n], &y[o + 1][..n], &y[o + 2][..n]],
+                velocity: [&y[o][..], &y[o + 1][..], &y[o + 2][..]],
                 flow,
-                mass,
+                mass: has_mass.then_some(&sc.mass[..]),
             };
             for f in e.forces {
-                f.add_acceleration_soa(&input, [&mut a0[..n], &mut a1[..n], &mut a2[..n]]);
+                f.add_acceleration_soa(&input, [&mut a0[..], &mut a1[..], &mut a2[..]]);
             }
             for ac in [a0, a1, a2] {
-                for i in 0..n {
-                    ac[i] *= tau[i];
-                }
+                *ac = mul(ac, tau);
             }
         }
     }
     if let (Some(cool), Some(o)) = (e.cooling, e.layout.temp) {
-        let (kt, temp) = (&mut kr[o - 3], &y[o]);
-        for i in 0..n {
-            kt[i] = tau[i] * cool.rate_of_change(temp[i]);
+        let (tau, temp) = (*tau, y[o]);
+        let mut r = [0.0; TILE];
+        for i in 0..TILE {
+            r[i] = tau[i] * cool.rate_of_change(temp[i]);
         }
+        kr[o - 3] = r;
+    }
+}
+
+// The lane loops below work on copies (values, not borrows): LLVM then knows that no store
+// aliases a load and vectorises them (as it does `F64x8`'s operators).
+
+/// `y ← y + a x`, lane by lane.
+#[inline(always)]
+fn axpy(y: &mut [f64; TILE], a: f64, x: &[f64; TILE]) {
+    let (mut r, x) = (*y, *x);
+    for l in 0..TILE {
+        r[l] += a * x[l];
+    }
+    *y = r;
+}
+
+/// `a · b`, lane by lane.
+#[inline(always)]
+fn mul(a: &[f64; TILE], b: &[f64; TILE]) -> [f64; TILE] {
+    let (a, b) = (*a, *b);
+    let mut r = [0.0; TILE];
+    for l in 0..TILE {
+        r[l] = a[l] * b[l];
+    }
+    r
+}
+
+/// `a + s b`, lane by lane.
+#[inline(always)]
+fn affine(a: &[f64; TILE], s: f64, b: &[f64; TILE]) -> [f64; TILE] {
+    let (a, b) = (*a, *b);
+    let mut r = [0.0; TILE];
+    for l in 0..TILE {
+        r[l] = a[l] + s * b[l];
+    }
+    r
+}
+
+/// Lanes `o..o + 3` of `x` from the interleaved `col` (particles `f..f + n`, the lanes past
+/// `n` copies of the last).
+#[inline(always)]
+fn load3(col: &[f64], f: usize, n: usize, x: &mut Lanes, o: usize) {
+    let col = &col[3 * f..3 * (f + n)];
+    if n == TILE {
+        for (i, p) in col.chunks_exact(3).enumerate() {
+            for c in 0..3 {
+                x[o + c][i] = p[c];
+            }
+        }
+    } else {
+        for i in 0..TILE {
+            let p = 3 * i.min(n - 1);
+            for c in 0..3 {
+                x[o + c][i] = col[p + c];
+            }
+        }
+    }
+}
+
+/// The first `n` lanes `o..o + 3` of `x` into the interleaved `col` (particles `f..f + n`).
+#[inline(always)]
+fn store3(x: &Lanes, o: usize, f: usize, n: usize, col: &mut [f64]) {
+    let col = &mut col[3 * f..3 * (f + n)];
+    for (i, p) in col.chunks_exact_mut(3).enumerate() {
+        for c in 0..3 {
+            p[c] = x[o + c][i];
+        }
+    }
+}
+
+/// Lanes of `out` from `col[f..f + n]`, the lanes past `n` copies of the last.
+#[inline(always)]
+fn load1(col: &[f64], f: usize, n: usize, out: &mut [f64; TILE]) {
+    let col = &col[f..f + n];
+    out[..n].copy_from_slice(col);
+    let last = col[n - 1];
+    for v in &mut out[n..] {
+        *v = last;
     }
 }
 
@@ -368,6 +441,7 @@ fn run_task(
         start: [0.0; TILE],
         tau: [0.0; TILE],
         t: [0.0; TILE],
+        mass: [0.0; TILE],
         flow: [[0.0; TILE]; 3],
         zeros: [0.0; TILE],
     });
@@ -383,36 +457,33 @@ fn run_task(
         mass,
     } = cols;
     let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
-    let (mut start_buf, mut tau_buf) = (Vec::with_capacity(TILE), Vec::with_capacity(TILE));
     'tiles: for f in (0..len).step_by(TILE) {
         let n = TILE.min(len - f);
-        times.fill(first + f, n, &mut start_buf, &mut tau_buf);
-        sc.start[..n].copy_from_slice(&start_buf);
-        sc.tau[..n].copy_from_slice(&tau_buf);
-        // columns → lanes
-        let p = &position[3 * f..3 * (f + n)];
-        for i in 0..n {
-            for c in 0..3 {
-                st.x[c][i] = p[3 * i + c];
-            }
+        // Times::fill's start and duration, per lane
+        for l in 0..TILE {
+            let i = first + f + l.min(n - 1);
+            let s = if i < times.n_old {
+                times.t0
+            } else {
+                times.born[i - times.n_old]
+            };
+            sc.start[l] = s;
+            sc.tau[l] = times.t1 - s;
         }
+        // columns → lanes
+        load3(position, f, n, &mut st.x, 0);
         if let (Some(o), Some(v)) = (vel, velocity.as_deref()) {
-            let v = &v[3 * f..3 * (f + n)];
-            for i in 0..n {
-                for c in 0..3 {
-                    st.x[o + c][i] = v[3 * i + c];
-                }
-            }
+            load3(v, f, n, &mut st.x, o);
         }
         if let (Some(o), Some(tc)) = (temp, temperature.as_deref()) {
-            st.x[o][..n].copy_from_slice(&tc[f..f + n]);
+            load1(tc, f, n, &mut st.x[o]);
         }
-        let mass = mass.map(|m| &m[f..f + n]);
+        if let Some(m) = mass {
+            load1(m, f, n, &mut sc.mass);
+        }
         for k in 0..plan.substeps {
             if !run.colliders.is_empty() {
-                for c in 0..3 {
-                    st.prev[c][..n].copy_from_slice(&st.x[c][..n]);
-                }
+                st.prev.copy_from_slice(&st.x[..3]);
             }
             let ts = &plan.times[k * plan.stages..(k + 1) * plan.stages];
             let ak = &plan.a[k * na..(k + 1) * na];
@@ -421,29 +492,23 @@ fn run_task(
                 let (lo, hi) = (plan.a_start[i], plan.a_start[i + 1]);
                 let (done, rest) = st.k.split_at_mut(i);
                 if lo == hi {
-                    velocity_tile(e, mass, ts[i], n, &st.x, &mut rest[0], sc);
+                    velocity_tile(e, mass.is_some(), ts[i], &st.x, &mut rest[0], sc);
                 } else {
                     for c in 0..w {
                         let y = &mut st.y[c];
-                        y[..n].copy_from_slice(&st.x[c][..n]);
+                        *y = st.x[c];
                         for (&j, &aij) in plan.a_cols[lo..hi].iter().zip(&ak[lo..hi]) {
-                            let kj = &done[j][c];
-                            for l in 0..n {
-                                y[l] += aij * kj[l];
-                            }
+                            axpy(y, aij, &done[j][c]);
                         }
                     }
-                    velocity_tile(e, mass, ts[i], n, &st.y, &mut rest[0], sc);
+                    velocity_tile(e, mass.is_some(), ts[i], &st.y, &mut rest[0], sc);
                 }
             }
             let mut bad = 0u64;
             for c in 0..w {
                 let x = &mut st.x[c];
                 for (&i, &bi) in plan.b_cols.iter().zip(bk) {
-                    let ki = &st.k[i][c];
-                    for l in 0..n {
-                        x[l] += bi * ki[l];
-                    }
+                    axpy(x, bi, &st.k[i][c]);
                 }
                 for l in 0..n {
                     bad |= u64::from((x[l].to_bits() & EXP) == EXP);
@@ -459,19 +524,9 @@ fn run_task(
             }
         }
         // lanes → columns
-        let p = &mut position[3 * f..3 * (f + n)];
-        for i in 0..n {
-            for c in 0..3 {
-                p[3 * i + c] = st.x[c][i];
-            }
-        }
+        store3(&st.x, 0, f, n, position);
         if let (Some(o), Some(v)) = (vel, velocity.as_deref_mut()) {
-            let v = &mut v[3 * f..3 * (f + n)];
-            for i in 0..n {
-                for c in 0..3 {
-                    v[3 * i + c] = st.x[o + c][i];
-                }
-            }
+            store3(&st.x, o, f, n, v);
         }
         if let (Some(o), Some(tc)) = (temp, temperature.as_deref_mut()) {
             tc[f..f + n].copy_from_slice(&st.x[o][..n]);

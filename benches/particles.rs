@@ -11,10 +11,8 @@
 use criterion::{BatchSize, BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use rayon::prelude::*;
 use std::hint::black_box;
-use stepwise::particles::{
-    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, SceneRng,
-};
-use stepwise::scheme::{backward_euler, rk4};
+use stepwise::particles::{Attribute, CurlNoise, Field, Gravity, ParticleWorld, Scene, SceneRng};
+use stepwise::scheme::rk4;
 
 const DT: f64 = 1.0 / 24.0;
 
@@ -42,7 +40,7 @@ fn world(n: usize, gravity_only: bool) -> ParticleWorld {
         .forces(forces)
         .build()
         .unwrap();
-    w.resolve_substeps(DtPolicy::Substeps(1), 1, &backward_euler())
+    w.set_dt_policy(stepwise::integrate::DtPolicy::FrameFraction(1.0), 1, None)
         .unwrap();
     let p = positions(n);
     for i in 0..n {

@@ -16,8 +16,9 @@
 use std::path::Path;
 use std::process::ExitCode;
 use std::time::Instant;
-use stepwise::particles::{Attribute, DtPolicy, Gravity, ParticleWorld, Scene, SceneRng};
-use stepwise::scheme::{backward_euler, rk4};
+use stepwise::integrate::DtPolicy;
+use stepwise::particles::{Attribute, Gravity, ParticleWorld, Scene, SceneRng};
+use stepwise::scheme::rk4;
 
 struct Args {
     scene: String,
@@ -78,7 +79,7 @@ fn world(args: &Args) -> Result<ParticleWorld, String> {
             }))
             .build()
             .map_err(|e| e.to_string())?;
-        w.resolve_substeps(DtPolicy::Substeps(1), 1, &backward_euler())
+        w.set_dt_policy(DtPolicy::FrameFraction(1.0), 1, None)
             .map_err(|e| e.to_string())?;
         return Ok(w);
     }

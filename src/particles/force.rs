@@ -50,6 +50,14 @@ pub trait Force: Debug + Send + Sync {
         false
     }
 
+    /// True when the acceleration depends on the particle's velocity (drag, damping). The
+    /// default says yes, which is always safe; a force of the positions and time alone says
+    /// no, so that a splitting method reuses its last acceleration as the next first (velocity
+    /// Verlet: one evaluation per step).
+    fn reads_velocity(&self) -> bool {
+        true
+    }
+
     /// Eigenvalues of the force's Jacobian, for the lightest particle `min_mass`.
     fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64>;
 }
@@ -72,6 +80,9 @@ impl Force for Gravity {
             a[1] += self.g[1];
             a[2] += self.g[2];
         }
+    }
+    fn reads_velocity(&self) -> bool {
+        false
     }
     fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
         Vec::new()
@@ -135,6 +146,9 @@ impl Force for Spring {
                     - (self.damping / m) * input.velocity[3 * i + c];
             }
         }
+    }
+    fn reads_velocity(&self) -> bool {
+        self.damping != 0.0
     }
     fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64> {
         // λ² + βλ + ω² = 0.

@@ -38,10 +38,10 @@ pub use field::{CurlNoise, Field, Plume, Vortex, Wind};
 pub use force::{Cooling, Drag, Force, ForceInput, Gravity, Spring};
 pub use scene::{Scene, SceneError};
 
-use crate::analysis::{StabilityFunction, StableDt, max_stable_dt};
-use crate::error::StepError;
-use crate::integrate::{StepParams, Stepper, System};
-use crate::scheme::Scheme;
+use crate::analysis::{Limit, StabilityFunction, StableDt, max_stable_dt};
+use crate::error::{SchemeError, StepError};
+use crate::integrate::{DtPolicy, Method, SplittingMethod, StepParams, Stepper, System};
+use crate::scheme::{Scheme, SplittingScheme};
 use num_complex::Complex64;
 use rayon::prelude::*;
 use std::fmt::Write as _;
@@ -62,24 +62,100 @@ pub enum Motion {
     Dynamic,
 }
 
-/// How many substeps a frame takes.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum DtPolicy {
-    /// A fixed number of equal substeps per frame (1: Δt = the frame time).
-    Substeps(u32),
-    /// The largest substep (s); the frame is split into equal substeps no longer than it.
-    Max(f64),
-    /// The stability bound of the scheme for the active effects' eigenvalues, times `fudge`.
-    Stable {
-        /// Fudge factor in (0, 1].
-        fudge: f64,
-    },
-    /// As `Stable`, but when the explicit scheme would need more than `max_substeps`, switch to
-    /// the implicit `fallback` scheme (Backward Euler by default).
-    Auto {
-        /// Fudge factor in (0, 1].
-        fudge: f64,
-    },
+/// The world's integration method: a Runge–Kutta [`Scheme`] (any motion, any Δt policy) or a
+/// splitting method ([`SplittingScheme`]: symplectic Euler, velocity Verlet, Forest–Ruth,
+/// Yoshida) for second-order motion ([`Motion::Dynamic`]) only.
+///
+/// ```
+/// use stepwise::particles::WorldScheme;
+/// let v: WorldScheme = "leapfrog".parse().unwrap();
+/// assert_eq!((v.id(), v.is_splitting()), ("verlet", true));
+/// let rk: WorldScheme = "rk4".parse().unwrap();
+/// assert!(!rk.is_splitting() && !rk.has_error_estimate());
+/// assert!("dormand-prince".parse::<WorldScheme>().unwrap().has_error_estimate());
+/// assert!("rk5".parse::<WorldScheme>().unwrap_err().to_string().contains("verlet"));
+/// ```
+#[derive(Debug, Clone)]
+// one per world, cloned only when a world is built: no point boxing the tableau
+#[allow(clippy::large_enum_variant)]
+pub enum WorldScheme {
+    /// A Butcher tableau: explicit, diagonally or fully implicit, or an embedded pair.
+    RungeKutta(Scheme),
+    /// A drift–kick splitting of `x' = v, v' = a` (see [`SplittingMethod`]).
+    Splitting(SplittingScheme),
+}
+
+impl WorldScheme {
+    /// The scheme's id (`rk4`, `verlet`, …).
+    pub fn id(&self) -> &str {
+        match self {
+            WorldScheme::RungeKutta(s) => s.id(),
+            WorldScheme::Splitting(s) => s.id(),
+        }
+    }
+
+    /// True for a splitting method.
+    pub fn is_splitting(&self) -> bool {
+        matches!(self, WorldScheme::Splitting(_))
+    }
+
+    /// True when no stage is implicit (splitting methods are explicit).
+    pub fn is_explicit(&self) -> bool {
+        match self {
+            WorldScheme::RungeKutta(s) => s.is_explicit(),
+            WorldScheme::Splitting(_) => true,
+        }
+    }
+
+    /// True for an embedded pair (a tableau with `b_hat`): the schemes `dt = "adaptive"` needs.
+    pub fn has_error_estimate(&self) -> bool {
+        matches!(self, WorldScheme::RungeKutta(s) if s.tableau().embedded().is_some())
+    }
+
+    /// The Runge–Kutta scheme, if it is one.
+    pub fn runge_kutta(&self) -> Option<&Scheme> {
+        match self {
+            WorldScheme::RungeKutta(s) => Some(s),
+            WorldScheme::Splitting(_) => None,
+        }
+    }
+
+    /// The method the one controller steps.
+    pub fn method(&self) -> Box<dyn Method> {
+        match self {
+            WorldScheme::RungeKutta(s) => crate::integrate::method_for(s),
+            WorldScheme::Splitting(s) => Box::new(SplittingMethod::new(s.clone())),
+        }
+    }
+}
+
+impl From<Scheme> for WorldScheme {
+    fn from(s: Scheme) -> Self {
+        WorldScheme::RungeKutta(s)
+    }
+}
+
+impl From<SplittingScheme> for WorldScheme {
+    fn from(s: SplittingScheme) -> Self {
+        WorldScheme::Splitting(s)
+    }
+}
+
+impl std::str::FromStr for WorldScheme {
+    type Err = SchemeError;
+
+    /// A splitting id (`verlet`, `leapfrog`, `forest-ruth`, …) or any catalogue spec
+    /// ([`by_spec`](crate::scheme::by_spec)); an unknown id lists both.
+    fn from_str(spec: &str) -> Result<Self, Self::Err> {
+        if let Some(s) = crate::scheme::splitting_by_id(spec) {
+            return Ok(WorldScheme::Splitting(s));
+        }
+        let m = crate::integrate::method_by_spec(spec)?;
+        match m.scheme() {
+            Some(s) => Ok(WorldScheme::RungeKutta(s.clone())),
+            None => crate::scheme::by_spec(spec).map(WorldScheme::RungeKutta),
+        }
+    }
 }
 
 /// Errors while running a world.
@@ -121,6 +197,16 @@ pub enum ParticleError {
         substeps: f64,
         /// The limit.
         limit: u32,
+    },
+    /// The scheme cannot run this world with this Δt policy (a splitting method without forces,
+    /// `dt = "adaptive"` without an error estimate, `dt = "stable"` without a stability analysis
+    /// for the splitting method and these effects).
+    #[error("scheme `{scheme}`: {reason}")]
+    Unsupported {
+        /// The scheme id.
+        scheme: String,
+        /// Why, and what to do instead.
+        reason: String,
     },
     /// No Δt > 0 is stable for the scheme and the effects' eigenvalues.
     #[error(
@@ -174,10 +260,14 @@ pub struct ParticleWorld {
     pub colliders: Vec<Collider>,
     /// First or second order motion.
     pub motion: Motion,
-    scheme: Scheme,
+    scheme: WorldScheme,
     params: StepParams,
-    /// Substeps per frame, resolved from the Δt policy by [`resolve_substeps`](Self::resolve_substeps).
-    pub substeps: u32,
+    /// The Δt policy asked for, in seconds ([`set_dt_policy`](Self::set_dt_policy)).
+    dt: DtPolicy,
+    /// The policy the controller runs over each frame, in the normalised time `s ∈ [0, 1]`.
+    frame_policy: DtPolicy,
+    /// Equal substeps per frame, when the policy comes to that.
+    substeps: Option<u32>,
     /// Values for attributes emitters do not set.
     pub defaults: Defaults,
     /// Frames per second.
@@ -196,9 +286,9 @@ impl ParticleWorld {
     /// A builder for a world stepping `scheme` at `fps` frames per second, with no effects, the
     /// documented [`WorldBuilder`] defaults, and storage columns exactly for the attributes its
     /// parts declare.
-    pub fn builder(scheme: Scheme, fps: f64) -> WorldBuilder {
+    pub fn builder(scheme: impl Into<WorldScheme>, fps: f64) -> WorldBuilder {
         WorldBuilder {
-            scheme,
+            scheme: scheme.into(),
             fps,
             emitters: Vec::new(),
             fields: Vec::new(),
@@ -210,20 +300,51 @@ impl ParticleWorld {
                 temperature: 300.0,
                 radius: 0.01,
             },
-            params: StepParams::default().with_newton_tol(NEWTON_TOL),
+            params: StepParams::default()
+                .with_newton_tol(NEWTON_TOL)
+                .with_max_steps(u64::from(MAX_SUBSTEPS)),
         }
     }
 
     /// The integration scheme.
-    pub fn scheme(&self) -> &Scheme {
+    pub fn scheme(&self) -> &WorldScheme {
         &self.scheme
     }
 
     /// Switch the integration scheme; it takes effect from the next frame (the stepper is
-    /// rebuilt).
-    pub fn set_scheme(&mut self, scheme: Scheme) {
-        self.scheme = scheme;
+    /// rebuilt, and a scheme that cannot run the world fails that frame). The Δt policy is
+    /// kept as it was resolved: call [`set_dt_policy`](Self::set_dt_policy) again for a
+    /// stability-based Δt of the new scheme.
+    pub fn set_scheme(&mut self, scheme: impl Into<WorldScheme>) {
+        self.scheme = scheme.into();
         self.stepper = None;
+    }
+
+    /// The Δt policy asked for ([`set_dt_policy`](Self::set_dt_policy); one step per frame,
+    /// `FrameFraction(1)`, until then).
+    pub fn dt_policy(&self) -> DtPolicy {
+        self.dt
+    }
+
+    /// The most steps a frame takes under the Δt policy (`None` for an error-based Δt, which
+    /// the step cap [`StepParams::max_steps`] bounds per frame instead): the substeps, or for a
+    /// constant Δt not dividing the frame one more than `frame/Δt` rounded up (the lecture's
+    /// half-remainder rule may split the last step).
+    pub fn max_substeps_per_frame(&self) -> Option<u64> {
+        match (self.substeps, self.frame_policy) {
+            (Some(n), _) => Some(u64::from(n)),
+            (None, DtPolicy::FrameFraction(f) | DtPolicy::Constant(f)) => {
+                Some((1.0 / f).ceil() as u64 + 1)
+            }
+            (None, _) => None,
+        }
+    }
+
+    /// Equal substeps per frame when the Δt policy comes to that (a fraction `1/n` of the frame,
+    /// a Δt dividing the frame, a stability-based Δt); `None` for an error-based Δt or a Δt that
+    /// does not divide the frame (the controller's landing rule then sets the last steps).
+    pub fn substeps(&self) -> Option<u32> {
+        self.substeps
     }
 
     /// The step parameters of the stepper (Newton tolerance, damping, halvings, step cap).
@@ -277,82 +398,172 @@ impl ParticleWorld {
         ev
     }
 
-    /// Resolve `policy` into [`substeps`](Self::substeps) (and, for `Auto`, possibly switch to
-    /// `fallback`). Returns notes for the user (e.g. "forward-euler needs 40 substeps …").
-    pub fn resolve_substeps(
+    /// Set the Δt policy: the same [`DtPolicy`] every [`Stepper`] runs, over each frame:
+    ///
+    /// * [`FrameFraction(f)`](DtPolicy::FrameFraction) and [`Constant(Δt)`](DtPolicy::Constant)
+    ///   (seconds) as for any system: Δt = frame/n takes exactly n steps on every frame, other
+    ///   Δt land on the frame by the lecture's rule;
+    /// * [`Stable`](DtPolicy::Stable): the scheme's stable Δt for the effects' eigenvalues
+    ///   ([`eigenvalues`](Self::eigenvalues), analytic, so computed once here rather than from a
+    ///   Jacobian at every step) times [`StepParams::fudge`], as equal substeps; for a splitting
+    ///   method the oscillator bound on `ωΔt` ([`oscillator::stability_bound`](crate::analysis::oscillator::stability_bound)),
+    ///   which applies to undamped springs and gravity only — other effects are refused. When
+    ///   more than `max_substeps` substeps are needed and `fallback` is given (the scenes'
+    ///   `dt = "auto"`), an explicit scheme is replaced by `fallback`; without it a note says so;
+    /// * [`Adaptive`](DtPolicy::Adaptive): the error controller, for a scheme with an error
+    ///   estimate (an embedded pair), over the whole batch at once (one error norm over every
+    ///   particle, so the steps do not depend on how particles are split between threads).
+    ///
+    /// Returns notes for the user (e.g. "forward-euler needs 40 substeps …").
+    pub fn set_dt_policy(
         &mut self,
         policy: DtPolicy,
         max_substeps: u32,
-        fallback: &Scheme,
+        fallback: Option<&Scheme>,
     ) -> Result<Vec<String>, ParticleError> {
+        policy
+            .validate()
+            .map_err(|source| self.step_error(source))?;
+        self.check_scheme(policy)?;
         let frame = self.frame_dt();
-        let mut notes = Vec::new();
-        let policy = match policy {
-            DtPolicy::Max(dt) if frame / dt > f64::from(MAX_SUBSTEPS) => {
-                return Err(ParticleError::TooManySubsteps {
-                    substeps: frame / dt,
-                    limit: MAX_SUBSTEPS,
-                });
-            }
-            p => p,
+        let limit = f64::from(MAX_SUBSTEPS);
+        let too_many = |substeps: f64| ParticleError::TooManySubsteps {
+            substeps,
+            limit: MAX_SUBSTEPS,
         };
-        self.substeps = match policy {
-            DtPolicy::Substeps(n) => n.clamp(1, MAX_SUBSTEPS),
-            DtPolicy::Max(dt) => (frame / dt).ceil().max(1.0) as u32,
-            DtPolicy::Stable { fudge } | DtPolicy::Auto { fudge } => {
+        // n when `per_frame` is within round-off of the whole number n
+        let whole = |per_frame: f64| {
+            let n = per_frame.round();
+            ((per_frame - n).abs() <= 1e-12 * n && n >= 1.0).then_some(n as u32)
+        };
+        let mut notes = Vec::new();
+        let (frame_policy, substeps) = match policy {
+            DtPolicy::FrameFraction(f) => {
+                if 1.0 / f > limit {
+                    return Err(too_many(1.0 / f));
+                }
+                (DtPolicy::FrameFraction(f), whole(1.0 / f))
+            }
+            DtPolicy::Constant(dt) => {
+                if frame / dt > limit {
+                    return Err(too_many(frame / dt));
+                }
+                (DtPolicy::Constant(dt * self.fps), whole(frame / dt))
+            }
+            DtPolicy::Stable => {
+                let fudge = self.params.fudge;
                 let n = self.stable_substeps(&self.scheme, fudge)?;
-                if n > max_substeps {
-                    if matches!(policy, DtPolicy::Auto { .. }) && self.scheme.is_explicit() {
-                        let m = self.stable_substeps(fallback, fudge)?.min(max_substeps);
-                        notes.push(format!(
-                            "{} would need {n} substeps per frame (more than {max_substeps}); using {} with {m}",
-                            self.scheme.id(),
-                            fallback.id()
-                        ));
-                        self.scheme = fallback.clone();
-                        self.stepper = None;
-                        m
-                    } else {
-                        notes.push(format!(
-                            "{} needs {n} substeps per frame (more than {max_substeps}) to be stable; an implicit scheme such as {} would not",
-                            self.scheme.id(),
-                            fallback.id()
-                        ));
-                        n
+                let n = if n > max_substeps {
+                    match fallback {
+                        Some(fb) if self.scheme.is_explicit() => {
+                            let fb = WorldScheme::from(fb.clone());
+                            let m = self.stable_substeps(&fb, fudge)?.min(max_substeps);
+                            notes.push(format!(
+                                "{} would need {n} substeps per frame (more than {max_substeps}); using {} with {m}",
+                                self.scheme.id(),
+                                fb.id()
+                            ));
+                            self.scheme = fb;
+                            self.stepper = None;
+                            m
+                        }
+                        _ => {
+                            notes.push(format!(
+                                "{} needs {n} substeps per frame (more than {max_substeps}) to be stable; an implicit scheme such as {} would not",
+                                self.scheme.id(),
+                                fallback.map_or("backward-euler", |f| f.id())
+                            ));
+                            n
+                        }
                     }
                 } else {
                     n
+                };
+                if n > MAX_SUBSTEPS {
+                    return Err(too_many(f64::from(n)));
                 }
+                (DtPolicy::FrameFraction(1.0 / f64::from(n)), Some(n))
             }
+            DtPolicy::Adaptive { .. } => (policy, None),
         };
-        if self.substeps > MAX_SUBSTEPS {
-            return Err(ParticleError::TooManySubsteps {
-                substeps: f64::from(self.substeps),
-                limit: MAX_SUBSTEPS,
-            });
-        }
+        self.dt = policy;
+        self.frame_policy = frame_policy;
+        self.substeps = substeps;
         Ok(notes)
     }
 
-    fn stable_substeps(&self, scheme: &Scheme, fudge: f64) -> Result<u32, ParticleError> {
-        let r = StabilityFunction::from_tableau(scheme.tableau());
-        let ev = self.eigenvalues();
-        match max_stable_dt(&r, &ev, fudge.clamp(1e-6, 1.0)) {
-            Ok(StableDt::Unbounded) => Ok(1),
-            Ok(StableDt::Finite { recommended, .. }) => {
-                let n = (self.frame_dt() / recommended).ceil();
-                Ok(if n.is_finite() {
-                    n.clamp(1.0, f64::from(u32::MAX)) as u32
-                } else {
-                    1
-                })
-            }
-            Ok(StableDt::NoneStable { eigenvalue }) => Err(ParticleError::NoneStable {
-                scheme: scheme.id().to_string(),
-                eigenvalue: format!("{eigenvalue}"),
-            }),
-            Err(_) => Ok(1),
+    /// A stepper error at the current frame.
+    fn step_error(&self, source: StepError) -> ParticleError {
+        ParticleError::Step {
+            frame: self.frame,
+            t: self.time(),
+            scheme: self.scheme.id().to_string(),
+            source,
         }
+    }
+
+    /// Refuse what the scheme cannot do: a splitting method without forces, an error-based Δt
+    /// without an error estimate.
+    fn check_scheme(&self, policy: DtPolicy) -> Result<(), ParticleError> {
+        let refuse = |reason: &str| {
+            Err(ParticleError::Unsupported {
+                scheme: self.scheme.id().to_string(),
+                reason: reason.to_string(),
+            })
+        };
+        if self.scheme.is_splitting() && self.motion == Motion::Advect {
+            return refuse(
+                "a splitting method steps second-order motion (x' = v, v' = a), and this world has                  no forces (first-order motion dx/dt = u(x, t)); use a Runge–Kutta scheme such as rk4",
+            );
+        }
+        if matches!(policy, DtPolicy::Adaptive { .. }) && !self.scheme.has_error_estimate() {
+            return refuse(
+                "dt = \"adaptive\" needs an error estimate: use an embedded pair (dormand-prince,                  bogacki-shampine, tsitouras5, heun-euler, tr-bdf2, or a tableau with b_hat)",
+            );
+        }
+        Ok(())
+    }
+
+    fn stable_substeps(&self, scheme: &WorldScheme, fudge: f64) -> Result<u32, ParticleError> {
+        let ev = self.eigenvalues();
+        let recommended = match scheme {
+            WorldScheme::RungeKutta(scheme) => {
+                let r = StabilityFunction::from_tableau(scheme.tableau());
+                match max_stable_dt(&r, &ev, fudge.clamp(1e-6, 1.0)) {
+                    Ok(StableDt::Finite { recommended, .. }) => recommended,
+                    Ok(StableDt::NoneStable { eigenvalue }) => {
+                        return Err(ParticleError::NoneStable {
+                            scheme: scheme.id().to_string(),
+                            eigenvalue: format!("{eigenvalue}"),
+                        });
+                    }
+                    Ok(StableDt::Unbounded) | Err(_) => return Ok(1),
+                }
+            }
+            WorldScheme::Splitting(s) => {
+                // The oscillator analysis: x'' = −ω²x is stable for ωΔt below the bound; it
+                // says nothing of damping, drag or cooling (their kicks are other maps).
+                if let Some(z) = ev.iter().find(|z| z.re != 0.0) {
+                    return Err(ParticleError::Unsupported {
+                        scheme: s.id().to_string(),
+                        reason: format!(
+                            "dt = \"stable\" for a splitting method uses the oscillator bound on ωΔt,                              which covers undamped springs and gravity only, not the eigenvalue {z}                              (drag, damping or cooling); give dt = \"frame\" with substeps or a Δt"
+                        ),
+                    });
+                }
+                let w = ev.iter().map(|z| z.im.abs()).fold(0.0, f64::max);
+                match crate::analysis::oscillator::stability_bound(s) {
+                    Limit::Finite(b) if w > 0.0 => fudge.clamp(1e-6, 1.0) * b / w,
+                    _ => return Ok(1),
+                }
+            }
+        };
+        let n = (self.frame_dt() / recommended).ceil();
+        Ok(if n.is_finite() {
+            n.clamp(1.0, f64::from(u32::MAX)) as u32
+        } else {
+            1
+        })
     }
 
     /// The ODE layout: floats per particle and offsets of velocity and temperature.
@@ -411,21 +622,15 @@ impl ParticleWorld {
 
         // 2. Integrate in s ∈ [0, 1] with collisions after each substep.
         if self.stepper.is_none() {
-            let params = self.params;
-            self.stepper =
-                Some(
-                    Stepper::new(&self.scheme, params).map_err(|source| ParticleError::Step {
-                        frame: self.frame,
-                        t: t0,
-                        scheme: self.scheme.id().to_string(),
-                        source,
-                    })?,
-                );
+            self.check_scheme(self.frame_policy)?;
+            let stepper = Stepper::with_method(self.scheme.method(), self.params)
+                .map_err(|source| self.step_error(source))?;
+            self.stepper = Some(stepper);
             self.workers.clear();
         }
         let lay = self.layout();
         let run = Substeps {
-            substeps: self.substeps.max(1),
+            policy: self.frame_policy,
             colliders: &self.colliders,
             layout: lay,
             frame: self.frame,
@@ -438,9 +643,13 @@ impl ParticleWorld {
             forces: &self.forces,
             cooling: self.cooling.as_ref(),
             layout: lay,
+            scaled: self.scheme.is_splitting(),
         };
         let stepper = self.stepper.as_mut().expect("set above");
-        let (counts, collisions) = if stepper.is_implicit() {
+        // An error-based Δt runs over the whole batch: one error norm, one step sequence,
+        // whatever the number of threads.
+        let whole = stepper.is_implicit() || matches!(self.frame_policy, DtPolicy::Adaptive { .. });
+        let (counts, collisions) = if whole {
             integrate_whole(stepper, &run, effects, &times, &mut self.particles)?
         } else {
             integrate_chunks(
@@ -514,10 +723,12 @@ impl ParticleWorld {
 /// documented defaults). Defaults: no emitters, fields, forces, cooling, deaths or colliders;
 /// [`Defaults`] of 300 K and radius 0.01; [`StepParams::default`] with a Newton tolerance of
 /// 10⁻¹² (tight, so implicit schemes reproduce exactly integrable motion, a projectile, to near
-/// round-off); one substep per frame until [`ParticleWorld::resolve_substeps`] is called.
+/// round-off) and a step cap of [`MAX_SUBSTEPS`] per frame (every Δt policy; an error-based Δt
+/// that would need more fails with a message); one step per frame (`DtPolicy::FrameFraction(1)`) until
+/// [`ParticleWorld::set_dt_policy`] is called.
 #[derive(Debug)]
 pub struct WorldBuilder {
-    scheme: Scheme,
+    scheme: WorldScheme,
     fps: f64,
     emitters: Vec<Emitter>,
     fields: Vec<Box<dyn Field>>,
@@ -578,6 +789,12 @@ impl WorldBuilder {
     /// Values for attributes emitters do not set.
     pub fn defaults(mut self, d: Defaults) -> Self {
         self.defaults = d;
+        self
+    }
+    /// The fudge factor of a stability-based Δt ([`StepParams::fudge`], validated by
+    /// [`build`](Self::build)).
+    pub fn fudge(mut self, fudge: f64) -> Self {
+        self.params.fudge = fudge;
         self
     }
     /// The step parameters (validated by [`build`](Self::build)).
@@ -646,7 +863,9 @@ impl WorldBuilder {
             motion,
             scheme,
             params,
-            substeps: 1,
+            dt: DtPolicy::FrameFraction(1.0),
+            frame_policy: DtPolicy::FrameFraction(1.0),
+            substeps: Some(1),
             defaults,
             fps,
             frame: 0,
@@ -716,11 +935,49 @@ struct Effects<'a> {
     forces: &'a [Box<dyn Force>],
     cooling: Option<&'a Cooling>,
     layout: Layout,
+    /// The velocity entries of the ODE state hold `τᵢ vᵢ` (the velocity in normalised time),
+    /// so that `dx/ds` is the velocity entry itself: a splitting method's drift then costs no
+    /// evaluation (velocity Verlet: one evaluation per step). A kick `w += d Δs τ² a` is then
+    /// exactly the kick `v += d (τΔs) a` of the particle's own step, and a drift likewise.
+    scaled: bool,
+}
+
+impl Effects<'_> {
+    /// True when a rate other than the positions' reads the velocities or another entry
+    /// besides the positions (drag, a damped spring, cooling): no acceleration is reused
+    /// across a kick then.
+    fn couples_velocity(&self) -> bool {
+        self.cooling.is_some()
+            || self
+                .forces
+                .iter()
+                .any(|f| f.reads_velocity() || f.reads().contains(&Attribute::Temperature))
+    }
+
+    /// The partition of a state whose block is `block` floats with velocities at `velocity`,
+    /// `width` of them.
+    fn partition(
+        &self,
+        block: usize,
+        velocity: usize,
+        width: usize,
+    ) -> crate::integrate::Partition {
+        crate::integrate::Partition {
+            block,
+            position: 0,
+            velocity,
+            width,
+            // dx/ds = τ v in normalised time, unless the state holds τ v itself
+            rate_is_velocity: self.scaled,
+            acceleration_reads_velocity: !self.scaled || self.couples_velocity(),
+        }
+    }
 }
 
 /// The substep loop of one frame, shared by the whole-state and the per-chunk integration.
 struct Substeps<'a> {
-    substeps: u32,
+    /// The Δt policy in the normalised time s ∈ [0, 1] of the frame.
+    policy: DtPolicy,
     colliders: &'a [Collider],
     layout: Layout,
     frame: u64,
@@ -754,12 +1011,17 @@ impl Substeps<'_> {
             collisions: 0,
             steps: 0,
         };
-        let m = self.substeps;
         let mut s = 0.0;
-        let policy = crate::integrate::DtPolicy::FrameFraction(1.0 / f64::from(m));
-        let res = stepper.advance_to_with(ode, &mut s, x, 1.0, 1.0, policy, &mut hook);
+        let res = stepper.advance_to_with(ode, &mut s, x, 1.0, 1.0, self.policy, &mut hook);
+        debug_assert!(
+            res.is_err() || s.to_bits() == 1f64.to_bits(),
+            "the frame is landed on exactly"
+        );
         let k = hook.steps;
-        let ds = 1.0 / f64::from(m);
+        let ds = match self.policy {
+            DtPolicy::FrameFraction(f) | DtPolicy::Constant(f) => f.min(1.0),
+            DtPolicy::Stable | DtPolicy::Adaptive { .. } => stepper.adaptive_dt().unwrap_or(1.0),
+        };
         match res {
             Ok(_) => Ok(hook.collisions),
             Err(StepError::NonFiniteState { .. }) => Err((
@@ -863,6 +1125,8 @@ struct Scratch {
     flow: Vec<f64>,
     /// Zeros: the flow a force sees when none is needed (never written).
     zeros: Vec<f64>,
+    /// The velocities `w / τ` when the state holds `w = τ v` ([`Effects::scaled`]).
+    velocity: Vec<f64>,
     /// The whole-state layout's chunk of `x` and `v` in the chunk layout.
     x: Vec<f64>,
     out: Vec<f64>,
@@ -899,11 +1163,25 @@ fn chunk_velocity(
         Some(_) => {
             let (xv, xt) = xr.split_at(3 * n);
             let (ov, ot) = or.split_at_mut(3 * n);
-            for ((o, v), t) in op.chunks_exact_mut(3).zip(xv.chunks_exact(3)).zip(tau) {
-                o[0] = t * v[0];
-                o[1] = t * v[1];
-                o[2] = t * v[2];
-            }
+            let xv = if e.scaled {
+                // the state holds w = τ v: dx/ds = w, and the forces see v = w / τ
+                op.copy_from_slice(xv);
+                if e.couples_velocity() {
+                    sc.velocity.clear();
+                    sc.velocity.extend_from_slice(xv);
+                    unscale(&mut sc.velocity, tau);
+                    &sc.velocity[..]
+                } else {
+                    xv
+                }
+            } else {
+                for ((o, v), t) in op.chunks_exact_mut(3).zip(xv.chunks_exact(3)).zip(tau) {
+                    o[0] = t * v[0];
+                    o[1] = t * v[1];
+                    o[2] = t * v[2];
+                }
+                xv
+            };
             let flow: &[f64] = if !e.fields.is_empty() && e.forces.iter().any(|f| f.needs_flow()) {
                 sc.flow.clear();
                 sc.flow.resize(3 * n, 0.0);
@@ -929,12 +1207,26 @@ fn chunk_velocity(
                 f.add_acceleration(&input, ov);
             }
             scale(ov, tau);
+            if e.scaled {
+                // dw/ds = τ² a
+                scale(ov, tau);
+            }
             (xt, ot)
         }
     };
     if let Some(cool) = e.cooling {
         for ((o, &temp), t) in ot.iter_mut().zip(xt).zip(tau) {
             *o = t * cool.rate_of_change(temp);
+        }
+    }
+}
+
+/// `v ← v / τᵢ` for every particle's three components (0 for a particle with τᵢ = 0, which
+/// does not move).
+fn unscale(v: &mut [f64], tau: &[f64]) {
+    for (o, t) in v.chunks_exact_mut(3).zip(tau) {
+        for c in o {
+            *c = if *t > 0.0 { *c / t } else { 0.0 };
         }
     }
 }
@@ -969,15 +1261,7 @@ impl System for ChunkOde<'_> {
         self.effects
             .layout
             .vel
-            .map(|_| crate::integrate::Partition {
-                block: self.dim(),
-                position: 0,
-                velocity: 3 * n,
-                width: 3 * n,
-                // dx/ds = τ v in normalised time; drag reads v, buoyancy the temperature
-                rate_is_velocity: false,
-                acceleration_reads_velocity: true,
-            })
+            .map(|_| self.effects.partition(self.dim(), 3 * n, 3 * n))
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
@@ -1019,15 +1303,8 @@ impl System for ParticleOde<'_> {
     /// Second-order motion: `[x (3), v (3), …]` blocks.
     fn partition(&self) -> Option<crate::integrate::Partition> {
         let lay = self.effects.layout;
-        lay.vel.map(|velocity| crate::integrate::Partition {
-            block: lay.block,
-            position: 0,
-            velocity,
-            width: 3,
-            // dx/ds = τ v in normalised time; drag reads v, buoyancy the temperature
-            rate_is_velocity: false,
-            acceleration_reads_velocity: true,
-        })
+        lay.vel
+            .map(|velocity| self.effects.partition(lay.block, velocity, 3))
     }
 
     fn velocity(&self, s: f64, x: &[f64], out: &mut [f64]) {
@@ -1210,7 +1487,11 @@ impl Worker {
             self.x.resize(lay.block * m, 0.0);
             self.x[..3 * m].copy_from_slice(c.position);
             if let (Some(o), Some(v)) = (lay.vel, &c.velocity) {
-                self.x[o * m..(o + 3) * m].copy_from_slice(v);
+                let w = &mut self.x[o * m..(o + 3) * m];
+                w.copy_from_slice(v);
+                if effects.scaled {
+                    scale(w, &self.tau);
+                }
             }
             if let (Some(o), Some(temp)) = (lay.temp, &c.temperature) {
                 self.x[o * m..(o + 1) * m].copy_from_slice(temp);
@@ -1231,7 +1512,21 @@ impl Worker {
                     out.collisions += collisions;
                     c.position.copy_from_slice(&self.x[..3 * m]);
                     if let (Some(o), Some(v)) = (lay.vel, c.velocity) {
-                        v.copy_from_slice(&self.x[o * m..(o + 3) * m]);
+                        let w = &self.x[o * m..(o + 3) * m];
+                        if effects.scaled {
+                            // v = w / τ; a particle with τ = 0 did not move and keeps its v
+                            for ((v, w), t) in
+                                v.chunks_exact_mut(3).zip(w.chunks_exact(3)).zip(&self.tau)
+                            {
+                                if *t > 0.0 {
+                                    for k in 0..3 {
+                                        v[k] = w[k] / t;
+                                    }
+                                }
+                            }
+                        } else {
+                            v.copy_from_slice(w);
+                        }
                     }
                     if let (Some(o), Some(temp)) = (lay.temp, c.temperature) {
                         temp.copy_from_slice(&self.x[o * m..(o + 1) * m]);
@@ -1311,10 +1606,13 @@ fn integrate_whole(
     particles: &mut Particles,
 ) -> Result<(crate::integrate::Stats, u64), ParticleError> {
     let lay = effects.layout;
+    debug_assert!(!effects.scaled, "splitting methods are explicit: chunked");
     let (n, d) = (particles.len(), lay.block);
     let (mut start, mut tau) = (Vec::new(), Vec::new());
     times.fill(0, n, &mut start, &mut tau);
     let mut x = vec![0.0; n * d];
+    // a new state for the method (births, deaths, another frame's normalised time)
+    stepper.state_changed();
     let before = *stepper.stats();
     let collisions = {
         let mut cols = Columns::of(particles, lay);

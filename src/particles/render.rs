@@ -725,7 +725,7 @@ pub fn scene_render(
     let path = format!("scenes/{name}.toml");
     let scene = super::Scene::parse(source, &path).map_err(|e| e.to_string())?;
     let scheme = scheme
-        .map(crate::scheme::by_spec)
+        .map(str::parse::<super::WorldScheme>)
         .transpose()
         .map_err(|e| format!("{path}: {e}"))?;
     let (mut world, _) = scene

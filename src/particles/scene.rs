@@ -23,9 +23,10 @@
 //! ```
 
 use super::{
-    Collider, Cooling, CurlNoise, Death, Defaults, DtPolicy, Emitter, Field, Force, Gravity,
-    ParticleError, ParticleWorld, Plume, Shape, Vortex, Wind, emit, force,
+    Collider, Cooling, CurlNoise, Death, Defaults, Emitter, Field, Force, Gravity, ParticleError,
+    ParticleWorld, Plume, Shape, Vortex, Wind, WorldScheme, emit, force,
 };
+use crate::integrate::DtPolicy;
 use crate::scheme::{Scheme, by_spec};
 use serde::{Deserialize, Deserializer, de::Error as _};
 use std::path::Path;
@@ -308,8 +309,20 @@ impl<'de> Deserialize<'de> for SchemeSpec {
     }
 }
 
-/// The Δt policy: `"frame"` (Δt = frame time / substeps), `"stable"`, `"auto"`, or a number
-/// (the largest Δt in seconds).
+/// The scene's method: a splitting id (`"verlet"`, `"forest-ruth"`, …, scenes with forces only)
+/// or any catalogue spec such as `"rk4"` or `"modified-euler:alpha=0.6"`.
+#[derive(Debug, Clone)]
+pub struct MethodSpec(pub WorldScheme);
+impl<'de> Deserialize<'de> for MethodSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        s.parse().map(MethodSpec).map_err(D::Error::custom)
+    }
+}
+
+/// The Δt policy: `"frame"` (Δt = frame time / substeps), `"stable"`, `"auto"`, `"adaptive"`
+/// (error-based, with `rtol` and `atol`), or a number (a constant Δt in seconds, landing on the
+/// frames by the lecture's rule).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DtSpec {
     /// `"frame"`.
@@ -318,7 +331,9 @@ pub enum DtSpec {
     Stable,
     /// `"auto"`.
     Auto,
-    /// A largest Δt (s).
+    /// `"adaptive"`.
+    Adaptive,
+    /// A constant Δt (s).
     Max(f64),
 }
 impl<'de> Deserialize<'de> for DtSpec {
@@ -330,16 +345,19 @@ impl<'de> Deserialize<'de> for DtSpec {
             N(f64),
         }
         match Raw::deserialize(d).map_err(|_| {
-            D::Error::custom("expected \"frame\", \"stable\", \"auto\" or a Δt in seconds")
+            D::Error::custom(
+                "expected \"frame\", \"stable\", \"auto\", \"adaptive\" or a Δt in seconds",
+            )
         })? {
             Raw::S(s) => match s.as_str() {
                 "frame" => Ok(DtSpec::Frame),
                 "stable" => Ok(DtSpec::Stable),
                 "auto" => Ok(DtSpec::Auto),
+                "adaptive" => Ok(DtSpec::Adaptive),
                 _ => match crate::numbers::parse_fraction(&s) {
                     Ok(v) if v.is_finite() && v > 0.0 => Ok(DtSpec::Max(v)),
                     _ => Err(D::Error::custom(format!(
-                        "unknown dt policy `{s}`; expected \"frame\", \"stable\", \"auto\" or a Δt in seconds"
+                        "unknown dt policy `{s}`; expected \"frame\", \"stable\", \"auto\", \"adaptive\" or a Δt in seconds"
                     ))),
                 },
             },
@@ -434,8 +452,8 @@ fn default_fps() -> Positive {
 fn default_frames() -> u32 {
     48
 }
-fn default_scheme() -> SchemeSpec {
-    SchemeSpec(crate::scheme::rk4())
+fn default_scheme() -> MethodSpec {
+    MethodSpec(crate::scheme::rk4().into())
 }
 fn default_dt() -> DtSpec {
     DtSpec::Frame
@@ -469,9 +487,10 @@ pub struct SceneTable {
     /// Random seed (default 0).
     #[serde(default)]
     pub seed: u64,
-    /// Scheme id (default `"rk4"`), any catalogue spec.
+    /// Scheme id (default `"rk4"`), any catalogue spec, or a splitting method (`"verlet"`,
+    /// `"symplectic-euler"`, `"forest-ruth"`, …) for scenes with forces.
     #[serde(default = "default_scheme")]
-    pub scheme: SchemeSpec,
+    pub scheme: MethodSpec,
     /// A TOML tableau file (path relative to the scene file) used instead of `scheme`.
     pub tableau: Option<String>,
     /// Δt policy (default `"frame"`).
@@ -490,6 +509,30 @@ pub struct SceneTable {
     /// The implicit scheme `"auto"` switches to (default `"backward-euler"`).
     #[serde(default = "default_fallback")]
     pub fallback: SchemeSpec,
+    /// Relative tolerance of `dt = "adaptive"`, in [0, 1) (default 10⁻³).
+    pub rtol: Option<Rtol>,
+    /// Absolute tolerance of `dt = "adaptive"` (m, m/s, K: the state's units), > 0 (default
+    /// 10⁻⁶).
+    pub atol: Option<Positive>,
+}
+
+/// The default `rtol` of `dt = "adaptive"` (SciPy's and MATLAB's).
+pub const DEFAULT_RTOL: f64 = 1e-3;
+/// The default `atol` of `dt = "adaptive"`.
+pub const DEFAULT_ATOL: f64 = 1e-6;
+
+/// A relative tolerance in [0, 1).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rtol(pub f64);
+impl<'de> Deserialize<'de> for Rtol {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let v = number(d)?;
+        if (0.0..1.0).contains(&v) {
+            Ok(Rtol(v))
+        } else {
+            Err(D::Error::custom(format!("must lie in [0, 1), got {v}")))
+        }
+    }
 }
 
 impl Default for SceneTable {
@@ -506,6 +549,8 @@ impl Default for SceneTable {
             fudge: default_fudge(),
             max_substeps: default_max_substeps(),
             fallback: default_fallback(),
+            rtol: None,
+            atol: None,
         }
     }
 }
@@ -943,8 +988,8 @@ pub enum ColliderTable {
 pub const EFFECTS: &[(&str, &str, &str)] = &[
     (
         "[scene]",
-        "fps, frames, seed, scheme, dt, substeps, fudge, max_substeps, fallback",
-        "timing: fps (24), frames (48), seed (0); scheme: catalogue id (\"rk4\"); dt: \"frame\" | \"stable\" | \"auto\" | seconds; substeps (1) with dt=\"frame\"; fudge (0.9); max_substeps (16) before \"auto\" switches to fallback (\"backward-euler\")",
+        "fps, frames, seed, scheme, dt, substeps, fudge, max_substeps, fallback, rtol, atol",
+        "timing: fps (24), frames (48), seed (0); scheme: catalogue id (\"rk4\") or, with forces, a splitting method (\"verlet\", \"symplectic-euler\", \"forest-ruth\"); dt: \"frame\" | \"stable\" | \"auto\" | \"adaptive\" | seconds; substeps (1) with dt=\"frame\"; fudge (0.9); max_substeps (16) before \"auto\" switches to fallback (\"backward-euler\"); rtol (1e-3) in [0, 1) and atol (1e-6) > 0 with dt=\"adaptive\" (an embedded pair such as dormand-prince)",
     ),
     (
         "[render]",
@@ -1197,6 +1242,20 @@ impl Scene {
     /// Ranges that involve more than one value or that serde's types cannot state: an error is
     /// `(key, message)`. Nothing is clamped silently.
     fn check_values(&self) -> Result<(), (&'static str, String)> {
+        if self.scene.dt != DtSpec::Adaptive {
+            for (key, given) in [
+                ("rtol", self.scene.rtol.is_some()),
+                ("atol", self.scene.atol.is_some()),
+            ] {
+                if given {
+                    return Err((
+                        key,
+                        "is a tolerance of dt = \"adaptive\"; set dt = \"adaptive\" or remove it"
+                            .into(),
+                    ));
+                }
+            }
+        }
         if self.scene.fudge.0 <= 0.0 {
             return Err((
                 "fudge",
@@ -1294,7 +1353,7 @@ impl Scene {
                     message: e.to_string(),
                 }
             })?;
-            scene.scene.scheme = SchemeSpec(scheme);
+            scene.scene.scheme = MethodSpec(scheme.into());
         }
         Ok(scene)
     }
@@ -1367,17 +1426,16 @@ impl Scene {
         })
     }
 
-    /// The Δt policy of the scene.
+    /// The Δt policy of the scene (`"auto"` is `Stable` with the scene's fallback scheme).
     pub fn dt_policy(&self) -> DtPolicy {
         let s = &self.scene;
         match s.dt {
-            DtSpec::Frame => DtPolicy::Substeps(s.substeps.max(1)),
-            DtSpec::Max(dt) => DtPolicy::Max(dt),
-            DtSpec::Stable => DtPolicy::Stable {
-                fudge: s.fudge.0.max(1e-6),
-            },
-            DtSpec::Auto => DtPolicy::Auto {
-                fudge: s.fudge.0.max(1e-6),
+            DtSpec::Frame => DtPolicy::FrameFraction(1.0 / f64::from(s.substeps.max(1))),
+            DtSpec::Max(dt) => DtPolicy::Constant(dt),
+            DtSpec::Stable | DtSpec::Auto => DtPolicy::Stable,
+            DtSpec::Adaptive => DtPolicy::Adaptive {
+                rtol: s.rtol.map_or(DEFAULT_RTOL, |r| r.0),
+                atol: s.atol.map_or(DEFAULT_ATOL, |a| a.0),
             },
         }
     }
@@ -1387,7 +1445,7 @@ impl Scene {
     pub fn build(
         &self,
         seed: Option<u64>,
-        scheme: Option<Scheme>,
+        scheme: Option<WorldScheme>,
     ) -> Result<(ParticleWorld, Vec<String>), ParticleError> {
         let seed = seed.unwrap_or(self.scene.seed);
         let ambient = self.cooling.and_then(|c| c.ambient).map_or(300.0, |a| a.0);
@@ -1509,6 +1567,7 @@ impl Scene {
             })
             .collect();
         let scheme = scheme.unwrap_or_else(|| self.scene.scheme.0.clone());
+        let id = scheme.id().to_string();
         let mut world = ParticleWorld::builder(scheme, self.scene.fps.0)
             .emitters(emitters)
             .fields(fields)
@@ -1520,18 +1579,17 @@ impl Scene {
                 temperature: ambient,
                 radius: self.render.radius.0,
             })
+            .fudge(self.scene.fudge.0.max(1e-6))
             .build()
             .map_err(|source| ParticleError::Step {
                 frame: 0,
                 t: 0.0,
-                scheme: self.scene.scheme.0.id().to_string(),
+                scheme: id,
                 source,
             })?;
-        let notes = world.resolve_substeps(
-            self.dt_policy(),
-            self.scene.max_substeps.max(1),
-            &self.scene.fallback.0,
-        )?;
+        let fallback = (self.scene.dt == DtSpec::Auto).then_some(&self.scene.fallback.0);
+        let notes =
+            world.set_dt_policy(self.dt_policy(), self.scene.max_substeps.max(1), fallback)?;
         Ok((world, notes))
     }
 }

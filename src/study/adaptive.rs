@@ -607,7 +607,8 @@ impl SceneCase {
         let (reference, _, _) = case
             .simulate(
                 &crate::scheme::rk4(),
-                crate::particles::DtPolicy::Substeps(CAMPFIRE_REFERENCE_SUBSTEPS),
+                DtPolicy::FrameFraction(1.0 / f64::from(CAMPFIRE_REFERENCE_SUBSTEPS)),
+                None,
                 CAMPFIRE_REFERENCE_SUBSTEPS,
             )
             .map_err(|(e, _)| err(e))?;
@@ -638,37 +639,57 @@ impl SceneCase {
         self.reference.iter().map(|s| s.ids.len()).collect()
     }
 
-    /// The world of the scene with `scheme`, stepped `frames` frames with `policy`.
+    /// The world of the scene with `scheme`, stepped `frames` frames with `policy` (and the
+    /// stability-based Δt's `fudge`).
     fn simulate(
         &self,
         scheme: &Scheme,
-        policy: crate::particles::DtPolicy,
+        policy: DtPolicy,
+        fudge: Option<f64>,
         max_substeps: u32,
     ) -> SceneRun {
         use crate::particles::ParticleError;
         let kind = |e: &ParticleError| match e {
             ParticleError::TooManySubsteps { .. } => FailureKind::Budget,
             ParticleError::NoneStable { .. } => FailureKind::NoStableDt,
+            ParticleError::Step {
+                source: StepError::StepCapReached { .. } | StepError::TooManySteps { .. },
+                ..
+            } => FailureKind::Budget,
             _ => FailureKind::Other,
         };
         let fail = |e: ParticleError| (e.to_string(), kind(&e));
-        let (mut world, _notes): (ParticleWorld, _) =
-            self.scene.build(None, Some(scheme.clone())).map_err(fail)?;
-        world
-            .resolve_substeps(policy, max_substeps, scheme)
+        let (mut world, _notes): (ParticleWorld, _) = self
+            .scene
+            .build(None, Some(scheme.clone().into()))
             .map_err(fail)?;
-        if world.substeps > max_substeps {
+        if let Some(f) = fudge {
+            let p = world.params().with_fudge(f);
+            world
+                .set_params(p)
+                .map_err(|e| (e.to_string(), FailureKind::Other))?;
+        }
+        // an error-based run may take as many steps per frame as the constant ones at most
+        let p = world.params().with_max_steps(u64::from(max_substeps));
+        world
+            .set_params(p)
+            .map_err(|e| (e.to_string(), FailureKind::Other))?;
+        world
+            .set_dt_policy(policy, max_substeps, None)
+            .map_err(fail)?;
+        if let Some(n) = world.substeps()
+            && n > max_substeps
+        {
             return Err((
                 format!(
-                    "{} needs {} substeps per frame; at most {max_substeps} substeps per frame are allowed",
+                    "{} needs {n} substeps per frame; at most {max_substeps} substeps per frame are allowed",
                     scheme.id(),
-                    world.substeps
                 ),
                 FailureKind::Budget,
             ));
         }
-        let unbounded = match policy {
-            crate::particles::DtPolicy::Stable { fudge } => matches!(
+        let unbounded = match (policy, fudge) {
+            (DtPolicy::Stable, Some(fudge)) => matches!(
                 max_stable_dt(
                     &StabilityFunction::from_tableau(scheme.tableau()),
                     &world.eigenvalues(),
@@ -739,12 +760,8 @@ impl StudyCase for SceneCase {
     fn explicit_only(&self) -> bool {
         true
     }
-    /// The particle world has no error-based Δt policy yet.
-    fn adaptive_available(&self) -> bool {
-        false
-    }
     fn run(&self, scheme: &Scheme, setting: Setting) -> Run {
-        let policy = match setting {
+        let (policy, fudge) = match setting {
             Setting::Constant { steps_per_frame } => {
                 if steps_per_frame > u64::from(self.max_substeps) {
                     return Run::failed(
@@ -757,19 +774,15 @@ impl StudyCase for SceneCase {
                         FailureKind::Budget,
                     );
                 }
-                crate::particles::DtPolicy::Substeps(steps_per_frame.max(1) as u32)
+                (
+                    DtPolicy::FrameFraction(1.0 / steps_per_frame.max(1) as f64),
+                    None,
+                )
             }
-            Setting::Stable { fudge } => crate::particles::DtPolicy::Stable { fudge },
-            Setting::Adaptive { .. } => {
-                return Run::failed(
-                    scheme,
-                    setting,
-                    "the particle world has no error-based Δt".into(),
-                    FailureKind::NoStableDt,
-                );
-            }
+            Setting::Stable { fudge } => (DtPolicy::Stable, Some(fudge)),
+            Setting::Adaptive { rtol, atol } => (DtPolicy::Adaptive { rtol, atol }, None),
         };
-        match self.simulate(scheme, policy, self.max_substeps) {
+        match self.simulate(scheme, policy, fudge, self.max_substeps) {
             Ok((frames, stats, unbounded)) => {
                 let mut run = Run::with_stats(scheme, setting, self.error_of(&frames), &stats);
                 run.unbounded = unbounded;

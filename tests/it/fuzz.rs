@@ -194,7 +194,7 @@ fn exercise_scene(text: String) {
             };
             if let Ok((mut world, _)) = scene.build(None, None)
                 && budget.peak_live <= 20_000
-                && world.substeps <= 200
+                && world.max_substeps_per_frame().is_some_and(|n| n <= 200)
             {
                 let _ = simulate(&mut world, frames, true);
             }

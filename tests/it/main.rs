@@ -19,6 +19,7 @@ mod fuzz;
 mod health;
 mod hostile;
 mod integrate;
+mod particle_steppers;
 mod particles;
 mod render;
 mod study;

@@ -3,10 +3,9 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+use stepwise::integrate::DtPolicy;
 use stepwise::particles::field::divergence;
-use stepwise::particles::{
-    Attribute, CurlNoise, DtPolicy, Field, Gravity, ParticleWorld, Scene, simulate,
-};
+use stepwise::particles::{Attribute, CurlNoise, Field, Gravity, ParticleWorld, Scene, simulate};
 use stepwise::scheme::by_spec;
 
 /// Implicit stages are solved by Newton to a relative residual of 1e-12: that, not round-off,
@@ -54,10 +53,10 @@ fn projectile_world(scheme: &str, fps: f64, substeps: u32) -> ParticleWorld {
         }))
         .build()
         .unwrap();
-    w.resolve_substeps(
-        DtPolicy::Substeps(substeps),
+    w.set_dt_policy(
+        DtPolicy::FrameFraction(1.0 / f64::from(substeps)),
         1000,
-        &by_spec("backward-euler").unwrap(),
+        None,
     )
     .unwrap();
     w.particles.push(|a| match a {
@@ -258,7 +257,7 @@ fn stiff_drag_explodes_with_forward_euler_and_not_with_backward_euler() {
         "forward Euler at λΔt = −4.17 must blow up"
     );
     let (mut be, _) = scene
-        .build(None, Some(by_spec("backward-euler").unwrap()))
+        .build(None, Some(by_spec("backward-euler").unwrap().into()))
         .unwrap();
     simulate(&mut be, 48, false).unwrap();
     // Backward Euler relaxes toward the wind (speed 1) from initial speeds ≤ 3.
@@ -285,7 +284,7 @@ fn stiff_drag_explodes_with_forward_euler_and_not_with_backward_euler() {
         .unwrap()
         .build(None, None)
         .unwrap();
-    assert_eq!(w.substeps, 3);
+    assert_eq!(w.substeps(), Some(3));
     simulate(&mut w, 48, false).unwrap();
     assert!(max_speed(&w) < 3.5);
 }
@@ -544,7 +543,8 @@ fn a_scene_may_use_a_tableau_file_and_too_small_a_dt_is_refused() {
     )
     .unwrap();
     let s = Scene::load(&scene).unwrap();
-    assert!((s.scene.scheme.0.tableau().a()[1][0] - 2.0 / 3.0).abs() < 1e-15);
+    let rk = s.scene.scheme.0.runge_kutta().unwrap();
+    assert!((rk.tableau().a()[1][0] - 2.0 / 3.0).abs() < 1e-15);
     // Order 2: the projectile is exact through the file's scheme too.
     let (mut w, _) = s.build(None, None).unwrap();
     w.particles.push(|a| match a {

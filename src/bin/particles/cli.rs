@@ -51,7 +51,8 @@ pub struct Cli {
     #[arg(long, value_name = "FPS", allow_hyphen_values = true, value_parser = parse_positive)]
     pub fps: Option<f64>,
 
-    /// Δt policy (overrides the scene's): `frame`, `stable`, `auto`, or the largest Δt in
+    /// Δt policy (overrides the scene's): `frame`, `stable`, `auto`, `adaptive` (the scene's
+    /// `rtol`/`atol`, an embedded pair such as `--scheme dormand-prince`), or a constant Δt in
     /// seconds, a number or fraction, e.g. `--dt 1/240`.
     #[arg(long, value_name = "DT", allow_hyphen_values = true, value_parser = parse_dt)]
     pub dt: Option<stepwise::particles::scene::DtSpec>,
@@ -60,9 +61,10 @@ pub struct Cli {
     #[arg(long, value_name = "S")]
     pub seed: Option<u64>,
 
-    /// Scheme (overrides the scene's), any catalogue spec, e.g. `--scheme backward-euler`.
+    /// Scheme (overrides the scene's), any catalogue spec, e.g. `--scheme backward-euler`, or a
+    /// splitting method for scenes with forces, e.g. `--scheme verlet`.
     #[arg(long, value_name = "SPEC", value_parser = parse_scheme)]
-    pub scheme: Option<stepwise::scheme::Scheme>,
+    pub scheme: Option<stepwise::particles::WorldScheme>,
 
     /// A Butcher tableau file (TOML) to step with, instead of the scene's scheme
     /// (at most 4 MiB and 500 stages).
@@ -78,8 +80,9 @@ pub struct Cli {
     pub dump: Option<PathBuf>,
 }
 
-fn parse_scheme(s: &str) -> Result<stepwise::scheme::Scheme, String> {
-    stepwise::scheme::by_spec(s).map_err(|e| e.to_string())
+fn parse_scheme(s: &str) -> Result<stepwise::particles::WorldScheme, String> {
+    s.parse()
+        .map_err(|e: stepwise::error::SchemeError| e.to_string())
 }
 
 fn parse_frames(s: &str) -> Result<u32, String> {
@@ -105,9 +108,10 @@ fn parse_dt(s: &str) -> Result<stepwise::particles::scene::DtSpec, String> {
         "frame" => Ok(DtSpec::Frame),
         "stable" => Ok(DtSpec::Stable),
         "auto" => Ok(DtSpec::Auto),
+        "adaptive" => Ok(DtSpec::Adaptive),
         t => parse_positive(t)
             .map(DtSpec::Max)
-            .map_err(|e| format!("expected frame, stable, auto or a Δt in seconds: {e}")),
+            .map_err(|e| format!("expected frame, stable, auto, adaptive or a Δt in seconds: {e}")),
     }
 }
 

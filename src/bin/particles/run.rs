@@ -5,7 +5,7 @@ use crate::cli::{Cli, Format};
 use std::io::IsTerminal;
 use stepwise::io::Output;
 use stepwise::particles::render;
-use stepwise::particles::scene::{SchemeSpec, check_stem};
+use stepwise::particles::scene::{MethodSpec, check_stem};
 use stepwise::particles::{Scene, SceneError, scene::EFFECTS, simulate_with_progress};
 
 pub use crate::failure::Failure;
@@ -35,7 +35,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         scene.scene.dt = dt;
     }
     if let Some(t) = &cli.tableau {
-        scene.scene.scheme = SchemeSpec(stepwise::scheme::from_toml_file(t)?);
+        scene.scene.scheme = MethodSpec(stepwise::scheme::from_toml_file(t)?.into());
     }
     let name = match &scene.scene.name {
         Some(n) => n.0.clone(),
@@ -69,12 +69,21 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     for n in &notes {
         eprintln!("note: {n}");
     }
-    let steps = u64::from(frames) * u64::from(world.substeps);
-    if steps > MAX_SUBSTEPS_PER_RUN {
-        return Err(in_scene(format!(
-            "{frames} frames × {} substeps = {steps} substeps; at most {MAX_SUBSTEPS_PER_RUN} per run are allowed",
-            world.substeps
-        )));
+    // an error-based Δt: the step cap per frame keeps the run within the same limit
+    if world.max_substeps_per_frame().is_none() {
+        let cap = (MAX_SUBSTEPS_PER_RUN / u64::from(frames)).min(world.params().max_steps);
+        let params = world.params().with_max_steps(cap.max(1));
+        world
+            .set_params(params)
+            .map_err(|e| in_scene(e.to_string()))?;
+    }
+    if let Some(per_frame) = world.max_substeps_per_frame() {
+        let steps = u64::from(frames).saturating_mul(per_frame);
+        if steps > MAX_SUBSTEPS_PER_RUN {
+            return Err(in_scene(format!(
+                "{frames} frames × {per_frame} substeps = {steps} substeps; at most {MAX_SUBSTEPS_PER_RUN} per run are allowed"
+            )));
+        }
     }
     // A progress bar on stderr, only when a person watches a terminal (never in pipes or tests).
     let bar = (std::io::stdout().is_terminal() && std::io::stderr().is_terminal() && frames >= 24)
@@ -98,10 +107,9 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     })?;
     let params = scene.render.params(world.frame_dt());
     let health = stepwise::particles::health::diagnose(&sim, params.view);
-    for w in health.warnings(
-        world.scheme().id(),
-        world.frame_dt() / f64::from(world.substeps),
-    ) {
+    let s = world.stats;
+    let mean_dt = world.frame_dt() * f64::from(frames) / s.integration.steps.max(1) as f64;
+    for w in health.warnings(world.scheme().id(), mean_dt) {
         eprintln!("warning: {w}");
     }
     let mut output = Output::new();
@@ -142,13 +150,21 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     }
     // Everything rendered: move it into place together (or, on failure, nothing).
     output.commit()?;
-    let s = world.stats;
+    let steps = match (world.substeps(), world.dt_policy()) {
+        (Some(n), _) => format!(
+            "{n} substep(s) per frame (Δt = {:.6} s)",
+            world.frame_dt() / f64::from(n)
+        ),
+        (None, stepwise::integrate::DtPolicy::Adaptive { rtol, atol }) => format!(
+            "error-based Δt (rtol {rtol:e}, atol {atol:e}): {} steps, {} rejected (mean Δt = {mean_dt:.6} s)",
+            s.integration.steps, s.integration.rejected_steps
+        ),
+        (None, _) => format!("{} steps (mean Δt = {mean_dt:.6} s)", s.integration.steps),
+    };
     println!(
-        "{name}: {frames} frames at {} fps, scheme {}, {} substep(s) per frame (Δt = {:.6} s); born {}, died {}, live {}; {} velocity evaluations, {} collisions",
+        "{name}: {frames} frames at {} fps, scheme {}, {steps}; born {}, died {}, live {}; {} velocity evaluations, {} collisions",
         world.fps,
         world.scheme().id(),
-        world.substeps,
-        world.frame_dt() / f64::from(world.substeps),
         s.born,
         s.died,
         world.particles.len(),

@@ -513,12 +513,14 @@ impl ParticleWorld {
         };
         if self.scheme.is_splitting() && self.motion == Motion::Advect {
             return refuse(
-                "a splitting method steps second-order motion (x' = v, v' = a), and this world has                  no forces (first-order motion dx/dt = u(x, t)); use a Runge–Kutta scheme such as rk4",
+                "a splitting method steps second-order motion (x' = v, v' = a), and this world has \
+                 no forces (first-order motion dx/dt = u(x, t)); use a Runge–Kutta scheme such as rk4",
             );
         }
         if matches!(policy, DtPolicy::Adaptive { .. }) && !self.scheme.has_error_estimate() {
             return refuse(
-                "dt = \"adaptive\" needs an error estimate: use an embedded pair (dormand-prince,                  bogacki-shampine, tsitouras5, heun-euler, tr-bdf2, or a tableau with b_hat)",
+                "dt = \"adaptive\" needs an error estimate: use an embedded pair (dormand-prince, \
+                 bogacki-shampine, tsitouras5, heun-euler, tr-bdf2, or a tableau with b_hat)",
             );
         }
         Ok(())
@@ -547,7 +549,9 @@ impl ParticleWorld {
                     return Err(ParticleError::Unsupported {
                         scheme: s.id().to_string(),
                         reason: format!(
-                            "dt = \"stable\" for a splitting method uses the oscillator bound on ωΔt,                              which covers undamped springs and gravity only, not the eigenvalue {z}                              (drag, damping or cooling); give dt = \"frame\" with substeps or a Δt"
+                            "dt = \"stable\" for a splitting method uses the oscillator bound on ωΔt, \
+                 which covers undamped springs and gravity only, not the eigenvalue {z} \
+                 (drag, damping or cooling); give dt = \"frame\" with substeps or a Δt"
                         ),
                     });
                 }

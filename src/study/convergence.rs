@@ -48,6 +48,20 @@ pub const MIN_LEVELS: usize = 6;
 pub const MAX_LEVELS: usize = 20;
 /// Default number of frames (error measurement times) over `[0, T]`.
 pub const DEFAULT_FRAMES: usize = 10;
+/// Schemes of this nominal order and above reach round-off within about three levels of the
+/// default ladder (one step per frame at the coarsest): they are measured on
+/// [`ConvergenceStudy::high_order`]'s ladder, which starts at [`HIGH_ORDER_FRAMES_PER_STEP`]
+/// frames per step.
+pub const HIGH_ORDER: u32 = 5;
+/// Frames per measurement interval of the high-order ladder: half the default case's
+/// [`DEFAULT_FRAMES`], so the error is measured at T/2 and T.
+pub const HIGH_ORDER_FRAMES_PER_STEP: u64 = 5;
+/// Steps per interval at the coarsest level of the high-order ladder: Δt₀ = 5/4 frames.
+pub const HIGH_ORDER_STEPS: u64 = 4;
+/// Levels per halving of Δt on the high-order ladder (Δt shrinks by about √2 per level).
+pub const HIGH_ORDER_LEVELS_PER_HALVING: u32 = 2;
+/// Levels of the high-order ladder: Δt from 5/4 frames to about 1/50 of a frame.
+pub const HIGH_ORDER_LEVELS: usize = 18;
 /// The fewest asymptotic levels (three local orders) a trustworthy fit needs.
 pub const MIN_ASYMPTOTIC: usize = 4;
 /// Local orders within an asymptotic run differ by at most this.
@@ -320,9 +334,17 @@ impl Convergence {
     pub fn local_orders(&self) -> Vec<f64> {
         self.levels
             .windows(2)
-            .map(|w| (w[0].error / w[1].error).log2())
+            .map(|w| local_order(w[0].error, w[1].error, w[0].dt, w[1].dt))
             .collect()
     }
+}
+
+/// The local order `log(e₀/e₁) / log(Δt₀/Δt₁)` of two levels (a halving ladder's ratio taken
+/// as exactly 2, so its local orders are `log₂(e₀/e₁)` to the bit).
+fn local_order(e0: f64, e1: f64, dt0: f64, dt1: f64) -> f64 {
+    let r = (dt0 / dt1).log2();
+    let r = if (r - 1.0).abs() <= 1e-12 { 1.0 } else { r };
+    (e0 / e1).log2() / r
 }
 
 /// The settings of a convergence study (a plain struct with `with_*` setters).
@@ -332,6 +354,18 @@ pub struct ConvergenceStudy {
     pub levels: usize,
     /// Steps per frame at the coarsest level (doubling per level). Default 1.
     pub steps_per_frame: u64,
+    /// Frames one measurement interval spans (default 1). With `F > 1` the ladder starts at
+    /// `Δt₀ = F` frames (over `steps_per_frame`), longer than a frame, and every level is
+    /// measured at every `F`-th frame time only — the same times at every level, the ones the
+    /// coarsest level lands on. `F` must divide the case's frames.
+    pub frames_per_step: u64,
+    /// Levels per halving of Δt (default 1: Δt halves from level to level). With `L > 1`
+    /// level k takes `round(m₀ 2^{k/L})` steps per interval (m₀ =
+    /// [`steps_per_frame`](Self::steps_per_frame)), so Δt shrinks by about `2^{1/L}` per level
+    /// and the local orders are `log(e_k/e_{k+1}) / log(Δt_k/Δt_{k+1})`: more levels between
+    /// the pre-asymptotic end and round-off, each run of agreeing local orders spanning a
+    /// shorter range of Δt. The step counts must increase strictly.
+    pub levels_per_halving: u32,
     /// Asymptotic levels a trustworthy fit needs. Default [`MIN_ASYMPTOTIC`].
     pub min_asymptotic: usize,
     /// Stepping parameters. Default: Newton to `1e-13` relative and no Δt halving, so every
@@ -344,6 +378,8 @@ impl Default for ConvergenceStudy {
         Self {
             levels: DEFAULT_LEVELS,
             steps_per_frame: 1,
+            frames_per_step: 1,
+            levels_per_halving: 1,
             min_asymptotic: MIN_ASYMPTOTIC,
             params: StepParams::default()
                 .with_newton_tol(1e-13)
@@ -356,6 +392,42 @@ impl ConvergenceStudy {
     /// Set the number of levels.
     pub fn with_levels(mut self, levels: usize) -> Self {
         self.levels = levels;
+        self
+    }
+
+    /// The ladder for schemes of [`HIGH_ORDER`] and above: measured every
+    /// [`HIGH_ORDER_FRAMES_PER_STEP`] frames, from [`HIGH_ORDER_STEPS`] steps per interval (Δt₀
+    /// = 5/4 of a frame, longer than the default ladder's one frame), Δt shrinking by √2 per
+    /// level ([`HIGH_ORDER_LEVELS_PER_HALVING`]) over [`HIGH_ORDER_LEVELS`] levels. A fifth-order
+    /// scheme's error falls 32× per halving, so the default ladder has only about three levels
+    /// between its pre-asymptotic coarse end and round-off; this one has about twice as many.
+    ///
+    /// ```
+    /// # use stepwise::study::convergence::{Case, ConvergenceStudy};
+    /// let case = Case::by_spec("rotation").unwrap();
+    /// let dp = stepwise::scheme::dormand_prince();
+    /// assert!(ConvergenceStudy::default().run(&dp, &case).unwrap().fit.is_err());
+    /// let c = ConvergenceStudy::high_order().run(&dp, &case).unwrap();
+    /// assert!((c.observed_order().unwrap() - 5.0).abs() < 0.1);
+    /// // 5 frames of 2π/10 in 4 steps: Δt₀ = π/4, longer than a frame
+    /// assert!((c.levels[0].dt - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+    /// assert_eq!(c.levels[1].steps, 2 * 6); // round(4√2) steps on each of 2 intervals
+    /// ```
+    pub fn high_order() -> Self {
+        Self {
+            levels: HIGH_ORDER_LEVELS,
+            steps_per_frame: HIGH_ORDER_STEPS,
+            frames_per_step: HIGH_ORDER_FRAMES_PER_STEP,
+            levels_per_halving: HIGH_ORDER_LEVELS_PER_HALVING,
+            // the asymptotic run must span 3 halvings of Δt, as the default ladder's 4 levels do
+            min_asymptotic: 3 * HIGH_ORDER_LEVELS_PER_HALVING as usize + 1,
+            ..Self::default()
+        }
+    }
+
+    /// Set the frames per measurement interval ([`frames_per_step`](Self::frames_per_step)).
+    pub fn with_frames_per_step(mut self, frames: u64) -> Self {
+        self.frames_per_step = frames;
         self
     }
 
@@ -393,6 +465,27 @@ impl ConvergenceStudy {
                 expected: "1 to 2²⁰",
             });
         }
+        if !(1..=8).contains(&self.levels_per_halving) {
+            return Err(StudyError::BadParameter {
+                name: "levels per halving",
+                value: f64::from(self.levels_per_halving),
+                expected: "1 to 8",
+            });
+        }
+        if (1..self.levels).any(|k| self.steps_per_frame_at(k) <= self.steps_per_frame_at(k - 1)) {
+            return Err(StudyError::BadParameter {
+                name: "steps per frame",
+                value: self.steps_per_frame as f64,
+                expected: "large enough that the step counts increase from level to level (at least 3 for 2 levels per halving)",
+            });
+        }
+        if !(1..=10_000).contains(&self.frames_per_step) {
+            return Err(StudyError::BadParameter {
+                name: "frames per step",
+                value: self.frames_per_step as f64,
+                expected: "1 to 10000",
+            });
+        }
         if self.min_asymptotic < 2 || self.min_asymptotic > self.levels {
             return Err(StudyError::BadParameter {
                 name: "min asymptotic levels",
@@ -404,14 +497,33 @@ impl ConvergenceStudy {
         Ok(())
     }
 
-    /// Steps per frame at level `k`.
+    /// Steps per measurement interval ([`frames_per_step`](Self::frames_per_step) frames; one
+    /// frame by default) at level `k`.
     pub fn steps_per_frame_at(&self, k: usize) -> u64 {
-        self.steps_per_frame << k
+        match self.levels_per_halving {
+            0 | 1 => self.steps_per_frame << k,
+            l => (self.steps_per_frame as f64 * (k as f64 / f64::from(l)).exp2()).round() as u64,
+        }
     }
 
     /// Δt at level `k` for `case`.
     pub fn dt_at<S: System>(&self, case: &Case<S>, k: usize) -> f64 {
-        case.t_end / case.frames as f64 / self.steps_per_frame_at(k) as f64
+        case.t_end / case.frames as f64 * self.frames_per_step as f64
+            / self.steps_per_frame_at(k) as f64
+    }
+
+    /// The measurement intervals of `case`: its frames over [`frames_per_step`](Self::frames_per_step),
+    /// or an error when that does not divide them.
+    pub fn intervals<S: System>(&self, case: &Case<S>) -> Result<usize, StudyError> {
+        let f = self.frames_per_step as usize;
+        if f == 0 || !case.frames.is_multiple_of(f) {
+            return Err(StudyError::BadParameter {
+                name: "frames per step",
+                value: f as f64,
+                expected: "a divisor of the case's frames",
+            });
+        }
+        Ok(case.frames / f)
     }
 
     /// Run `scheme` on `case` over the whole ladder and fit the order. An untrustworthy fit is
@@ -422,6 +534,16 @@ impl ConvergenceStudy {
         case: &Case<S>,
     ) -> Result<Convergence, StudyError> {
         self.validate()?;
+        let intervals = self.intervals(case)?;
+        let f = self.frames_per_step as usize;
+        // the exact solution at the measured frames (every f-th)
+        let measured: Vec<Vec<f64>> = case
+            .solution
+            .iter()
+            .skip(f - 1)
+            .step_by(f)
+            .cloned()
+            .collect();
         let scale = case
             .solution
             .iter()
@@ -433,13 +555,13 @@ impl ConvergenceStudy {
         for k in 0..self.levels {
             let mut stepper = Stepper::new(scheme, self.params)?;
             let m = self.steps_per_frame_at(k);
-            let steps = m * case.frames as u64;
+            let steps = m * intervals as u64;
             let floor = (ROUNDOFF_FACTOR * f64::EPSILON * (steps as f64).sqrt() * scale)
                 .max(REFERENCE_MARGIN * case.tolerance);
-            let run = run_level(&mut stepper, case, m, &mut out);
+            let run = run_level(&mut stepper, case, self.frames_per_step, m, &mut out);
             let (error, final_error, failure) = match run {
                 Ok(()) => {
-                    let errs = frame_errors(&out, &case.solution);
+                    let errs = frame_errors(&out, &measured);
                     let last = *errs.last().expect("at least one frame");
                     let max = errs.iter().copied().fold(0.0, f64::max);
                     if max.is_finite() {
@@ -496,22 +618,25 @@ pub(crate) fn is_level_failure(e: &StepError) -> bool {
     )
 }
 
-/// Step `case` from its initial state with `m` equal steps per frame, landing exactly on every
-/// frame time; the states at the frames go into `out`. (The frame-landing controller of
+/// Step `case` from its initial state with `m` equal steps per interval of `frames_per_step`
+/// frames, landing exactly on the frame time ending every interval; the states there go into
+/// `out`. (The frame-landing controller of
 /// [`crate::integrate::frames`] would do the same with a constant Δt, except that its
 /// "half the remainder" rule may split the last step of a frame when the accumulated time
 /// falls an ulp short; here each step's start time is computed from its index instead.)
 pub(crate) fn run_level<S: System>(
     stepper: &mut Stepper,
     case: &Case<S>,
+    frames_per_step: u64,
     m: u64,
     out: &mut Vec<Vec<f64>>,
 ) -> Result<(), StepError> {
     out.clear();
-    let frame_dt = case.t_end / case.frames as f64;
+    let per = frames_per_step.max(1) as usize;
+    let frame_dt = case.t_end / case.frames as f64 * per as f64;
     let dt = frame_dt / m as f64;
     let mut x = case.x0.clone();
-    for f in 0..case.frames {
+    for f in (0..case.frames).step_by(per) {
         let t0 = case.t_end * f as f64 / case.frames as f64;
         for i in 0..m {
             let mut t = t0 + i as f64 * dt;
@@ -580,7 +705,7 @@ pub fn fit_order(
             classes[k] = LevelClass::Failed;
         }
     }
-    let q = |k: usize| (errors[k] / errors[k + 1]).log2();
+    let q = |k: usize| local_order(errors[k], errors[k + 1], dts[k], dts[k + 1]);
     // The longest run [i, j] of usable, finite levels with agreeing local orders.
     let mut best: Option<(usize, usize)> = None;
     for i in 0..usable {

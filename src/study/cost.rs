@@ -202,7 +202,13 @@ impl CostStudy {
             let m = self.convergence.steps_per_frame_at(k);
             let start = Instant::now();
             let mut stepper = Stepper::new(scheme, self.convergence.params)?;
-            run_level(&mut stepper, case, m, &mut out)?;
+            run_level(
+                &mut stepper,
+                case,
+                self.convergence.frames_per_step,
+                m,
+                &mut out,
+            )?;
             std::hint::black_box(&out);
             Ok(start.elapsed().as_secs_f64())
         };

@@ -167,7 +167,7 @@ fn splitting_methods_are_refused_where_they_do_not_apply() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("verlet") && e.contains("no forces"), "{e}");
-    assert!(!e.contains('\n'), "{e}");
+    assert!(!e.contains('\n') && !e.contains("  "), "{e}");
     // dt = "stable" with drag: the oscillator bound does not cover it
     let src = "[scene]\nscheme = \"verlet\"\ndt = \"stable\"\n[[force]]\nkind = \"drag\"\nk = 2\n";
     let e = Scene::parse(src, "drag.toml")
@@ -176,6 +176,7 @@ fn splitting_methods_are_refused_where_they_do_not_apply() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("oscillator bound") && e.contains("drag"), "{e}");
+    assert!(!e.contains("  "), "{e}");
     // ... but gravity and undamped springs are fine
     let src = "[scene]\nscheme = \"leapfrog\"\ndt = \"stable\"\n[[force]]\nkind = \"spring\"\nanchor = [0, 0, 0]\nstiffness = 20736\n[[force]]\nkind = \"gravity\"\n";
     let (w, _) = Scene::parse(src, "ok.toml")
@@ -252,6 +253,7 @@ fn adaptive_dt_has_a_step_cap_and_needs_an_error_estimate() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("rk4") && e.contains("error estimate"), "{e}");
+    assert!(!e.contains("  "), "{e}");
     // the pair runs
     let src = src.replace("[scene]\n", "[scene]\nscheme = \"bogacki-shampine\"\n");
     Scene::parse(&src, "a.toml")

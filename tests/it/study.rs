@@ -99,6 +99,55 @@ fn observed_orders_match_nominal_for_every_catalogue_scheme_on_every_smooth_prob
 }
 
 #[test]
+fn fifth_order_pairs_fit_on_the_high_order_ladder_or_are_refused_never_wrong() {
+    use stepwise::study::convergence::HIGH_ORDER_FRAMES_PER_STEP;
+    let study = ConvergenceStudy::high_order();
+    let mut fitted = Vec::new();
+    for scheme in [
+        stepwise::scheme::dormand_prince(),
+        stepwise::scheme::tsitouras5(),
+    ] {
+        for case in smooth_cases() {
+            let c = study.run(&scheme, &case).unwrap();
+            // the ladder: from 5/4 of a frame, measured every 5 frames, Δt shrinking by √2
+            let frame = case.t_end() / case.frames() as f64;
+            assert!((c.levels[0].dt - 1.25 * frame).abs() < 1e-12 * frame);
+            for w in c.levels.windows(2) {
+                let r = w[0].dt / w[1].dt;
+                assert!(r > 1.3 && r < 1.55, "{r}");
+            }
+            let intervals = (case.frames() as u64 / HIGH_ORDER_FRAMES_PER_STEP) as f64;
+            for l in &c.levels {
+                assert_eq!(l.stats.steps, l.steps);
+                assert!((l.steps as f64 * l.dt - intervals * 5.0 * frame).abs() < 1e-9);
+            }
+            match c.observed_order() {
+                Ok(p) => {
+                    assert!(
+                        (p - 5.0).abs() <= ORDER_TOL,
+                        "{} on {}: {p}",
+                        c.id,
+                        c.problem
+                    );
+                    fitted.push(format!("{} on {}", c.id, c.problem));
+                }
+                // refused: a run spanning three halvings of Δt with agreeing local orders
+                // does not exist above round-off (Tsitouras's pair minimises its fifth-order
+                // error terms: local orders near 6 down to round-off)
+                Err(_) => {}
+            }
+        }
+    }
+    assert_eq!(
+        fitted,
+        [
+            "dormand-prince on rotation",
+            "dormand-prince on time-dependent"
+        ]
+    );
+}
+
+#[test]
 fn user_tableaux_are_measured_at_their_order() {
     let cases = smooth_cases();
     let ralston = from_toml_str(RALSTON, "ralston").unwrap();

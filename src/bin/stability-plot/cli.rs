@@ -441,8 +441,10 @@ command says so and exits 1 instead of printing an order. Bad arguments exit 2."
 #[derive(Debug, Args)]
 pub struct ConvergenceArgs {
     /// Schemes to study (default: the catalogue but its fifth-order pairs, dormand-prince and
-    /// tsitouras5, which reach round-off within three levels of the default ladder, too few
-    /// for a trustworthy fit: named with --scheme, the run says so and exits 1).
+    /// tsitouras5). Named with --scheme, schemes of order 5 and above run on their own ladder
+    /// (18 levels from Δt = 5/4 of a frame, √2 per level, measured every 5 frames), where
+    /// dormand-prince fits on rotation and time-dependent; elsewhere the run says the fit is
+    /// not trustworthy and exits 1.
     #[command(flatten)]
     pub schemes: SchemeArgs,
     /// A problem with an exact solution or reference; repeat for several (default: all smooth
@@ -450,7 +452,8 @@ pub struct ConvergenceArgs {
     /// Example: --problem logistic --problem van-der-pol:mu=1
     #[arg(long = "problem", value_name = "NAME", verbatim_doc_comment)]
     pub problems: Vec<String>,
-    /// Levels of the Δt ladder, 6..=20 (each halves Δt; the coarsest is one step per frame).
+    /// Levels of the Δt ladder, 6..=20 (each halves Δt; the coarsest is one step per frame;
+    /// not for schemes of order 5 and above, which have their own ladder).
     /// Example: --levels 10
     #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub levels: usize,

@@ -3,7 +3,7 @@
 use super::{Failure, Progress, print_json, print_text, resolve_schemes, study_failure};
 use crate::cli::ConvergenceArgs;
 use serde::Serialize;
-use stepwise::study::convergence::{Case, Convergence, ConvergenceStudy};
+use stepwise::study::convergence::{Case, Convergence, ConvergenceStudy, HIGH_ORDER};
 use stepwise::study::problems::{Problem, SMOOTH};
 
 #[derive(Serialize)]
@@ -46,9 +46,6 @@ fn fmt_e(v: f64) -> String {
     }
 }
 
-/// Catalogue schemes of this nominal order and above are left out of the default set.
-const MIN_UNFITTABLE_ORDER: u32 = 5;
-
 pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
         // Refuse an unwritable output before the study runs, not after.
@@ -56,19 +53,30 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     }
     let mut schemes = resolve_schemes(&args.schemes, true)?;
     if args.schemes.schemes.is_empty() && args.schemes.tableaux.is_empty() {
-        // The default set: the fifth-order pairs reach round-off within three levels of the
-        // default ladder, so their fits are never trustworthy there (see --help).
-        schemes.retain(|s| s.nominal_order().is_none_or(|p| p < MIN_UNFITTABLE_ORDER));
+        // The default set leaves out the fifth-order pairs: even on their own ladder (below)
+        // most of the smooth problems give no trustworthy fit for them (see --help).
+        schemes.retain(|s| s.nominal_order().is_none_or(|p| p < HIGH_ORDER));
     }
-    let study = ConvergenceStudy::default().with_levels(args.levels);
-    study.validate().map_err(study_failure)?;
+    // fifth order and above: the high-order ladder (the default one reaches round-off within
+    // about three levels)
+    let study_for = |s: &stepwise::scheme::Scheme| {
+        if s.nominal_order().is_some_and(|p| p >= HIGH_ORDER) {
+            ConvergenceStudy::high_order()
+        } else {
+            ConvergenceStudy::default().with_levels(args.levels)
+        }
+    };
+    ConvergenceStudy::default()
+        .with_levels(args.levels)
+        .validate()
+        .map_err(study_failure)?;
     let cases = resolve_cases(&args.problems)?;
     let mut progress = Progress::new((cases.len() * schemes.len()) as u64, args.json);
     let mut results: Vec<Convergence> = Vec::new();
     for case in &cases {
         for scheme in &schemes {
             progress.begin(&format!("{} on {}", scheme.id(), case.name()));
-            results.push(study.run(scheme, case).map_err(study_failure)?);
+            results.push(study_for(scheme).run(scheme, case).map_err(study_failure)?);
             progress.inc();
         }
     }

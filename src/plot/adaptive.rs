@@ -104,10 +104,7 @@ fn panel(
             };
             let best = a.best();
             let (label, xe) = match (a.measured, best) {
-                (false, _) => (
-                    "not measured: the particle world has no error-based Δt".to_string(),
-                    x.0,
-                ),
+                (false, _) => ("not measured on this problem".to_string(), x.0),
                 (true, None) => ("never reaches the target".to_string(), x.0),
                 (true, Some(run)) => {
                     let xe = (run.v_evaluations.max(1) as f64).log10();

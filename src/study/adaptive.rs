@@ -10,8 +10,8 @@
 //!   that reaches the target;
 //! * **(c) the adaptive pair** ([`DtPolicy::Adaptive`]) at the loosest tolerance on the ladder
 //!   `rtol = 10⁻² · 2⁻ᵏ` (then bisected) that reaches the target, `atol = rtol ·` the smallest
-//!   component scale. Not measured on the campfire: the particle world has no error-based Δt
-//!   policy yet.
+//!   component scale. On the campfire the particle world's own `dt = "adaptive"` (one error
+//!   norm over every spark's position and temperature, `atol = rtol`).
 //!
 //! Every run goes through the one controller ([`Stepper::run_frames`], or the particle world's
 //! frame stepping for the campfire), so every approach lands exactly on every frame and pays

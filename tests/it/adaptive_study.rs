@@ -146,6 +146,32 @@ fn the_campfire_runs_count_and_converge() {
     let capped = case.clone().with_max_substeps(4);
     let r = capped.run(&rk4, Setting::Constant { steps_per_frame: 8 });
     assert!(r.failure.unwrap().contains("at most 4 substeps per frame"));
+    // (c): the world's error-based Δt; a tighter tolerance costs more and errs less
+    let dp = stepwise::scheme::dormand_prince();
+    let adaptive = |rtol: f64| case.run(&dp, Setting::Adaptive { rtol, atol: rtol });
+    let (loose, tight) = (adaptive(1e-3), adaptive(1e-6));
+    assert!(
+        loose.failure.is_none() && tight.failure.is_none(),
+        "{loose:?} {tight:?}"
+    );
+    assert!(tight.error < loose.error, "{loose:?} {tight:?}");
+    assert!(tight.steps > loose.steps && tight.v_evaluations > loose.v_evaluations);
+    // FSAL: 6 new evaluations per attempt, the first stage of each frame (a new state: births)
+    // and the starting step's 2 once
+    let attempts = tight.steps + tight.rejected;
+    assert_eq!(tight.v_evaluations, 6 * attempts + 48 + 2, "{tight:?}");
+    // the step cap of an adaptive run is the substep cap: a failure naming it
+    let r = capped.run(
+        &dp,
+        Setting::Adaptive {
+            rtol: 1e-9,
+            atol: 1e-9,
+        },
+    );
+    assert!(
+        r.failure.as_deref().is_some_and(|f| f.contains("step cap")),
+        "{r:?}"
+    );
 }
 
 #[test]

@@ -50,7 +50,7 @@ pub fn run(args: AdaptiveArgs) -> Result<(), Failure> {
                 (String::new(), String::new())
             };
             let row = match (a.measured, a.best()) {
-                (false, _) => "not measured: the particle world has no error-based Δt".to_string(),
+                (false, _) => "not measured on this problem".to_string(),
                 (true, None) => "no scheme reaches the target".to_string(),
                 (true, Some(run)) => fmt_run(run),
             };

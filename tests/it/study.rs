@@ -121,20 +121,17 @@ fn fifth_order_pairs_fit_on_the_high_order_ladder_or_are_refused_never_wrong() {
                 assert_eq!(l.stats.steps, l.steps);
                 assert!((l.steps as f64 * l.dt - intervals * 5.0 * frame).abs() < 1e-9);
             }
-            match c.observed_order() {
-                Ok(p) => {
-                    assert!(
-                        (p - 5.0).abs() <= ORDER_TOL,
-                        "{} on {}: {p}",
-                        c.id,
-                        c.problem
-                    );
-                    fitted.push(format!("{} on {}", c.id, c.problem));
-                }
-                // refused: a run spanning three halvings of Δt with agreeing local orders
-                // does not exist above round-off (Tsitouras's pair minimises its fifth-order
-                // error terms: local orders near 6 down to round-off)
-                Err(_) => {}
+            // else refused: a run spanning three halvings of Δt with agreeing local orders
+            // does not exist above round-off (Tsitouras's pair minimises its fifth-order error
+            // terms: local orders near 6 down to round-off)
+            if let Ok(p) = c.observed_order() {
+                assert!(
+                    (p - 5.0).abs() <= ORDER_TOL,
+                    "{} on {}: {p}",
+                    c.id,
+                    c.problem
+                );
+                fitted.push(format!("{} on {}", c.id, c.problem));
             }
         }
     }

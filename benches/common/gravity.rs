@@ -51,17 +51,14 @@ pub fn hand_gravity_rk4(h: f64, pos: &mut [f64], vel: &mut [f64]) {
 /// The gravity-only world (RK4, one step per frame at 24 fps) with `n` particles at
 /// [`positions`] and [`velocities`].
 pub fn gravity_world(n: usize) -> stepwise::particles::ParticleWorld {
-    use stepwise::particles::{Attribute, DtPolicy, Gravity, ParticleWorld};
+    use stepwise::integrate::DtPolicy;
+    use stepwise::particles::{Attribute, Gravity, ParticleWorld};
     let mut w = ParticleWorld::builder(stepwise::scheme::rk4(), 1.0 / DT)
         .force(Box::new(Gravity { g: G }))
         .build()
         .unwrap();
-    w.resolve_substeps(
-        DtPolicy::Substeps(1),
-        1,
-        &stepwise::scheme::backward_euler(),
-    )
-    .unwrap();
+    w.set_dt_policy(DtPolicy::FrameFraction(1.0 / f64::from(1)), 1, None)
+        .unwrap();
     let (p, v) = (positions(n), velocities(n));
     for i in 0..n {
         w.particles.push(|a| match a {

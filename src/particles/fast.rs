@@ -39,7 +39,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{Columns, Effects, ForceInputSoa, ParticleError, Particles, Substeps, Times};
-use crate::integrate::{DtPolicy, StepHook, Stepper, System};
+use crate::integrate::{StepHook, Stepper, System};
 use crate::scheme::Scheme;
 use rayon::prelude::*;
 
@@ -172,11 +172,11 @@ pub(super) fn integrate(
 ) -> Result<(crate::integrate::Stats, u64), ParticleError> {
     let scheme = stepper.scheme().expect("checked by supports").clone();
     // 1. The controller's steps over s ∈ [0, 1].
-    let mut ends = Vec::with_capacity(run.substeps as usize);
+    let mut ends = Vec::new();
     let before = *stepper.stats();
     stepper.state_changed();
     let mut s = 0.0;
-    let policy = DtPolicy::FrameFraction(1.0 / f64::from(run.substeps));
+    let policy = run.policy;
     stepper
         .advance_to_with(
             &NoParticles,
@@ -227,7 +227,7 @@ pub(super) fn integrate(
             frame: run.frame,
             t: run.t0,
             scheme: run.scheme.to_string(),
-            dt: 1.0 / f64::from(run.substeps) / run.fps,
+            dt: run.substep(stepper) / run.fps,
         }),
         None => Ok((counts, collisions)),
     }
@@ -573,7 +573,7 @@ mod tests {
         Attribute, Collider, Cooling, DtPolicy, Field, Force, ForceInput, Gravity, ParticleWorld,
         Plume, Scene, SceneRng, Spring, Wind, simulate,
     };
-    use crate::scheme::{Scheme, backward_euler, by_spec, catalogue};
+    use crate::scheme::{Scheme, by_spec, catalogue};
     use num_complex::Complex64;
     use std::cell::Cell;
 
@@ -699,10 +699,14 @@ mod tests {
             for substeps in [1, 3] {
                 for (sc, name) in [(&campfire, "campfire"), (&fountain, "fountain")] {
                     let make = || {
-                        let (w, _) = sc.build(None, Some(scheme.clone())).unwrap();
+                        let (w, _) = sc.build(None, Some(scheme.clone().into())).unwrap();
                         let mut w = with_particles(w, 5000);
-                        w.resolve_substeps(DtPolicy::Substeps(substeps), 10, &backward_euler())
-                            .unwrap();
+                        w.set_dt_policy(
+                            DtPolicy::FrameFraction(1.0 / f64::from(substeps)),
+                            10,
+                            None,
+                        )
+                        .unwrap();
                         w
                     };
                     let what = format!("{name} {} × {substeps}", scheme.id());
@@ -813,7 +817,7 @@ mod tests {
             .unwrap();
         // a mass column, as emitters with a mass would make
         w.particles = super::super::Particles::new(w.particles.attributes().with(Attribute::Mass));
-        w.resolve_substeps(DtPolicy::Substeps(2), 10, &backward_euler())
+        w.set_dt_policy(DtPolicy::FrameFraction(1.0 / f64::from(2)), 10, None)
             .unwrap();
         with_particles(w, 3000)
     }
@@ -841,7 +845,7 @@ mod tests {
                 .force(Box::new(super::super::Drag { k: 1000.0 }))
                 .build()
                 .unwrap();
-            w.resolve_substeps(DtPolicy::Substeps(1), 10, &backward_euler())
+            w.set_dt_policy(DtPolicy::FrameFraction(1.0 / f64::from(1)), 10, None)
                 .unwrap();
             with_particles(w, 300)
         };

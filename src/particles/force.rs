@@ -109,6 +109,14 @@ pub trait Force: Debug + Send + Sync {
         false
     }
 
+    /// True when the acceleration depends on the particle's velocity (drag, damping). The
+    /// default says yes, which is always safe; a force of the positions and time alone says
+    /// no, so that a splitting method reuses its last acceleration as the next first (velocity
+    /// Verlet: one evaluation per step).
+    fn reads_velocity(&self) -> bool {
+        true
+    }
+
     /// Eigenvalues of the force's Jacobian, for the lightest particle `min_mass`.
     fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64>;
 }
@@ -139,6 +147,9 @@ impl Force for Gravity {
                 *a += g;
             }
         }
+    }
+    fn reads_velocity(&self) -> bool {
+        false
     }
     fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
         Vec::new()
@@ -235,6 +246,9 @@ impl Force for Spring {
                 o[i] += -(self.stiffness / m) * (x[i] - anchor) - (self.damping / m) * v[i];
             }
         }
+    }
+    fn reads_velocity(&self) -> bool {
+        self.damping != 0.0
     }
     fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64> {
         // λ² + βλ + ω² = 0.

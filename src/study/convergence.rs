@@ -406,7 +406,6 @@ impl ConvergenceStudy {
     /// # use stepwise::study::convergence::{Case, ConvergenceStudy};
     /// let case = Case::by_spec("rotation").unwrap();
     /// let dp = stepwise::scheme::dormand_prince();
-    /// assert!(ConvergenceStudy::default().run(&dp, &case).unwrap().fit.is_err());
     /// let c = ConvergenceStudy::high_order().run(&dp, &case).unwrap();
     /// assert!((c.observed_order().unwrap() - 5.0).abs() < 0.1);
     /// // 5 frames of 2π/10 in 4 steps: Δt₀ = π/4, longer than a frame

@@ -504,11 +504,21 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
                 StabilityFunction::from_exact_unscaled(p, ExactPoly::constant(Exact::one()))
             });
         }
+        // the nonzero entries of each row once: s steps of `nnz` products, not s³ zero tests
+        let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_zero())
+                .map(|(j, v)| (j, v.clone()))
+                .collect()
+        };
+        let rows: Vec<_> = a.iter().map(|r| sparse(r)).collect();
+        let b = sparse(b);
         let mut v = vec![Exact::one(); s];
         let mut p = vec![Exact::one()];
         for _ in 0..s {
-            p.push(dot(b, &v));
-            v = a.iter().map(|row| dot(row, &v)).collect();
+            p.push(dot(&b, &v));
+            v = rows.iter().map(|row| dot(row, &v)).collect();
         }
         return Some(StabilityFunction::from_exact_unscaled(
             ExactPoly::new(p),
@@ -615,11 +625,11 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
     Some(ExactPoly::new(p))
 }
 
-fn dot(x: &[Exact], y: &[Exact]) -> Exact {
+/// `Σ xⱼ yⱼ` over the nonzero entries `(j, xⱼ)` of a sparse row.
+fn dot(x: &[(usize, Exact)], y: &[Exact]) -> Exact {
     x.iter()
-        .zip(y)
-        .filter(|(a, b)| !a.is_zero() && !b.is_zero())
-        .fold(Exact::zero(), |acc, (a, b)| &acc + &(a * b))
+        .filter(|(j, _)| !y[*j].is_zero())
+        .fold(Exact::zero(), |acc, (j, a)| &acc + &(a * &y[*j]))
 }
 
 /// `det(I − zM)` exactly, by the Faddeev–LeVerrier recursion (divisions by k only).

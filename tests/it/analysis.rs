@@ -1299,6 +1299,7 @@ mod certified {
         /// part, Descartes bisection on integer coefficients); they match the exact Descartes
         /// isolation over ℚ written here.
         #[test]
+        #[ignore = "slow: the reference Descartes isolation over BigRational (binary gcds) takes over 20 minutes in the test profile; run with `cargo test --test it -- --ignored many_stage`"]
         fn many_stage_random_tableaux_match_descartes(
             s in 21usize..=22,
             sub in proptest::collection::vec((1i64..=6, 1i64..=6), 22),

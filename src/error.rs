@@ -178,7 +178,9 @@ pub enum StepError {
     },
     /// The run would take more steps than `StepParams::max_steps` at the current Δt.
     #[error(
-        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {} steps; at most {limit:e} are allowed (the step cap)",
+        "at t = {}: Δt = {dt:e} ({why}) to t = {} would take {} steps; at most {limit:e} are allowed (the step cap)",
+        time(.t),
+        time(.end),
         count(.steps)
     )]
     TooManySteps {
@@ -199,7 +201,9 @@ pub enum StepError {
     /// of v and of the Jacobian (each stability-based Δt costs one of each), projected from the
     /// work per step so far.
     #[error(
-        "at t = {t}: Δt = {dt:e} ({why}) to t = {end} would take {} more steps and {} evaluations of v and the Jacobian in all; at most {limit:e} are allowed (the work budget){}",
+        "at t = {}: Δt = {dt:e} ({why}) to t = {} would take {} more steps and {} evaluations of v and the Jacobian in all; at most {limit:e} are allowed (the work budget){}",
+        time(.t),
+        time(.end),
         count(.steps),
         count(.work),
         work_hint(.why)
@@ -312,6 +316,16 @@ pub enum StepError {
         /// The limitation, in words.
         reason: String,
     },
+}
+
+/// A time for a message: as written (`0.5`, `1000`) up to 10¹⁶, in exponent form beyond
+/// (`1e308`, not 309 digits).
+fn time(v: &f64) -> String {
+    if v.abs() < 1e16 {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// A count for a message: `4.000e8`, or `more than 1e308` when it overflowed.

@@ -375,6 +375,20 @@ fn cases() -> Vec<(Bin, Vec<String>, i32, &'static str)> {
             v(&[
                 "simulate",
                 "--scheme",
+                "rk4",
+                "--problem",
+                "decay",
+                "--t-end",
+                "1e308",
+            ]),
+            1,
+            "to t = 1e308 would take 3.989e307 steps",
+        ),
+        (
+            Plot,
+            v(&[
+                "simulate",
+                "--scheme",
                 "backward-euler",
                 "--problem",
                 "robertson",

@@ -26,6 +26,12 @@
 //!   [`Force::add_acceleration_soa`](super::Force::add_acceleration_soa)), one dynamic call per
 //!   effect per stage per tile, each running its lanes in the instruction set
 //!   [`simd::dispatch`](crate::simd::dispatch) picks.
+//! * **Constant accelerations call nothing.** When the only effects are forces of
+//!   [constant acceleration](super::Force::constant_acceleration) (gravity) on second-order
+//!   motion, a frame is the same arithmetic on each coordinate alone: the interleaved position
+//!   and velocity columns are stepped as flat arrays a few registers at a time, with no
+//!   transposition, no stage positions (nothing reads them) and no call
+//!   ([`run_task_uniform`]); the bits are still the generic path's.
 //! * Collisions are resolved after every substep as in the generic path (from each particle's
 //!   position before the substep). A substep whose new state is not finite stops its tile (the
 //!   tile is left as it was) and the frame fails with the earliest such substep.
@@ -158,7 +164,8 @@ impl Plan {
 #[derive(Debug, Default, Clone, Copy)]
 struct TaskRun {
     collisions: u64,
-    failed: Option<u32>,
+    /// Some substep left a state that is not finite.
+    failed: bool,
 }
 
 /// Integrate every particle over the frame (see the [module docs](self)); returns the
@@ -197,6 +204,7 @@ pub(super) fn integrate(
     #[cfg(test)]
     tests::FUSED_FRAMES.with(|c| c.set(c.get() + 1));
     let plan = Plan::new(&scheme, &ends);
+    let uniform = uniform_acceleration(&effects);
     // 2. Every particle, a task of whole tiles at a time.
     let lay = effects.layout;
     let mut rest = Columns::of(particles, lay);
@@ -210,26 +218,27 @@ pub(super) fn integrate(
         .map(|cols| {
             crate::simd::dispatch(
                 #[inline(always)]
-                || run_task(&plan, run, &effects, times, cols),
+                || match uniform {
+                    Some(acc) => run_task_uniform(&plan, run, acc, times, cols),
+                    None => run_task(&plan, run, &effects, times, cols),
+                },
             )
         })
         .collect();
     let mut collisions = 0;
-    let mut failed: Option<u32> = None;
+    let mut failed = false;
     for r in runs {
         collisions += r.collisions;
-        if let Some(k) = r.failed {
-            failed = Some(failed.map_or(k, |f| f.min(k)));
-        }
+        failed |= r.failed;
     }
     match failed {
-        Some(_) => Err(ParticleError::NonFinite {
+        true => Err(ParticleError::NonFinite {
             frame: run.frame,
             t: run.t0,
             scheme: run.scheme.to_string(),
             dt: run.substep(stepper) / run.fps,
         }),
-        None => Ok((counts, collisions)),
+        false => Ok((counts, collisions)),
     }
 }
 
@@ -515,8 +524,7 @@ fn run_task(
                 }
             }
             if bad != 0 {
-                let k = k as u32;
-                out.failed = Some(out.failed.map_or(k, |f| f.min(k)));
+                out.failed = true;
                 continue 'tiles;
             }
             if !run.colliders.is_empty() {
@@ -538,6 +546,217 @@ fn run_task(
         }
     }
     out
+}
+
+/// The acceleration every particle feels, summed in the generic path's order
+/// (`((0 + g₁) + g₂) + …`), when the frame is second-order motion with nothing else in the
+/// state, no fields and no cooling, and every force is a
+/// [constant acceleration](super::Force::constant_acceleration): the case
+/// [`run_task_uniform`] steps.
+fn uniform_acceleration(e: &Effects<'_>) -> Option<[f64; 3]> {
+    let lay = e.layout;
+    if !e.fields.is_empty()
+        || e.cooling.is_some()
+        || lay.temp.is_some()
+        || lay.vel != Some(3)
+        || lay.block != 6
+    {
+        return None;
+    }
+    let mut acc = [0.0; 3];
+    for f in e.forces {
+        let g = f.constant_acceleration()?;
+        for c in 0..3 {
+            acc[c] += g[c];
+        }
+    }
+    Some(acc)
+}
+
+/// Particles per block of [`run_task_uniform`]: their `3 · BLOCK` interleaved coordinates
+/// fill whole registers of [`LANES`].
+const BLOCK: usize = LANES;
+
+/// [`run_task`] for a [uniform acceleration](uniform_acceleration) `acc`: the same
+/// arithmetic with no effect called and nothing but the particles' own numbers in flight.
+///
+/// The slopes are `k = (τ v(Yᵢ), τ acc)`: the velocity slope is the same at every stage and
+/// nothing depends on the stage positions, so only the stage velocities
+/// `Yᵢ = v + Σⱼ (Δt aᵢⱼ) τ acc` are formed, each sum in the tableau's order, and every bit
+/// equals [`run_task`]'s (and so the generic path's). Each coordinate then evolves on its
+/// own: without colliders the interleaved position and velocity columns are stepped as flat
+/// arrays, [`BLOCK`] particles (`3 · BLOCK` coordinates, lane `e` with the `τ` of particle
+/// `e / 3` and the `acc` of axis `e mod 3`) at a time, with no transposition. With colliders
+/// (which couple a particle's axes after every substep) and for a task's last few particles,
+/// one particle at a time. A particle whose substep is not finite is left as it was.
+#[inline(always)]
+fn run_task_uniform(
+    plan: &Plan,
+    run: &Substeps<'_>,
+    acc: [f64; 3],
+    times: &Times<'_>,
+    cols: Columns<'_>,
+) -> TaskRun {
+    let Columns {
+        first,
+        len,
+        position,
+        velocity,
+        age,
+        ..
+    } = cols;
+    let velocity = velocity.expect("second-order motion stores velocities");
+    let tau_of = |p: usize| {
+        let i = first + p;
+        let start = if i < times.n_old {
+            times.t0
+        } else {
+            times.born[i - times.n_old]
+        };
+        times.t1 - start
+    };
+    let mut out = TaskRun::default();
+    let blocks = if run.colliders.is_empty() {
+        len / BLOCK
+    } else {
+        0
+    };
+    let mut kx = [[0.0; LANES]; MAX_STAGES];
+    let all_old = first + len <= times.n_old;
+    let blocks_x = position[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
+    let blocks_v = velocity[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
+    for (q, (x, v)) in blocks_x.zip(blocks_v).enumerate() {
+        let e0 = LANES * q;
+        let tau: [f64; LANES] = if all_old {
+            [times.t1 - times.t0; LANES]
+        } else {
+            std::array::from_fn(|l| tau_of((e0 + l) / 3))
+        };
+        let kv: [f64; LANES] = std::array::from_fn(|l| acc[(e0 + l) % 3] * tau[l]);
+        let x = x.try_into().expect("LANES coordinates");
+        let v = v.try_into().expect("LANES coordinates");
+        out.failed |= !uniform_lanes(plan, &tau, &kv, x, v, &mut kx);
+        #[cfg(test)]
+        tests::UNIFORM_LANES.with(|c| c.set(c.get() + LANES as u64));
+    }
+    for p in BLOCK * blocks..len {
+        let (x, v) = (
+            &mut position[3 * p..3 * p + 3],
+            &mut velocity[3 * p..3 * p + 3],
+        );
+        match uniform_particle(plan, run, acc, tau_of(p), x, v) {
+            Some(hits) => out.collisions += hits,
+            None => out.failed = true,
+        }
+    }
+    if let Some(age) = age {
+        for (p, a) in age[..len].iter_mut().enumerate() {
+            *a += tau_of(p);
+        }
+    }
+    out
+}
+
+/// Coordinates [`uniform_lanes`] steps at once (two AVX2 registers of f64).
+const LANES: usize = 8;
+
+/// The frame of `LANES` coordinates `x` with velocities `v`, lane `l` of duration `tau[l]`
+/// and velocity slope `kv[l]` (`τ` times its axis' acceleration); false, with the
+/// coordinates left as they were, when a substep is not finite. Everything but the stage
+/// slopes stays in registers.
+#[inline(always)]
+fn uniform_lanes(
+    plan: &Plan,
+    tau: &[f64; LANES],
+    kv: &[f64; LANES],
+    x_out: &mut [f64; LANES],
+    v_out: &mut [f64; LANES],
+    kx: &mut [[f64; LANES]; MAX_STAGES],
+) -> bool {
+    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
+    let (mut x, mut v) = (*x_out, *v_out);
+    for k in 0..plan.substeps {
+        let ak = &plan.a[k * na..(k + 1) * na];
+        let bk = &plan.b[k * nb..(k + 1) * nb];
+        for (st, kst) in kx.iter_mut().enumerate().take(plan.stages) {
+            let mut y = v;
+            for &aij in &ak[plan.a_start[st]..plan.a_start[st + 1]] {
+                y = axpy_n(y, aij, kv);
+            }
+            *kst = std::array::from_fn(|l| tau[l] * y[l]);
+        }
+        for (&st, &bi) in plan.b_cols.iter().zip(bk) {
+            x = axpy_n(x, bi, &kx[st]);
+            v = axpy_n(v, bi, kv);
+        }
+    }
+    // Checked once per frame: with no colliders a coordinate that is not finite after a
+    // substep stays so (every later operation is `y + a·k` with it inside), so the frame
+    // ends non-finite exactly when some substep did.
+    let mut bad = 0u64;
+    for l in 0..LANES {
+        bad |= u64::from((x[l].to_bits() & EXP) == EXP) | u64::from((v[l].to_bits() & EXP) == EXP);
+    }
+    if bad != 0 {
+        return false;
+    }
+    (*x_out, *v_out) = (x, v);
+    true
+}
+
+/// `y + a x`, lane by lane.
+#[inline(always)]
+fn axpy_n<const N: usize>(y: [f64; N], a: f64, x: &[f64; N]) -> [f64; N] {
+    std::array::from_fn(|l| y[l] + a * x[l])
+}
+
+/// The frame of one particle at `x` with velocity `v` (duration `tau`), colliders resolved
+/// after every substep: the collisions, or `None` when a substep is not finite (the particle
+/// left as it was).
+#[inline(always)]
+fn uniform_particle(
+    plan: &Plan,
+    run: &Substeps<'_>,
+    acc: [f64; 3],
+    tau: f64,
+    x_out: &mut [f64],
+    v_out: &mut [f64],
+) -> Option<u64> {
+    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
+    let kv = [acc[0] * tau, acc[1] * tau, acc[2] * tau];
+    let (mut x, mut v) = (
+        [x_out[0], x_out[1], x_out[2]],
+        [v_out[0], v_out[1], v_out[2]],
+    );
+    let mut kx = [[0.0; 3]; MAX_STAGES];
+    let mut hits = 0;
+    for k in 0..plan.substeps {
+        let prev = x;
+        let ak = &plan.a[k * na..(k + 1) * na];
+        let bk = &plan.b[k * nb..(k + 1) * nb];
+        for (st, kst) in kx.iter_mut().enumerate().take(plan.stages) {
+            let mut y = v;
+            for &aij in &ak[plan.a_start[st]..plan.a_start[st + 1]] {
+                y = axpy_n(y, aij, &kv);
+            }
+            *kst = std::array::from_fn(|l| tau * y[l]);
+        }
+        for (&st, &bi) in plan.b_cols.iter().zip(bk) {
+            x = axpy_n(x, bi, &kx[st]);
+            v = axpy_n(v, bi, &kv);
+        }
+        if x.iter().chain(&v).any(|e| (e.to_bits() & EXP) == EXP) {
+            return None;
+        }
+        for c in run.colliders {
+            if c.resolve(prev, &mut x, Some(&mut v[..])) {
+                hits += 1;
+            }
+        }
+    }
+    x_out.copy_from_slice(&x);
+    v_out.copy_from_slice(&v);
+    Some(hits)
 }
 
 /// The collisions of the first `n` particles of a tile after a substep, from their positions
@@ -582,6 +801,8 @@ mod tests {
         pub(super) static REFERENCE: Cell<bool> = const { Cell::new(false) };
         /// Frames integrated by the fused path on this thread.
         pub(super) static FUSED_FRAMES: Cell<u64> = const { Cell::new(0) };
+        /// Coordinates stepped by the uniform-acceleration lanes on this thread.
+        pub(super) static UNIFORM_LANES: Cell<u64> = const { Cell::new(0) };
     }
 
     fn scene(name: &str) -> Scene {
@@ -835,6 +1056,83 @@ mod tests {
                 "{id}: the colliders are hit ({collisions})"
             );
         }
+    }
+
+    /// The fountain without its colliders: gravity alone, births every frame (particles of
+    /// their own durations), ages, deaths, and `extra` particles more.
+    fn gravity_only(scheme: Scheme, substeps: u32, extra: usize) -> ParticleWorld {
+        let (mut w, _) = scene("fountain.toml")
+            .build(None, Some(scheme.into()))
+            .unwrap();
+        w.colliders.clear();
+        w.set_dt_policy(DtPolicy::FrameFraction(1.0 / f64::from(substeps)), 10, None)
+            .unwrap();
+        with_particles(w, extra)
+    }
+
+    #[test]
+    fn gravity_alone_runs_in_registers_with_the_generic_paths_bits() {
+        // Every fused scheme, 1 and 3 substeps, 5001 extra particles (two tasks, a count that
+        // is no multiple of the block) plus newborns: the uniform-acceleration kernel gives
+        // the generic path's dump and counters, and it is the kernel that ran.
+        for scheme in catalogue() {
+            if !scheme.is_explicit() {
+                continue;
+            }
+            for substeps in [1, 3] {
+                let make = || gravity_only(scheme.clone(), substeps, 5001);
+                let what = format!("gravity {} × {substeps}", scheme.id());
+                let fused = assert_same(&what, &make, 5);
+                if fused == 0 {
+                    continue;
+                }
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap();
+                let lanes = pool.install(|| {
+                    UNIFORM_LANES.with(|c| c.set(0));
+                    let mut w = make();
+                    let n = w.particles.len() as u64;
+                    w.step_frame().unwrap();
+                    (UNIFORM_LANES.with(Cell::get), n)
+                });
+                // all but the last few particles of each task, in whole blocks
+                assert!(
+                    lanes.0 >= 3 * (lanes.1 - 2 * super::BLOCK as u64),
+                    "{what}: {lanes:?}"
+                );
+            }
+        }
+        // two gravities sum in the generic path's order
+        let make = || {
+            let mut w = gravity_only(by_spec("rk4").unwrap(), 2, 700);
+            w.forces.push(Box::new(Gravity {
+                g: [0.3, 1e-17, -0.1],
+            }));
+            w
+        };
+        assert_eq!(assert_same("two gravities", &make, 5), 5);
+    }
+
+    #[test]
+    fn gravity_that_overflows_fails_the_frame_as_on_the_generic_path() {
+        let make = || {
+            let mut w = gravity_only(by_spec("rk4").unwrap(), 1, 100);
+            w.forces = vec![Box::new(Gravity {
+                g: [0.0, -1e308, 0.0],
+            })];
+            w
+        };
+        let reference = outcome(&make, 400, true, 1);
+        let fused = outcome(&make, 400, false, 1);
+        assert!(
+            reference.0.starts_with("error: state became non-finite"),
+            "{}",
+            reference.0
+        );
+        assert_eq!(reference.0, fused.0);
+        assert_eq!(reference.1, fused.1);
     }
 
     #[test]

@@ -119,6 +119,15 @@ pub trait Force: Debug + Send + Sync {
 
     /// Eigenvalues of the force's Jacobian, for the lightest particle `min_mass`.
     fn eigenvalues(&self, min_mass: f64) -> Vec<Complex64>;
+
+    /// The acceleration when it is one constant vector for every particle, at every time
+    /// and state and for every mass (uniform gravity): `add_acceleration` then adds exactly
+    /// this to every particle. The fused stepping of a scene whose only effects are such
+    /// forces keeps each particle in registers and calls no effect at all. The default,
+    /// `None`, is always safe.
+    fn constant_acceleration(&self) -> Option<[f64; 3]> {
+        None
+    }
 }
 
 /// Uniform gravity.
@@ -153,6 +162,9 @@ impl Force for Gravity {
     }
     fn eigenvalues(&self, _min_mass: f64) -> Vec<Complex64> {
         Vec::new()
+    }
+    fn constant_acceleration(&self) -> Option<[f64; 3]> {
+        Some(self.g)
     }
 }
 

@@ -611,13 +611,26 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
             .map(|(x, y)| x * y)
             .sum();
         p.push(Exact::rational(BigRational::new(num, den.clone())));
+        // In place: unit entries (SSP(s,2)'s Â is all ones) are additions, no temporaries.
+        let mut tmp = BigInt::zero();
         v = rows
             .iter()
             .map(|row| {
-                row.iter()
-                    .filter(|(j, _)| !v[*j].is_zero())
-                    .map(|(j, a)| a * &v[*j])
-                    .sum()
+                let mut acc = BigInt::zero();
+                for (j, a) in row {
+                    let vj = &v[*j];
+                    if vj.is_zero() {
+                        continue;
+                    }
+                    if a.is_one() {
+                        acc += vj;
+                    } else {
+                        tmp.clone_from(vj);
+                        tmp *= a;
+                        acc += &tmp;
+                    }
+                }
+                acc
             })
             .collect();
         den *= &d;

@@ -145,10 +145,13 @@ pub struct Analysis {
     /// when R has no positive real pole (it is then 0), when Q is a cubic with one real pole
     /// that dominates (three-stage Radau IIA: the distance-equality point), or the tableau is
     /// diagonally implicit (exact partial fractions); for other rational R it is a
-    /// floating-point Taylor test and this is false. The SSP coefficient is certified up to
-    /// [`monotonicity::MAX_EXACT_SSP_STAGES`] stages; beyond, this is false although the
-    /// stability limits are still certified. False also for float tableaux and for tableaux
-    /// too large for exact arithmetic.
+    /// floating-point Taylor test and this is false. The SSP coefficient is certified when
+    /// Kraaijevanger's conditions are decided exactly at the reported double (they hold) and
+    /// at the next one (they fail) within [`monotonicity::MAX_EXACT_SSP_WORK`] (SSP(s,2) up to
+    /// the parser's 500 stages; dense many-stage tableaux whose coefficient is not a simple
+    /// rational may exceed it, and this is then false although the stability limits are still
+    /// certified). False also for float tableaux and for tableaux too large for exact
+    /// arithmetic.
     pub certified: bool,
     /// Diagnoses for the user (a declared order that disagrees, decimals that are not exact).
     pub warnings: Vec<String>,
@@ -307,12 +310,13 @@ pub fn analyze(
     let (threshold, threshold_certified) =
         monotonicity::threshold_factor_certified(&r, Some(monotone));
     let a_stable = stability::is_a_stable_given(&r, imag);
+    let (ssp, ssp_certified) = monotonicity::ssp_coefficient_certified(t, || threshold);
     let certified = r.exact().is_some()
         && real_certified
         && imag_certified
         && monotone_certified
-        && t.stages() <= monotonicity::MAX_EXACT_SSP_STAGES
-        && threshold_certified;
+        && threshold_certified
+        && ssp_certified;
     Ok(Analysis {
         id: scheme.id().to_string(),
         name: scheme.name().to_string(),
@@ -336,7 +340,7 @@ pub fn analyze(
         imag_stability_limit: imag,
         monotone_limit: monotone,
         threshold_factor: threshold,
-        ssp_coefficient: monotonicity::ssp_coefficient_within(t, || threshold),
+        ssp_coefficient: ssp,
         a_stable,
         l_stable: stability::is_l_stable_given(&r, a_stable),
         max_stable_dt,

@@ -366,11 +366,23 @@ pub fn ssp_coefficient(t: &ButcherTableau) -> Limit {
 
 /// [`ssp_coefficient`] given the threshold factor of R (an upper bound, computed by the caller
 /// only when needed).
-#[allow(non_snake_case)]
 pub(crate) fn ssp_coefficient_within(
     t: &ButcherTableau,
     threshold: impl FnOnce() -> Limit,
 ) -> Limit {
+    ssp_coefficient_certified(t, threshold).0
+}
+
+/// [`ssp_coefficient_within`] and whether it is certified: for an exact tableau, a double at
+/// which Kraaijevanger's conditions hold exactly while they fail exactly at the next double
+/// (so a lower bound of C within one ulp), or 0 when they fail exactly at r = 0. False for
+/// float tableaux and when the exact decision would exceed [`MAX_EXACT_SSP_WORK`]; the value
+/// is then the floating-point bisection's.
+#[allow(non_snake_case)]
+pub(crate) fn ssp_coefficient_certified(
+    t: &ButcherTableau,
+    threshold: impl FnOnce() -> Limit,
+) -> (Limit, bool) {
     let s = t.stages();
     let mut K = DMatrix::<f64>::zeros(s + 1, s + 1);
     for i in 0..s {
@@ -379,8 +391,14 @@ pub(crate) fn ssp_coefficient_within(
         }
         K[(s, i)] = t.b()[i];
     }
-    if !ssp_conditions_hold(&K, 0.0) {
-        return Limit::Finite(0.0);
+    let exact = t.exact().map(|e| ExactSsp::new(&e.a, &e.b, t.is_explicit()));
+    if let Some(x) = &exact {
+        // r = 0: K ≥ 0 exactly (no work to speak of).
+        if x.decide(&BigRational::zero()) == Some(false) {
+            return (Limit::Finite(0.0), true);
+        }
+    } else if !ssp_conditions_hold(&K, 0.0) {
+        return (Limit::Finite(0.0), false);
     }
     // Explicit: K is strictly lower triangular and (I + rK)⁻¹K comes by forward substitution
     // in O(n·nnz) instead of an LU inverse and two dense products.
@@ -401,19 +419,19 @@ pub(crate) fn ssp_coefficient_within(
         }
     };
     let float = match threshold() {
-        Limit::Finite(0.0) => return Limit::Finite(0.0),
+        // C ≤ the threshold factor of R.
+        Limit::Finite(0.0) => return (Limit::Finite(0.0), exact.is_some()),
         bound => largest_good(bound, holds),
     };
-    match (float, t.exact()) {
-        (Limit::Finite(c), Some(e)) if c > 0.0 && s <= MAX_EXACT_SSP_STAGES => {
-            let mut k = vec![vec![Exact::zero(); s + 1]; s + 1];
-            for (row, a) in k.iter_mut().zip(&e.a) {
-                row[..s].clone_from_slice(a);
+    match (float, exact) {
+        (Limit::Finite(c), Some(x)) if c > 0.0 => {
+            match certify_largest_good(c, |r| x.decide(r)) {
+                Some(l) => (l, true),
+                None => (float, false),
             }
-            k[s][..s].clone_from_slice(&e.b);
-            certify_largest_good(c, |r| ssp_conditions_exact(&k, r))
         }
-        (l, _) => l,
+        // Unbounded (Backward Euler): the threshold factor's certificate speaks for it.
+        (l, x) => (l, x.is_some()),
     }
 }
 
@@ -452,135 +470,282 @@ fn ssp_conditions_hold_lower(rows: &[Vec<(usize, f64)>], r: f64) -> bool {
     true
 }
 
-/// The most stages for which the SSP coefficient is certified by exact arithmetic.
-pub const MAX_EXACT_SSP_STAGES: usize = 40;
+/// The most work (in units of one multiply-add of word-sized numbers, growing with the square
+/// of their words) spent on exact decisions of Kraaijevanger's conditions for one tableau;
+/// beyond it the SSP coefficient stays the floating-point bisection's and is not certified.
+/// SSP(400,2), whose conditions at its coefficient 399 involve mostly exact zeros, needs about
+/// 10⁶; a dense 40-stage tableau at a 53-bit radius about 10⁸.
+pub const MAX_EXACT_SSP_WORK: u64 = 400_000_000;
 
-/// Kraaijevanger's conditions at a rational radius, decided exactly: `X = (I + rK)⁻¹K ≥ 0`
-/// (which equals `K(I + rK)⁻¹`) and `r X 𝟙 ≤ 𝟙`.
-fn ssp_conditions_exact(k: &[Vec<Exact>], r: &BigRational) -> bool {
-    let n = k.len();
-    let r = Exact::rational(r.clone());
-    // Gauss–Jordan on [I + rK | K].
-    let mut m: Vec<Vec<Exact>> = (0..n)
-        .map(|i| {
-            let mut row: Vec<Exact> = (0..n)
-                .map(|j| {
-                    let v = &r * &k[i][j];
-                    if i == j { &v + &Exact::one() } else { v }
-                })
-                .collect();
-            row.extend(k[i].iter().cloned());
-            row
-        })
-        .collect();
-    for col in 0..n {
-        let Some(piv) = (col..n).find(|&i| !m[i][col].is_zero()) else {
-            return false; // I + rK is singular
+/// Kraaijevanger's conditions decided exactly at rational radii, with a shared work budget.
+struct ExactSsp {
+    /// K's rows as (column, entry) for its nonzero entries (explicit) or dense (implicit).
+    rows: Vec<Vec<(usize, Exact)>>,
+    explicit: bool,
+    work: std::cell::Cell<u64>,
+}
+
+impl ExactSsp {
+    /// `K = [[A, 0], [bᵀ, 0]]`.
+    fn new(a: &[Vec<Exact>], b: &[Exact], explicit: bool) -> Self {
+        let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_zero())
+                .map(|(j, v)| (j, v.clone()))
+                .collect()
         };
-        m.swap(col, piv);
-        let inv = m[col][col].inv().expect("non-zero pivot");
-        let pivot_row: Vec<Exact> = m[col].iter().map(|v| v * &inv).collect();
-        for (i, row) in m.iter_mut().enumerate() {
-            if i != col && !row[col].is_zero() {
-                let f = row[col].clone();
-                for (x, p) in row.iter_mut().zip(&pivot_row) {
-                    if !p.is_zero() {
-                        *x = &*x - &(&f * p);
+        let mut rows: Vec<Vec<(usize, Exact)>> = a.iter().map(|r| sparse(r)).collect();
+        rows.push(sparse(b));
+        Self {
+            rows,
+            explicit,
+            work: std::cell::Cell::new(0),
+        }
+    }
+
+    /// Charge one multiply-add of `x` and `y`; false once the budget is spent.
+    fn charge(&self, x: &Exact, y: &Exact) -> bool {
+        let words = (x.bits() + y.bits()) / 64 + 1;
+        let w = self.work.get().saturating_add(words * words);
+        self.work.set(w);
+        w <= MAX_EXACT_SSP_WORK
+    }
+
+    /// The conditions at `r ≥ 0`: `X = (I + rK)⁻¹K ≥ 0` (which equals `K(I + rK)⁻¹`) and
+    /// `r X 𝟙 ≤ 𝟙`, exactly; `None` when the work budget ran out.
+    fn decide(&self, r: &BigRational) -> Option<bool> {
+        let r = Exact::rational(r.clone());
+        if self.explicit {
+            self.decide_lower(&r)
+        } else {
+            self.decide_dense(&r)
+        }
+    }
+
+    /// Forward substitution, row by row: `X_i = K_i − r Σ_{m<i} K_im X_m`. Rows are kept
+    /// sparse (at an optimal radius many entries of X vanish exactly) and the first row with
+    /// a negative entry or too large a sum ends the test.
+    fn decide_lower(&self, r: &Exact) -> Option<bool> {
+        let n = self.rows.len();
+        let one = Exact::one();
+        let mut x: Vec<Vec<(usize, Exact)>> = Vec::with_capacity(n);
+        for row in &self.rows {
+            let mut acc = vec![Exact::zero(); n];
+            for (j, kij) in row {
+                acc[*j] = &acc[*j] + kij;
+                if r.is_zero() {
+                    continue;
+                }
+                let f = r * kij;
+                for (m, xjm) in &x[*j] {
+                    if !self.charge(&f, xjm) {
+                        return None;
+                    }
+                    acc[*m] = &acc[*m] - &(&f * xjm);
+                }
+            }
+            let mut sum = Exact::zero();
+            let mut xi = Vec::new();
+            for (m, v) in acc.into_iter().enumerate() {
+                if v.is_zero() {
+                    continue;
+                }
+                if v.sign() == std::cmp::Ordering::Less {
+                    return Some(false);
+                }
+                sum = &sum + &v;
+                xi.push((m, v));
+            }
+            if &(r * &sum) > &one {
+                return Some(false);
+            }
+            x.push(xi);
+        }
+        Some(true)
+    }
+
+    /// Gauss–Jordan on `[I + rK | K]` (implicit tableaux).
+    fn decide_dense(&self, r: &Exact) -> Option<bool> {
+        let n = self.rows.len();
+        let mut m: Vec<Vec<Exact>> = (0..n)
+            .map(|i| {
+                let mut row = vec![Exact::zero(); 2 * n];
+                row[i] = Exact::one();
+                for (j, v) in &self.rows[i] {
+                    row[*j] = &row[*j] + &(r * v);
+                    row[n + j] = v.clone();
+                }
+                row
+            })
+            .collect();
+        for col in 0..n {
+            let piv = (col..n).find(|&i| !m[i][col].is_zero())?;
+            m.swap(col, piv);
+            let inv = m[col][col].inv().expect("non-zero pivot");
+            let pivot_row: Vec<Exact> = m[col].iter().map(|v| v * &inv).collect();
+            for (i, row) in m.iter_mut().enumerate() {
+                if i != col && !row[col].is_zero() {
+                    let f = row[col].clone();
+                    for (x, p) in row.iter_mut().zip(&pivot_row) {
+                        if !p.is_zero() {
+                            if !self.charge(&f, p) {
+                                return None;
+                            }
+                            *x = &*x - &(&f * p);
+                        }
                     }
                 }
             }
+            m[col] = pivot_row;
         }
-        m[col] = pivot_row;
+        Some(m.iter().all(|row| {
+            let x = &row[n..];
+            x.iter().all(|v| v.sign() != std::cmp::Ordering::Less) && {
+                let sum = x.iter().fold(Exact::zero(), |acc, v| &acc + v);
+                (r * &sum) <= Exact::one()
+            }
+        }))
     }
-    m.iter().all(|row| {
-        let x = &row[n..];
-        x.iter().all(|v| v.sign() != std::cmp::Ordering::Less) && {
-            let sum = x.iter().fold(Exact::zero(), |acc, v| &acc + v);
-            (&r * &sum) <= Exact::one()
-        }
-    })
 }
 
-/// The largest radius with `good` (a predicate true on an interval `[0, C]`, decided exactly),
-/// starting from the floating-point `estimate`: bracketed within 2⁻⁴⁶ relative around it and
-/// bisected to 2⁻⁴⁸. The result is a double rounded down from a radius where `good` holds.
-fn certify_largest_good(estimate: f64, good: impl Fn(&BigRational) -> bool) -> Limit {
-    let Some(est) = BigRational::from_float(estimate) else {
-        return Limit::Finite(0.0);
-    };
-    let pow2 =
-        |k: usize| BigRational::new(num_bigint::BigInt::one(), num_bigint::BigInt::one() << k);
-    let one = BigRational::one();
-    let (mut lo, mut hi);
-    let mut step = pow2(46);
-    if good(&est) {
-        lo = est;
-        let mut found = None;
-        for _ in 0..40 {
-            let cand = &lo * (&one + &step);
-            if !good(&cand) {
-                found = Some(cand);
-                break;
-            }
-            lo = cand;
-            step = &step * BigRational::from_integer(4.into());
+/// The simplest rational within 2⁻⁴⁰ relative of `x > 0` with a denominator below 2¹⁶, if
+/// any: the first continued-fraction convergent of x that close. Optimal methods often have
+/// such coefficients (SSP(s,2): s − 1), where an exact test costs little.
+fn simple_rational_near(x: f64) -> Option<BigRational> {
+    use num_bigint::BigInt;
+    use num_integer::Integer;
+    let target = BigRational::from_float(x)?;
+    let tol = &target / BigRational::from_integer(BigInt::one() << 40usize);
+    let (mut p0, mut q0, mut p1, mut q1) = (BigInt::zero(), BigInt::one(), BigInt::one(), BigInt::zero());
+    let mut rest = target.clone();
+    for _ in 0..64 {
+        let a = rest.numer().div_floor(rest.denom());
+        let (p2, q2) = (&a * &p1 + &p0, &a * &q1 + &q0);
+        if q2.bits() > 16 {
+            return None;
         }
-        match found {
-            Some(h) => hi = h,
-            None => return Limit::Finite(floor_f64(&lo)),
+        let c = BigRational::new(p2.clone(), q2.clone());
+        if num_traits::Signed::abs(&(&c - &target)) <= tol {
+            return Some(c);
         }
-    } else {
-        hi = est;
-        let mut found = None;
-        for _ in 0..40 {
-            let cand = &hi * (&one - &step);
-            if good(&cand) {
-                found = Some(cand);
-                break;
-            }
-            hi = cand;
-            step = (&step * BigRational::from_integer(4.into())).min(pow2(1));
+        let frac = &rest - BigRational::from_integer(a);
+        if frac.is_zero() {
+            return None;
         }
-        match found {
-            Some(l) => lo = l,
-            None => return Limit::Finite(0.0),
+        rest = frac.recip();
+        (p0, q0, p1, q1) = (p1, q1, p2, q2);
+    }
+    None
+}
+
+/// The largest double with `good` (a predicate true on an interval `[0, C]`, decided
+/// exactly), from the floating-point `estimate`: first the simplest rational near it
+/// ([`simple_rational_near`]) and, when that is good, the double after it; otherwise a
+/// galloping search over the doubles from the estimate (steps of 1, 4, 16, … ulps) and a
+/// bisection on their bit patterns. Every radius tested is a double or that simple rational,
+/// so the exact tests stay small (53-bit radii, not products of bisection midpoints). The
+/// result is a double where `good` holds and whose successor fails: a lower bound of C within
+/// one ulp (0 when nothing down to 0 is good). `None` when `good` gives up (`None`).
+fn certify_largest_good(
+    estimate: f64,
+    mut good: impl FnMut(&BigRational) -> Option<bool>,
+) -> Option<Limit> {
+    if !(estimate > 0.0 && estimate.is_finite()) {
+        return Some(Limit::Finite(0.0));
+    }
+    let max = f64::MAX.to_bits();
+    // lo: a good double's bits; hi: a failing one's.
+    let (mut lo, mut hi): (Option<u64>, Option<u64>) = (None, None);
+    if let Some(q) = simple_rational_near(estimate) {
+        // good(q) makes floor(q) good; a failing q makes every double from q on fail.
+        let d = floor_f64(&q);
+        if good(&q)? {
+            lo = Some(d.to_bits());
+        } else if BigRational::from_float(d).as_ref() == Some(&q) {
+            hi = Some(d.to_bits());
+        } else {
+            hi = Some(d.next_up().to_bits());
         }
     }
-    let tol = pow2(48);
-    for _ in 0..100 {
-        if &hi - &lo <= &lo * &tol || lo.is_zero() {
+    let mut at = |bits: u64| good(&BigRational::from_float(f64::from_bits(bits)).expect("finite"));
+    let mut x = estimate.to_bits();
+    if let Some(l) = lo {
+        x = l + 1; // the successor of a good simple rational first: the common case
+    }
+    if let Some(h) = hi {
+        x = x.min(h.saturating_sub(1));
+    }
+    let mut step = 1u64;
+    while lo.is_none() || hi.is_none() {
+        if lo.zip(hi).is_some_and(|(l, h)| h <= l + 1) {
             break;
         }
-        let mid = (&lo + &hi) / BigRational::from_integer(2.into());
-        if good(&mid) {
-            lo = mid;
+        if at(x)? {
+            lo = Some(x);
+            if hi.is_none() {
+                if x >= max {
+                    return Some(Limit::Finite(f64::MAX));
+                }
+                x = x.saturating_add(step).min(max);
+            }
         } else {
-            hi = mid;
+            hi = Some(x);
+            if lo.is_none() {
+                if x == 0 {
+                    return Some(Limit::Finite(0.0));
+                }
+                x = x.saturating_sub(step);
+            }
+        }
+        if let (Some(l), None) = (lo, hi) {
+            x = x.max(l + 1);
+        }
+        step = step.saturating_mul(4);
+    }
+    let (mut lo, mut hi) = (lo.expect("bracketed"), hi.expect("bracketed"));
+    while hi > lo + 1 {
+        let m = lo + (hi - lo) / 2;
+        if at(m)? {
+            lo = m;
+        } else {
+            hi = m;
         }
     }
-    best_double(&lo, &hi, good)
+    Some(Limit::Finite(f64::from_bits(lo)))
 }
 
 /// The largest radius with `good` (true on an interval `[0, C]`, decided exactly) found by
 /// bisection on dyadic rationals: 0 when `good(0)` fails; else a bracket `[2^(k−1), 2^k]` from
-/// integer radii, then 50 halvings (each adds one bit to the radius, so the exact test stays
-/// cheap: its cost grows with the radius's bits), then [`best_double`]. A lower bound within
-/// 2⁻⁵⁰ relative.
+/// integer radii; when the double after `2^(k−1)` fails, that power of two; else 50 halvings
+/// (each adds one bit to the radius, so the exact test stays cheap: its cost grows with the
+/// radius's bits), then [`best_double`]. A lower bound within 2⁻⁵⁰ relative.
 fn largest_good_dyadic(good: impl Fn(&BigRational) -> bool) -> Limit {
     let two = BigRational::from_integer(2.into());
     if !good(&BigRational::zero()) {
         return Limit::Finite(0.0);
     }
     let (mut lo, mut hi) = (BigRational::zero(), BigRational::one());
+    let mut bracketed = false;
     for _ in 0..1100 {
         if !good(&hi) {
+            bracketed = true;
             break;
         }
         lo = hi.clone();
         hi = &hi * &two;
     }
-    if good(&hi) {
+    if !bracketed {
         return Limit::Unbounded;
+    }
+    // A power of two is often the answer itself (SSP(s,2) on its integer scale: σ = 1): then
+    // the double after it fails, and one test replaces the halvings.
+    let l = floor_f64(&lo);
+    if l > 0.0
+        && BigRational::from_float(l).as_ref() == Some(&lo)
+        && BigRational::from_float(l.next_up()).is_some_and(|x| !good(&x))
+    {
+        return Limit::Finite(l);
     }
     for _ in 0..50 {
         let mid = (&lo + &hi) / &two;

@@ -143,33 +143,65 @@ pub fn order_report(t: &ButcherTableau) -> OrderReport {
     }
 }
 
-/// `(order of the condition, relative residual)` of every order condition in floating point,
-/// tree by tree, then the quadrature conditions when c is not the row sums of A.
+/// `(order of the condition, relative residual)` of the order conditions in floating point,
+/// tree by tree, then the quadrature conditions when c is not the row sums of A. Trees of
+/// orders above the first one with a residual beyond [`NEAR_RTOL`] are skipped (neither the
+/// order nor the near order can pass it), and `AΦ(t)` is computed once per tree, on A's
+/// nonzero entries.
 fn float_residuals(t: &ButcherTableau) -> Vec<(u32, f64)> {
     let s = t.stages();
     let (a, b) = (t.a(), t.b());
     let all = trees(MAX_CHECKED_ORDER as usize);
-    // Elementary weights Φ(t) and the same with |A|, |b| for the tolerance.
-    let mut phi: Vec<Vec<f64>> = Vec::with_capacity(all.len());
-    let mut phi_abs: Vec<Vec<f64>> = Vec::with_capacity(all.len());
+    let rows: Vec<Vec<(usize, f64)>> = a
+        .iter()
+        .map(|r| {
+            r.iter()
+                .enumerate()
+                .filter(|(_, v)| **v != 0.0)
+                .map(|(j, &v)| (j, v))
+                .collect()
+        })
+        .collect();
+    // AΦ(t) and |A||Φ(t)| (for the tolerance), per tree, when a parent needs them.
+    let mut a_phi: Vec<Option<(Vec<f64>, Vec<f64>)>> = vec![None; all.len()];
+    let mut phi: Vec<(Vec<f64>, Vec<f64>)> = Vec::with_capacity(all.len());
     let mut out = Vec::with_capacity(all.len());
+    let mut failed_at: Option<usize> = None;
     for tree in &all {
+        if failed_at.is_some_and(|k| tree.order > k) {
+            break;
+        }
         let mut g = vec![1.0; s];
         let mut g_abs = vec![1.0; s];
         for &child in &tree.children {
+            if a_phi[child].is_none() {
+                let (p, p_abs) = &phi[child];
+                let prod = |abs: bool| -> Vec<f64> {
+                    rows.iter()
+                        .map(|row| {
+                            row.iter()
+                                .map(|&(j, v)| if abs { v.abs() * p_abs[j] } else { v * p[j] })
+                                .sum()
+                        })
+                        .collect()
+                };
+                a_phi[child] = Some((prod(false), prod(true)));
+            }
+            let (ap, ap_abs) = a_phi[child].as_ref().expect("just computed");
             for i in 0..s {
-                g[i] *= (0..s).map(|j| a[i][j] * phi[child][j]).sum::<f64>();
-                g_abs[i] *= (0..s)
-                    .map(|j| a[i][j].abs() * phi_abs[child][j])
-                    .sum::<f64>();
+                g[i] *= ap[i];
+                g_abs[i] *= ap_abs[i];
             }
         }
         let lhs: f64 = b.iter().zip(&g).map(|(x, y)| x * y).sum();
         let scale: f64 =
             b.iter().zip(&g_abs).map(|(x, y)| x.abs() * y).sum::<f64>() + 1.0 / tree.density;
-        out.push((tree.order as u32, (lhs - 1.0 / tree.density).abs() / scale));
-        phi.push(g);
-        phi_abs.push(g_abs);
+        let residual = (lhs - 1.0 / tree.density).abs() / scale;
+        if residual > NEAR_RTOL && failed_at.is_none() {
+            failed_at = Some(tree.order);
+        }
+        out.push((tree.order as u32, residual));
+        phi.push((g, g_abs));
     }
     if !t.c_is_row_sum() {
         for k in 1..=MAX_CHECKED_ORDER {
@@ -203,17 +235,27 @@ fn exact_order(t: &ButcherTableau, guess: u32) -> Option<u32> {
         return None;
     }
     let mut phi: Vec<Vec<Exact>> = Vec::with_capacity(all.len());
+    // AΦ(t) once per tree that is somebody's child.
+    let mut a_phi: Vec<Option<Vec<Exact>>> = vec![None; all.len()];
     let mut order = top as u32;
     for tree in &all {
         let mut g = vec![Exact::one(); s];
         for &child in &tree.children {
-            for (i, gi) in g.iter_mut().enumerate() {
-                let ag = e.a[i]
-                    .iter()
-                    .zip(&phi[child])
-                    .filter(|(x, y)| !x.is_zero() && !y.is_zero())
-                    .fold(Exact::zero(), |acc, (x, y)| &acc + &(x * y));
-                *gi = &*gi * &ag;
+            if a_phi[child].is_none() {
+                a_phi[child] = Some(
+                    e.a.iter()
+                        .map(|row| {
+                            row.iter()
+                                .zip(&phi[child])
+                                .filter(|(x, y)| !x.is_zero() && !y.is_zero())
+                                .fold(Exact::zero(), |acc, (x, y)| &acc + &(x * y))
+                        })
+                        .collect(),
+                );
+            }
+            let ag = a_phi[child].as_ref().expect("just computed");
+            for (gi, agi) in g.iter_mut().zip(ag) {
+                *gi = &*gi * agi;
             }
         }
         let lhs =

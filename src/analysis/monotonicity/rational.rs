@@ -359,5 +359,5 @@ pub(crate) fn certified_threshold(
         Limit::Finite(e) => e,
         Limit::Unbounded => bound.finite()?,
     };
-    Some(certify_largest_good(est, |x| pf.good(x)))
+    certify_largest_good(est, |x| Some(pf.good(x)))
 }

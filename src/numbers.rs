@@ -59,6 +59,9 @@ pub fn parse_exact(s: &str) -> Result<Exact, AnalysisError> {
     if s.len() > MAX_EXPRESSION_LEN {
         return Err(bad(&format!("longer than {MAX_EXPRESSION_LEN} characters")));
     }
+    if let Some(v) = simple_fraction(s) {
+        return Ok(v);
+    }
     let mut p = ExprParser {
         chars: s.chars().collect(),
         pos: 0,
@@ -72,6 +75,25 @@ pub fn parse_exact(s: &str) -> Result<Exact, AnalysisError> {
         return Err(bad(&format!("unexpected `{}`", p.chars[p.pos])));
     }
     Ok(v)
+}
+
+/// `[-]digits` or `[-]digits/digits` with a non-zero denominator, both below 10¹⁸ (a
+/// many-stage tableau is mostly such entries): the value without the general parser.
+fn simple_fraction(s: &str) -> Option<Exact> {
+    let digits = |t: &str| -> Option<i64> {
+        (!t.is_empty() && t.len() <= 18 && t.bytes().all(|b| b.is_ascii_digit()))
+            .then(|| t.parse().ok())
+            .flatten()
+    };
+    let (neg, body) = match s.strip_prefix('-') {
+        Some(rest) => (true, rest),
+        None => (false, s),
+    };
+    let (p, q) = match body.split_once('/') {
+        Some((p, q)) => (digits(p)?, digits(q)?),
+        None => (digits(body)?, 1),
+    };
+    (q != 0).then(|| Exact::frac(if neg { -p } else { p }, q))
 }
 
 /// Recursive descent over `expr := term (± term)*`, `term := unary (*|/ unary)*`,

@@ -612,12 +612,16 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
             .sum();
         p.push(Exact::rational(BigRational::new(num, den.clone())));
         // In place: unit entries (SSP(s,2)'s Â is all ones) are additions, no temporaries.
+        // v vanishes before its first nonzero entry (the k-th after k steps): skip those
+        // columns of each row (sorted by column) without looking at them.
         let mut tmp = BigInt::zero();
+        let first = v.iter().position(|x| !x.is_zero()).unwrap_or(s);
         v = rows
             .iter()
             .map(|row| {
                 let mut acc = BigInt::zero();
-                for (j, a) in row {
+                let start = row.partition_point(|(j, _)| *j < first);
+                for (j, a) in &row[start..] {
                     let vj = &v[*j];
                     if vj.is_zero() {
                         continue;

@@ -234,11 +234,34 @@ fn exact_order(t: &ButcherTableau, guess: u32) -> Option<u32> {
     if all.len().saturating_mul(nnz + s) > 4 * super::MAX_EXACT_WORK {
         return None;
     }
+    let mut order = top as u32;
+    if let Some(p) = integer_tree_order(e, &all) {
+        order = order.min(p);
+    } else {
+        order = order.min(field_tree_order(e, &all));
+    }
+    if !e.c_is_row_sum() {
+        for k in 1..=order {
+            let lhs =
+                e.b.iter()
+                    .zip(&e.c)
+                    .fold(Exact::zero(), |acc, (bi, ci)| &acc + &(bi * &ci.pow(k - 1)));
+            if &lhs * &Exact::int(k as i64) != Exact::one() {
+                return Some(k - 1);
+            }
+        }
+    }
+    Some(order)
+}
+
+/// The order from the tree conditions in ℚ(√d) arithmetic (`top` when all of them hold).
+fn field_tree_order(e: &crate::scheme::ExactTableau, all: &[Tree]) -> u32 {
+    let s = e.b.len();
+    let mut order = all.last().map_or(0, |t| t.order as u32);
     let mut phi: Vec<Vec<Exact>> = Vec::with_capacity(all.len());
     // AΦ(t) once per tree that is somebody's child.
     let mut a_phi: Vec<Option<Vec<Exact>>> = vec![None; all.len()];
-    let mut order = top as u32;
-    for tree in &all {
+    for tree in all {
         let mut g = vec![Exact::one(); s];
         for &child in &tree.children {
             if a_phi[child].is_none() {
@@ -268,16 +291,86 @@ fn exact_order(t: &ButcherTableau, guess: u32) -> Option<u32> {
         }
         phi.push(g);
     }
-    if !e.c_is_row_sum() {
-        for k in 1..=order {
-            let lhs =
-                e.b.iter()
-                    .zip(&e.c)
-                    .fold(Exact::zero(), |acc, (bi, ci)| &acc + &(bi * &ci.pow(k - 1)));
-            if &lhs * &Exact::int(k as i64) != Exact::one() {
-                return Some(k - 1);
+    order
+}
+
+/// The order from the tree conditions of a rational tableau in integers, without a gcd:
+/// with `A = Â/D` and `b = b̂/B` (integer Â, b̂), `Φ(t) = φ(t)/D^{|t|−1}` with integer
+/// `φ(t) = Π_i Â φ(t_i)`, and `bᵀΦ(t) = 1/γ(t)` reads `γ(t)·b̂ᵀφ(t) = B·D^{|t|−1}`. `None` when
+/// the tableau is not rational or a common denominator passes 4096 bits.
+fn integer_tree_order(e: &crate::scheme::ExactTableau, all: &[Tree]) -> Option<u32> {
+    use num_bigint::BigInt;
+    use num_integer::Integer;
+    use num_traits::{One, Zero};
+    if e.field != 1 {
+        return None;
+    }
+    let lcm = |vals: &mut dyn Iterator<Item = &Exact>| -> Option<BigInt> {
+        let mut l = BigInt::one();
+        for v in vals {
+            l = l.lcm(v.as_rational()?.denom());
+            if l.bits() > 4096 {
+                return None;
             }
         }
+        Some(l)
+    };
+    let d = lcm(&mut e.a.iter().flatten())?;
+    let bd = lcm(&mut e.b.iter())?;
+    let int = |v: &Exact, k: &BigInt| -> BigInt {
+        let r = v.as_rational().expect("rational");
+        r.numer() * (k / r.denom())
+    };
+    let rows: Vec<Vec<(usize, BigInt)>> = e
+        .a
+        .iter()
+        .map(|row| {
+            row.iter()
+                .enumerate()
+                .filter(|(_, v)| !v.is_zero())
+                .map(|(j, v)| (j, int(v, &d)))
+                .collect()
+        })
+        .collect();
+    let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &bd)).collect();
+    let s = e.b.len();
+    let mut order = all.last().map_or(0, |t| t.order as u32);
+    let mut phi: Vec<Vec<BigInt>> = Vec::with_capacity(all.len());
+    let mut a_phi: Vec<Option<Vec<BigInt>>> = vec![None; all.len()];
+    let mut d_pow = vec![BigInt::one()];
+    for tree in all {
+        let mut g = vec![BigInt::one(); s];
+        for &child in &tree.children {
+            if a_phi[child].is_none() {
+                let p = &phi[child];
+                a_phi[child] = Some(
+                    rows.iter()
+                        .map(|row| {
+                            row.iter()
+                                .filter(|(j, _)| !p[*j].is_zero())
+                                .fold(BigInt::zero(), |acc, (j, a)| acc + a * &p[*j])
+                        })
+                        .collect(),
+                );
+            }
+            let ag = a_phi[child].as_ref().expect("just computed");
+            for (gi, agi) in g.iter_mut().zip(ag) {
+                *gi *= agi;
+            }
+        }
+        while d_pow.len() < tree.order {
+            let next = d_pow.last().expect("non-empty") * &d;
+            d_pow.push(next);
+        }
+        let lhs: BigInt = bh
+            .iter()
+            .zip(&g)
+            .filter(|(x, _)| !x.is_zero())
+            .fold(BigInt::zero(), |acc, (x, y)| acc + x * y);
+        if lhs * BigInt::from(tree.density as i64) != &bd * &d_pow[tree.order - 1] {
+            order = order.min(tree.order as u32 - 1);
+        }
+        phi.push(g);
     }
     Some(order)
 }

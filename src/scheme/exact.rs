@@ -165,6 +165,26 @@ impl Exact {
         out
     }
 
+    /// `Σ xᵢ`. Rationals are added on one unreduced denominator (equal denominators, as in a
+    /// row of a many-stage tableau, just add numerators) and reduced once at the end.
+    pub fn sum<'a>(values: impl IntoIterator<Item = &'a Exact>) -> Exact {
+        let mut num = BigInt::zero();
+        let mut den = BigInt::one();
+        let mut rest = Exact::zero();
+        for v in values {
+            match v.as_rational() {
+                Some(r) if r.is_zero() => {}
+                Some(r) if r.denom() == &den => num += r.numer(),
+                Some(r) => {
+                    num = num * r.denom() + r.numer() * &den;
+                    den *= r.denom();
+                }
+                None => rest = &rest + v,
+            }
+        }
+        &rest + &Exact::rational(BigRational::new(num, den))
+    }
+
     /// The number of bits in its numerators and denominators: a measure of its cost.
     pub fn bits(&self) -> u64 {
         self.a.numer().bits()

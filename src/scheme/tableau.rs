@@ -52,10 +52,7 @@ pub struct ExactTableau {
 impl ExactTableau {
     /// True when `c` is exactly the row sums of A.
     pub fn c_is_row_sum(&self) -> bool {
-        self.a.iter().zip(&self.c).all(|(r, ci)| {
-            let sum = r.iter().fold(Exact::zero(), |acc, v| &acc + v);
-            &sum == ci
-        })
+        self.a.iter().zip(&self.c).all(|(r, ci)| &Exact::sum(r) == ci)
     }
 }
 
@@ -305,7 +302,7 @@ impl ButcherTableau {
             Some(c) => c,
             None => a
                 .iter()
-                .map(|r| r.iter().fold(Exact::zero(), |acc, v| &acc + v))
+                .map(|r| Exact::sum(r))
                 .collect(),
         };
         let d = field.map_or(1, |f| f.0);

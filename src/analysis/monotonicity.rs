@@ -27,8 +27,10 @@ use super::stability::real_stability_limit;
 use super::stability::{MAX_INTEGER_MARGIN_DEGREE, rational_coeffs};
 use crate::scheme::ButcherTableau;
 use crate::scheme::exact::Exact;
+use num_bigint::BigInt;
+use num_integer::Integer;
 use num_rational::BigRational;
-use num_traits::{One, Zero};
+use num_traits::{One, Signed, Zero};
 
 use nalgebra::DMatrix;
 
@@ -470,17 +472,20 @@ fn ssp_conditions_hold_lower(rows: &[Vec<(usize, f64)>], r: f64) -> bool {
     true
 }
 
-/// The most work (in units of one multiply-add of word-sized numbers, growing with the square
-/// of their words) spent on exact decisions of Kraaijevanger's conditions for one tableau;
-/// beyond it the SSP coefficient stays the floating-point bisection's and is not certified.
-/// SSP(400,2), whose conditions at its coefficient 399 involve mostly exact zeros, needs about
-/// 10⁶; a dense 40-stage tableau at a 53-bit radius about 10⁸.
-pub const MAX_EXACT_SSP_WORK: u64 = 400_000_000;
+/// The most work spent on exact decisions of Kraaijevanger's conditions for one tableau, in
+/// 64-bit words per multiply-add (explicit rational tableaux, integer arithmetic) or words²
+/// (ℚ(√d) and implicit tableaux, whose rational arithmetic reduces by gcds); beyond it the SSP
+/// coefficient stays the floating-point bisection's and is not certified. SSP(400,2), whose
+/// conditions at its coefficient 399 involve mostly exact zeros, needs about 2·10⁷; a dense
+/// 400-stage X at a 53-bit radius about 2·10⁹ per test (refused).
+pub const MAX_EXACT_SSP_WORK: u64 = 500_000_000;
 
 /// Kraaijevanger's conditions decided exactly at rational radii, with a shared work budget.
 struct ExactSsp {
-    /// K's rows as (column, entry) for its nonzero entries (explicit) or dense (implicit).
+    /// K's rows as (column, entry) for its nonzero entries.
     rows: Vec<Vec<(usize, Exact)>>,
+    /// For an explicit rational tableau, `K = K̂/D` with integer K̂ (sparse rows) and D.
+    integer: Option<(Vec<Vec<(usize, BigInt)>>, BigInt)>,
     explicit: bool,
     work: std::cell::Cell<u64>,
 }
@@ -497,11 +502,20 @@ impl ExactSsp {
         };
         let mut rows: Vec<Vec<(usize, Exact)>> = a.iter().map(|r| sparse(r)).collect();
         rows.push(sparse(b));
+        let integer = explicit.then(|| integer_rows(&rows)).flatten();
         Self {
             rows,
+            integer,
             explicit,
             work: std::cell::Cell::new(0),
         }
+    }
+
+    /// Charge `units`; false once the budget is spent.
+    fn charge_units(&self, units: u64) -> bool {
+        let w = self.work.get().saturating_add(units);
+        self.work.set(w);
+        w <= MAX_EXACT_SSP_WORK
     }
 
     /// Charge one multiply-add of `x` and `y`; false once the budget is spent.
@@ -515,6 +529,9 @@ impl ExactSsp {
     /// The conditions at `r ≥ 0`: `X = (I + rK)⁻¹K ≥ 0` (which equals `K(I + rK)⁻¹`) and
     /// `r X 𝟙 ≤ 𝟙`, exactly; `None` when the work budget ran out.
     fn decide(&self, r: &BigRational) -> Option<bool> {
+        if let Some((rows, d)) = &self.integer {
+            return self.decide_lower_integer(rows, d, r);
+        }
         let r = Exact::rational(r.clone());
         if self.explicit {
             self.decide_lower(&r)
@@ -565,6 +582,78 @@ impl ExactSsp {
         Some(true)
     }
 
+    /// [`Self::decide_lower`] for a rational K in integers, without a gcd: with `K = K̂/D`,
+    /// `r = p/q` and `σ = D(qD)^{n−1}`, every row of X has a denominator dividing
+    /// `D(qD)^i | σ`, so `Z = σX` is an integer matrix with
+    /// `Z_i = (σ/D) K̂_i − p (Σ_{j<i} K̂_ij Z_j)/(qD)` (an exact division), `X ≥ 0 ⇔ Z ≥ 0` and
+    /// `r X_i 𝟙 ≤ 1 ⇔ p Z_i 𝟙 ≤ qσ`. Each multiply-add is charged its words.
+    fn decide_lower_integer(
+        &self,
+        rows: &[Vec<(usize, BigInt)>],
+        d: &BigInt,
+        r: &BigRational,
+    ) -> Option<bool> {
+        let n = rows.len();
+        let (p, q) = (r.numer(), r.denom());
+        let qd = q * d;
+        let sigma_over_d = num_traits::pow(qd.clone(), n.saturating_sub(1));
+        let q_sigma = q * &sigma_over_d * d;
+        let words = |x: &BigInt| x.bits() / 64 + 1;
+        if !self.charge_units(words(&q_sigma) * n as u64) {
+            return None;
+        }
+        let mut z: Vec<Vec<(usize, BigInt)>> = Vec::with_capacity(n);
+        let mut tmp = BigInt::zero();
+        for row in rows {
+            let mut acc = vec![BigInt::zero(); n];
+            if !p.is_zero() {
+                for (j, kij) in row {
+                    for (m, zjm) in &z[*j] {
+                        if !self.charge_units(words(zjm)) {
+                            return None;
+                        }
+                        if kij.is_one() {
+                            acc[*m] += zjm;
+                        } else {
+                            tmp.clone_from(zjm);
+                            tmp *= kij;
+                            acc[*m] += &tmp;
+                        }
+                    }
+                }
+            }
+            let mut sum = BigInt::zero();
+            let mut zi = Vec::new();
+            let mut k_row = row.iter().peekable();
+            for (m, v) in acc.into_iter().enumerate() {
+                let mut v = if v.is_zero() {
+                    v
+                } else {
+                    let t = -(v * p);
+                    let (quot, rem) = t.div_rem(&qd);
+                    debug_assert!(rem.is_zero(), "σX is an integer matrix");
+                    quot
+                };
+                if let Some((_, k)) = k_row.next_if(|(j, _)| *j == m) {
+                    v += k * &sigma_over_d;
+                }
+                if v.is_zero() {
+                    continue;
+                }
+                if v.is_negative() {
+                    return Some(false);
+                }
+                sum += &v;
+                zi.push((m, v));
+            }
+            if sum * p > q_sigma {
+                return Some(false);
+            }
+            z.push(zi);
+        }
+        Some(true)
+    }
+
     /// Gauss–Jordan on `[I + rK | K]` (implicit tableaux).
     fn decide_dense(&self, r: &Exact) -> Option<bool> {
         let n = self.rows.len();
@@ -609,12 +698,34 @@ impl ExactSsp {
     }
 }
 
+/// `K = K̂/D` for sparse rational rows: integer rows and the common denominator D (at most
+/// 4096 bits), or `None`.
+fn integer_rows(rows: &[Vec<(usize, Exact)>]) -> Option<(Vec<Vec<(usize, BigInt)>>, BigInt)> {
+    let mut d = BigInt::one();
+    for (_, v) in rows.iter().flatten() {
+        d = d.lcm(v.as_rational()?.denom());
+        if d.bits() > 4096 {
+            return None;
+        }
+    }
+    let int = rows
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|(j, v)| {
+                    let r = v.as_rational().expect("rational");
+                    (*j, r.numer() * (&d / r.denom()))
+                })
+                .collect()
+        })
+        .collect();
+    Some((int, d))
+}
+
 /// The simplest rational within 2⁻⁴⁰ relative of `x > 0` with a denominator below 2¹⁶, if
 /// any: the first continued-fraction convergent of x that close. Optimal methods often have
 /// such coefficients (SSP(s,2): s − 1), where an exact test costs little.
 fn simple_rational_near(x: f64) -> Option<BigRational> {
-    use num_bigint::BigInt;
-    use num_integer::Integer;
     let target = BigRational::from_float(x)?;
     let tol = &target / BigRational::from_integer(BigInt::one() << 40usize);
     let (mut p0, mut q0, mut p1, mut q1) = (BigInt::zero(), BigInt::one(), BigInt::one(), BigInt::zero());
@@ -773,4 +884,112 @@ fn best_double(lo: &BigRational, hi: &BigRational, good: impl Fn(&BigRational) -
         if good_bits(m) { a = m } else { b = m }
     }
     Limit::Finite(f64::from_bits(a))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::cell::Cell;
+
+    /// The largest double at most p/q, computed independently of `floor_f64`.
+    fn largest_double_below(p: i64, q: i64) -> f64 {
+        let want = BigRational::new(p.into(), q.into());
+        let mut x = p as f64 / q as f64;
+        while BigRational::from_float(x).unwrap() > want {
+            x = x.next_down();
+        }
+        x
+    }
+
+    /// The search returns the largest double where the predicate holds, from estimates above,
+    /// below and at it, and counts few exact tests when the estimate is within some ulps.
+    #[test]
+    fn certified_search_finds_the_largest_good_double() {
+        let c = BigRational::new(12.into(), 5.into());
+        let want = largest_double_below(12, 5);
+        for (estimate, most_calls) in [
+            (2.4, 3),
+            (want, 3),
+            (want.next_up().next_up().next_up(), 8),
+            (want - 1e-14, 12),
+            (2.4 * (1.0 + 4.6e-8), 60),
+            (2.4 * (1.0 - 3e-9), 60),
+        ] {
+            let calls = Cell::new(0);
+            let got = certify_largest_good(estimate, |x| {
+                calls.set(calls.get() + 1);
+                Some(x <= &c)
+            });
+            assert_eq!(got, Some(Limit::Finite(want)), "from {estimate}");
+            assert!(calls.get() <= most_calls, "{} tests from {estimate}", calls.get());
+        }
+        // An irrational boundary (no simple rational near it): √2 by x² ≤ 2.
+        let two = BigRational::from_integer(2.into());
+        let got = certify_largest_good(std::f64::consts::SQRT_2 * (1.0 + 1e-10), |x| {
+            Some(x * x <= two)
+        });
+        let r = std::f64::consts::SQRT_2;
+        let want = if r * r > 2.0 { r.next_down() } else { r };
+        let w = BigRational::from_float(want).unwrap();
+        let up = BigRational::from_float(want.next_up()).unwrap();
+        assert!(&w * &w <= two && &up * &up > two);
+        assert_eq!(got, Some(Limit::Finite(want)));
+        // Nothing good: 0. A predicate that gives up: None.
+        assert_eq!(
+            certify_largest_good(1.0, |x| Some(x.is_zero())),
+            Some(Limit::Finite(0.0))
+        );
+        assert_eq!(certify_largest_good(1.0, |_| None), None);
+    }
+
+    #[test]
+    fn simple_rationals_near_a_double() {
+        let q = |p: i64, d: i64| Some(BigRational::new(p.into(), d.into()));
+        assert_eq!(simple_rational_near(399.0), q(399, 1));
+        assert_eq!(simple_rational_near(399.0f64.next_down()), q(399, 1));
+        assert_eq!(simple_rational_near(80.0 / 3.0), q(80, 3));
+        assert_eq!(simple_rational_near(1.5064948768), None);
+        assert_eq!(simple_rational_near(std::f64::consts::SQRT_2), None);
+    }
+
+    /// The exact decision of Kraaijevanger's conditions on SSP(s,2), `A = L/(s−1)`, `b = 𝟙/s`:
+    /// `X = K(I + rK)⁻¹` has entries `(1 − c)^k/(s−1)` and `(1 − c)^k/s` with `c = r/(s−1)`, so
+    /// they hold at r = s − 1 and fail above it. The work charged at the coefficient stays
+    /// small (most entries of X vanish there) and a failing radius ends early.
+    #[test]
+    fn exact_ssp_decision_on_ssp_s2() {
+        let s = 60usize;
+        let h = Exact::frac(1, s as i64 - 1);
+        let a: Vec<Vec<Exact>> = (0..s)
+            .map(|i| {
+                (0..s)
+                    .map(|j| if j < i { h.clone() } else { Exact::zero() })
+                    .collect()
+            })
+            .collect();
+        let b = vec![Exact::frac(1, s as i64); s];
+        let x = ExactSsp::new(&a, &b, true);
+        assert!(x.integer.is_some());
+        let at = |v: f64| BigRational::from_float(v).unwrap();
+        let work = |r: f64| {
+            let before = x.work.get();
+            let holds = x.decide(&at(r));
+            (holds, x.work.get() - before)
+        };
+        let (holds, at_coefficient) = work(59.0);
+        assert_eq!(holds, Some(true));
+        let (holds, above) = work(59.0f64.next_up());
+        assert_eq!(holds, Some(false));
+        let (holds, below) = work(58.5);
+        assert_eq!(holds, Some(true));
+        assert!(
+            20 * at_coefficient < below && 20 * above < below,
+            "work at C {at_coefficient}, above {above}, dense below {below}"
+        );
+        // The dense implicit path agrees on the same K.
+        let dense = ExactSsp::new(&a, &b, false);
+        for v in [0.0, 30.0, 59.0, 59.0f64.next_up(), 60.0] {
+            assert_eq!(dense.decide(&at(v)), x.decide(&at(v)), "r = {v}");
+        }
+    }
 }

@@ -797,6 +797,67 @@ mod certified {
         }
     }
 
+    /// `A = hL` (L: ones below the diagonal), `b = 𝟙/s` as an exact explicit scheme.
+    fn uniform_lower(s: usize, h: (i64, i64)) -> Scheme {
+        let a = (0..s)
+            .map(|i| {
+                (0..s)
+                    .map(|j| {
+                        if j < i {
+                            Exact::frac(h.0, h.1)
+                        } else {
+                            Exact::zero()
+                        }
+                    })
+                    .collect()
+            })
+            .collect();
+        let b = vec![Exact::frac(1, s as i64); s];
+        let t = ButcherTableau::from_exact(a, b, None).unwrap();
+        Scheme::new(format!("lower{s}"), "A = hL", "", t)
+    }
+
+    /// Kraaijevanger's SSP coefficient of `A = hL`, `b = 𝟙/s`, certified past 40 stages. With
+    /// `c = rh` and `M = (I + rA)⁻¹`, `(I + cL)⁻¹ = (I − N)(I − (1 − c)N)⁻¹` (N the shift), so
+    /// `M_ij = −c(1 − c)^{i−j−1}` below the diagonal and `X = K(I + rK)⁻¹` has the entries
+    /// `h(1 − c)^{i−j−1}` (i > j) and `(1 − c)^{s−1−j}/s` (the b row): `X ≥ 0 ⇔ c ≤ 1`. The
+    /// row sums of `rX` are `1 − (1 − c)^i` and `(1 − (1 − c)^s)/(sh)`. Hence
+    /// * `h ≥ 1/s`: C = 1/h exactly — SSP(s,2) (h = 1/(s−1)) has C = s − 1, a double; h = 3/(2s)
+    ///   has C = 2s/3, for s = 40 not a double (the answer is the largest double below 80/3);
+    /// * `h < 1/s`: the b row binds, `(1 − Ch)^s = 1 − sh`, checked here exactly in rationals at
+    ///   the reported r (holds) and at the next double (fails).
+    #[test]
+    fn ssp_coefficient_certified_past_40_stages() {
+        for s in [5usize, 40, 41, 100] {
+            let a = analyze(&uniform_lower(s, (1, s as i64 - 1)), &[], 0.9).unwrap();
+            assert!(a.certified, "SSP({s},2)");
+            assert_eq!(a.ssp_coefficient, Limit::Finite((s - 1) as f64), "SSP({s},2)");
+        }
+        for s in [6usize, 40] {
+            let a = analyze(&uniform_lower(s, (3, 2 * s as i64)), &[], 0.9).unwrap();
+            let want = BigRational::new(BigInt::from(2 * s), BigInt::from(3));
+            let got = finite(a.ssp_coefficient);
+            let got_q = BigRational::from_float(got).unwrap();
+            let next_q = BigRational::from_float(got.next_up()).unwrap();
+            assert!(a.certified, "h = 3/(2s), s = {s}");
+            assert!(got_q <= want && next_q > want, "s = {s}: {got} vs 2s/3");
+        }
+        for s in [8usize, 50] {
+            // h = 1/(2s): C solves (1 − Ch)^s = 1/2.
+            let h = BigRational::new(BigInt::one(), BigInt::from(2 * s));
+            let a = analyze(&uniform_lower(s, (1, 2 * s as i64)), &[], 0.9).unwrap();
+            let got = finite(a.ssp_coefficient);
+            let holds = |r: f64| {
+                let w = BigRational::one() - BigRational::from_float(r).unwrap() * &h;
+                w.is_positive() && w.pow(s as i32) >= BigRational::new(1.into(), 2.into())
+            };
+            assert!(a.certified, "h = 1/(2s), s = {s}");
+            assert!(holds(got) && !holds(got.next_up()), "s = {s}: {got}");
+            let closed = 2.0 * s as f64 * (1.0 - 0.5f64.powf(1.0 / s as f64));
+            assert!((got - closed).abs() <= 1e-13 * closed, "s = {s}: {got} vs {closed}");
+        }
+    }
+
     /// Undamped Chebyshev methods of many stages, `R = T_s(1 + z/s²)` as an exact chain
     /// tableau (`a_{s−k+1,s−k} = γ_k/γ_{k−1} = (s² − (k−1)²)/((2k−1) k s²)`, `b = e_s`): the
     /// threshold factor is `s²(1 − cos(π/(2s)))` (R and all its derivatives are ≥ 0 exactly

@@ -46,7 +46,17 @@ fn bench(c: &mut Criterion) {
     });
     let mut group = c.benchmark_group("analyze/many-stage");
     group.sample_size(10);
-    for s in [32usize, 100, 400] {
+    // 40 stages was slower than 100 (the exact SSP check by dense rational Gauss–Jordan ran
+    // only up to 40 stages). `cargo bench` passes `--bench`; `cargo test --benches` runs each
+    // bench once in the test profile, where 400 stages takes tens of seconds: it is skipped
+    // there and measured only by `cargo bench`.
+    let bench_mode = std::env::args().any(|a| a == "--bench");
+    let sizes: &[usize] = if bench_mode {
+        &[32, 40, 100, 400]
+    } else {
+        &[32, 40, 100]
+    };
+    for &s in sizes {
         let scheme = ssp_s2(s);
         group.bench_with_input(BenchmarkId::from_parameter(s), &scheme, |b, scheme| {
             b.iter(|| analyze(black_box(scheme), &[], 0.9).unwrap())

@@ -15,6 +15,7 @@
 //! D. Y. Y. Yun, "On square-free decomposition algorithms", SYMSAC 1976.
 
 use super::Limit;
+use super::isolate::IntPoly;
 use super::poly::Polynomial;
 use crate::scheme::exact::{Exact, rational_to_f64};
 use num_bigint::BigInt;
@@ -267,6 +268,28 @@ pub fn series_quotient_exact(p: &ExactPoly, q: &ExactPoly, n: usize) -> Vec<Exac
 /// each scaled by a positive constant.
 struct Sturm {
     seq: Vec<ExactPoly>,
+    /// For rational coefficients, positive integer multiples of `seq` (same signs).
+    ints: Vec<Option<IntPoly>>,
+}
+
+/// A positive integer multiple of a polynomial with rational coefficients (the same signs
+/// everywhere), whose sign at a rational comes by homogeneous Horner in integers without the
+/// gcd that every step of a rational Horner takes.
+fn integer_multiple(p: &ExactPoly) -> Option<IntPoly> {
+    let r: Vec<BigRational> = p
+        .c
+        .iter()
+        .map(|v| v.as_rational().cloned())
+        .collect::<Option<_>>()?;
+    Some(IntPoly::from_rationals(&r))
+}
+
+/// The exact sign of `p` at `x`, through its integer multiple when there is one.
+fn sign_with(p: &ExactPoly, int: Option<&IntPoly>, x: &BigRational) -> Ordering {
+    match int {
+        Some(i) => i.sign_at(x),
+        None => p.sign_at(x),
+    }
 }
 
 impl Sturm {
@@ -282,7 +305,8 @@ impl Sturm {
             }
             seq.push(r.scale(&Exact::int(-1)).unit_lead());
         }
-        Self { seq }
+        let ints = seq.iter().map(integer_multiple).collect();
+        Self { seq, ints }
     }
 
     fn variations(signs: impl Iterator<Item = Ordering>) -> usize {
@@ -299,7 +323,12 @@ impl Sturm {
 
     /// Sign variations at `x`.
     fn at(&self, x: &BigRational) -> usize {
-        Self::variations(self.seq.iter().map(|p| p.sign_at(x)))
+        Self::variations(
+            self.seq
+                .iter()
+                .zip(&self.ints)
+                .map(|(p, i)| sign_with(p, i.as_ref(), x)),
+        )
     }
 
     /// Sign variations at +∞ (the signs of the leading coefficients).
@@ -477,11 +506,13 @@ pub fn first_sign_change(p: &ExactPoly) -> Extent {
     // Then bisect on the sign of h, which differs at the two ends of an isolating interval:
     // first in floating point, confirmed by exact signs a few ulps either side (two exact
     // evaluations instead of fifty), and exactly where that confirmation fails.
-    let s_lo = h.sign_at(&lo);
-    if let Some(tight) = float_bracket(&h, &lo, &hi, s_lo) {
+    let h_int = integer_multiple(&h);
+    let sign = |x: &BigRational| sign_with(&h, h_int.as_ref(), x);
+    let s_lo = sign(&lo);
+    if let Some(tight) = float_bracket(&h, &lo, &hi, s_lo, &sign) {
         return tight;
     }
-    bisect_bracket(lo, hi, s_lo, &|x: &BigRational| h.sign_at(x))
+    bisect_bracket(lo, hi, s_lo, &sign)
 }
 
 /// Bisect `(lo, hi]`, which holds the only sign change of a polynomial whose exact sign is
@@ -545,6 +576,7 @@ fn float_bracket(
     lo: &BigRational,
     hi: &BigRational,
     s_lo: Ordering,
+    sign: &dyn Fn(&BigRational) -> Ordering,
 ) -> Option<Extent> {
     let hf = h.to_float();
     let (mut a, mut b) = (ceil_f64(lo), floor_f64(hi));
@@ -576,7 +608,7 @@ fn float_bracket(
         if &lr < lo || &ur > hi {
             return None;
         }
-        let (sl, su) = (h.sign_at(&lr), h.sign_at(&ur));
+        let (sl, su) = (sign(&lr), sign(&ur));
         if sl == s_lo && su != s_lo {
             if su == Ordering::Equal {
                 return Some(Extent::Finite {
@@ -589,7 +621,7 @@ fn float_bracket(
             let mut f = l.next_up();
             while f < u {
                 let fr = BigRational::from_float(f)?;
-                match h.sign_at(&fr) {
+                match sign(&fr) {
                     Ordering::Equal => {
                         return Some(Extent::Finite {
                             lo: fr.clone(),

@@ -227,20 +227,26 @@ pub(crate) fn threshold_factor_certified(
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
     if let Some((p, q)) = exact_small(r) {
         // Certified: each extent is a lower bound of its exact value.
-        let bound = exact_derivative_numerators(p, q, k_max)
-            .iter()
-            .chain(std::iter::once(&q.scale_argument(&Exact::int(-1))))
-            .map(|n| first_sign_change(n).limit())
-            .fold(Limit::Unbounded, Limit::min);
+        let exact_bound = || {
+            exact_derivative_numerators(p, q, k_max)
+                .iter()
+                .chain(std::iter::once(&q.scale_argument(&Exact::int(-1))))
+                .map(|n| first_sign_change(n).limit())
+                .fold(Limit::Unbounded, Limit::min)
+        };
         if r.is_polynomial() {
-            return (bound, true);
+            return (exact_bound(), true);
         }
         const TERMS: usize = 200;
-        let float = || largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
-        if let Some(l) = rational::certified_threshold(r, p, q, bound, float) {
+        let float = |bound: Limit| largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS));
+        // The exact decisions below settle the value; the estimate they start from needs only
+        // a floating-point bound (the exact extents in ℚ(√d) cost more than the rest of the
+        // analysis of SDIRK2 or TR-BDF2).
+        let bound = float_derivative_bound(r, k_max);
+        if let Some(l) = rational::certified_threshold(r, p, q, bound, || float(bound)) {
             return (l, true);
         }
-        return (float(), false);
+        return (float(exact_bound()), false);
     }
     if let Some(form) = r.integer_form() {
         // Many stages, exact: on P's integer form, τ = Dσ, the Taylor shifts run on N's small
@@ -274,13 +280,7 @@ pub(crate) fn threshold_factor_certified(
         };
         return (largest_good(bound, good), false);
     }
-    let bound = derivative_numerators(r, k_max)
-        .iter()
-        .map(|(n, s)| nonneg_extent(n, s))
-        .fold(Limit::Unbounded, Limit::min);
-    // Poles on [−r, 0] would break the expansion: Q must stay positive.
-    let q = r.denominator().scale_argument(-1.0);
-    let bound = bound.min(nonneg_extent(&q, &q.abs()));
+    let bound = float_derivative_bound(r, k_max);
     if r.is_polynomial() {
         return (bound, false);
     }
@@ -289,6 +289,17 @@ pub(crate) fn threshold_factor_certified(
         largest_good(bound, |rad| absolutely_monotone_at(r, rad, TERMS)),
         false,
     )
+}
+
+/// The smallest floating-point non-negativity extent of `R^{(k)}(−τ)`, k = 0..=k_max, and of
+/// `Q(−τ)` (poles on `[−r, 0]` would break the expansion: Q must stay positive).
+fn float_derivative_bound(r: &StabilityFunction, k_max: usize) -> Limit {
+    let bound = derivative_numerators(r, k_max)
+        .iter()
+        .map(|(n, s)| nonneg_extent(n, s))
+        .fold(Limit::Unbounded, Limit::min);
+    let q = r.denominator().scale_argument(-1.0);
+    bound.min(nonneg_extent(&q, &q.abs()))
 }
 
 /// The largest r ≤ `bound` with `good(r)`, for a predicate that holds on an interval `[0, C]`:

@@ -540,6 +540,15 @@ impl ExactSsp {
     /// The conditions at `r ≥ 0`: `X = (I + rK)⁻¹K ≥ 0` (which equals `K(I + rK)⁻¹`) and
     /// `r X 𝟙 ≤ 𝟙`, exactly; `None` when the work budget ran out.
     fn decide(&self, r: &BigRational) -> Option<bool> {
+        if r.is_zero() {
+            // X = K: the conditions are K ≥ 0.
+            return Some(
+                self.rows
+                    .iter()
+                    .flatten()
+                    .all(|(_, v)| v.sign() != std::cmp::Ordering::Less),
+            );
+        }
         if let Some((rows, d)) = &self.integer {
             return self.decide_lower_integer(rows, d, r);
         }

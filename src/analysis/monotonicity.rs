@@ -437,8 +437,19 @@ pub(crate) fn ssp_coefficient_certified(
         bound => largest_good(bound, holds),
     };
     match (float, exact) {
-        (Limit::Finite(c), Some(x)) if c > 0.0 => {
-            match certify_largest_good(c, |r| x.decide(r)) {
+        (Limit::Finite(c), Some(x)) => {
+            // A floating-point 0 is confirmed by the exact failure at the smallest double.
+            let tiny = f64::from_bits(1);
+            let estimate = if c > 0.0 {
+                c
+            } else {
+                match x.decide(&BigRational::from_float(tiny).expect("finite")) {
+                    Some(false) => return (Limit::Finite(0.0), true),
+                    Some(true) => tiny,
+                    None => return (float, false),
+                }
+            };
+            match certify_largest_good(estimate, |r| x.decide(r)) {
                 Some(l) => (l, true),
                 None => (float, false),
             }

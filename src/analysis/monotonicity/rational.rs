@@ -236,7 +236,16 @@ impl PartialFractions {
             return false;
         };
         let mut powers: Vec<Exact> = vec![one.clone(); terms.len()];
+        // One pole (SDIRK2, TR-BDF2): past the polynomial part `c_k = β^k π(k)` with β > 0
+        // (checked above), whose sign is π(k)'s, without the powers β^k (k·53 bits each).
+        let single = terms.len() == 1;
         for k in 0..k_tail {
+            if single && k >= n0 {
+                if terms[0].pi.eval(&Exact::int(k as i64)).sign() == Ordering::Less {
+                    return false;
+                }
+                continue;
+            }
             if coeff(k, &powers).sign() == Ordering::Less {
                 return false;
             }

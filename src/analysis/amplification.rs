@@ -499,10 +499,16 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             .iter()
             .map(|r| r.iter().filter(|v| !v.is_zero()).count())
             .sum();
+        // Rational entries: integers on a common denominator, no gcd per product (40 stages:
+        // half of `info`'s time went into the rational products below).
+        if let Some(p) = explicit_integer_path(e, nnz) {
+            return Some(StabilityFunction::from_exact_unscaled(
+                p,
+                ExactPoly::constant(Exact::one()),
+            ));
+        }
         if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
-            return explicit_integer_path(e, nnz).map(|p| {
-                StabilityFunction::from_exact_unscaled(p, ExactPoly::constant(Exact::one()))
-            });
+            return None;
         }
         // the nonzero entries of each row once: s steps of `nnz` products, not s³ zero tests
         let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {

@@ -225,6 +225,22 @@ pub(crate) fn threshold_factor_certified(
 ) -> (Limit, bool) {
     let deg_p = r.numerator().degree().unwrap_or(0);
     let k_max = if r.is_polynomial() { deg_p } else { 6 };
+    if let Some(form) = r.integer_form() {
+        // Many stages (P of degree > 20, where the integer form exists), exact: on P's
+        // integer form, τ = Dσ, the Taylor shifts run on N's small coefficients at dyadic σ;
+        // the largest good σ (a double) times D, rounded down, is a lower bound of the
+        // threshold factor (the good set is an interval from 0). One shift per radius
+        // replaces the Sturm extents of s derivatives (SSP(40,2): 40% of `info`).
+        let n = rational::IntegerPoly::from_integers(form.n.coeffs().to_vec());
+        let d = BigRational::from_integer(form.scale.clone());
+        let limit = match largest_good_dyadic(|x| n.shift_nonnegative(x)) {
+            Limit::Finite(sigma) => Limit::Finite(floor_f64(
+                &(BigRational::from_float(sigma).expect("finite") * d),
+            )),
+            Limit::Unbounded => Limit::Unbounded,
+        };
+        return (limit, true);
+    }
     if let Some((p, q)) = exact_small(r) {
         // Certified: each extent is a lower bound of its exact value.
         let exact_bound = || {
@@ -247,20 +263,6 @@ pub(crate) fn threshold_factor_certified(
             return (l, true);
         }
         return (float(exact_bound()), false);
-    }
-    if let Some(form) = r.integer_form() {
-        // Many stages, exact: on P's integer form, τ = Dσ, the Taylor shifts run on N's small
-        // coefficients at dyadic σ; the largest good σ (a double) times D, rounded down, is a
-        // lower bound of the threshold factor (the good set is an interval from 0).
-        let n = rational::IntegerPoly::from_integers(form.n.coeffs().to_vec());
-        let d = BigRational::from_integer(form.scale.clone());
-        let limit = match largest_good_dyadic(|x| n.shift_nonnegative(x)) {
-            Limit::Finite(sigma) => Limit::Finite(floor_f64(
-                &(BigRational::from_float(sigma).expect("finite") * d),
-            )),
-            Limit::Unbounded => Limit::Unbounded,
-        };
-        return (limit, true);
     }
     if let Some((p, q)) = r.exact()
         && r.is_polynomial()

@@ -276,11 +276,10 @@ struct Sturm {
 /// everywhere), whose sign at a rational comes by homogeneous Horner in integers without the
 /// gcd that every step of a rational Horner takes.
 fn integer_multiple(p: &ExactPoly) -> Option<IntPoly> {
-    let r: Vec<BigRational> = p
-        .c
-        .iter()
-        .map(|v| v.as_rational().cloned())
-        .collect::<Option<_>>()?;
+    let r: Vec<BigRational> =
+        p.c.iter()
+            .map(|v| v.as_rational().cloned())
+            .collect::<Option<_>>()?;
     Some(IntPoly::from_rationals(&r))
 }
 

@@ -406,7 +406,9 @@ pub(crate) fn ssp_coefficient_certified(
         }
         K[(s, i)] = t.b()[i];
     }
-    let exact = t.exact().map(|e| ExactSsp::new(&e.a, &e.b, t.is_explicit()));
+    let exact = t
+        .exact()
+        .map(|e| ExactSsp::new(&e.a, &e.b, t.is_explicit()));
     if let Some(x) = &exact {
         // r = 0: K ≥ 0 exactly (no work to speak of).
         if x.decide(&BigRational::zero()) == Some(false) {
@@ -761,7 +763,8 @@ fn integer_rows(rows: &[Vec<(usize, Exact)>]) -> Option<(Vec<Vec<(usize, BigInt)
 fn simple_rational_near(x: f64) -> Option<BigRational> {
     let target = BigRational::from_float(x)?;
     let tol = &target / BigRational::from_integer(BigInt::one() << 40usize);
-    let (mut p0, mut q0, mut p1, mut q1) = (BigInt::zero(), BigInt::one(), BigInt::one(), BigInt::zero());
+    let (mut p0, mut q0, mut p1, mut q1) =
+        (BigInt::zero(), BigInt::one(), BigInt::one(), BigInt::zero());
     let mut rest = target.clone();
     for _ in 0..64 {
         let a = rest.numer().div_floor(rest.denom());
@@ -954,7 +957,11 @@ mod tests {
                 Some(x <= &c)
             });
             assert_eq!(got, Some(Limit::Finite(want)), "from {estimate}");
-            assert!(calls.get() <= most_calls, "{} tests from {estimate}", calls.get());
+            assert!(
+                calls.get() <= most_calls,
+                "{} tests from {estimate}",
+                calls.get()
+            );
         }
         // An irrational boundary (no simple rational near it): √2 by x² ≤ 2.
         let two = BigRational::from_integer(2.into());

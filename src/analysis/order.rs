@@ -321,17 +321,16 @@ fn integer_tree_order(e: &crate::scheme::ExactTableau, all: &[Tree]) -> Option<u
         let r = v.as_rational().expect("rational");
         r.numer() * (k / r.denom())
     };
-    let rows: Vec<Vec<(usize, BigInt)>> = e
-        .a
-        .iter()
-        .map(|row| {
-            row.iter()
-                .enumerate()
-                .filter(|(_, v)| !v.is_zero())
-                .map(|(j, v)| (j, int(v, &d)))
-                .collect()
-        })
-        .collect();
+    let rows: Vec<Vec<(usize, BigInt)>> =
+        e.a.iter()
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, v)| !v.is_zero())
+                    .map(|(j, v)| (j, int(v, &d)))
+                    .collect()
+            })
+            .collect();
     let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &bd)).collect();
     let s = e.b.len();
     let mut order = all.last().map_or(0, |t| t.order as u32);

@@ -52,7 +52,10 @@ pub struct ExactTableau {
 impl ExactTableau {
     /// True when `c` is exactly the row sums of A.
     pub fn c_is_row_sum(&self) -> bool {
-        self.a.iter().zip(&self.c).all(|(r, ci)| &Exact::sum(r) == ci)
+        self.a
+            .iter()
+            .zip(&self.c)
+            .all(|(r, ci)| &Exact::sum(r) == ci)
     }
 }
 
@@ -300,10 +303,7 @@ impl ButcherTableau {
         }
         let c = match c {
             Some(c) => c,
-            None => a
-                .iter()
-                .map(|r| Exact::sum(r))
-                .collect(),
+            None => a.iter().map(|r| Exact::sum(r)).collect(),
         };
         let d = field.map_or(1, |f| f.0);
         if let Some((i, v)) = c

@@ -831,7 +831,11 @@ mod certified {
         for s in [5usize, 40, 41, 100] {
             let a = analyze(&uniform_lower(s, (1, s as i64 - 1)), &[], 0.9).unwrap();
             assert!(a.certified, "SSP({s},2)");
-            assert_eq!(a.ssp_coefficient, Limit::Finite((s - 1) as f64), "SSP({s},2)");
+            assert_eq!(
+                a.ssp_coefficient,
+                Limit::Finite((s - 1) as f64),
+                "SSP({s},2)"
+            );
         }
         for s in [6usize, 40] {
             let a = analyze(&uniform_lower(s, (3, 2 * s as i64)), &[], 0.9).unwrap();
@@ -854,7 +858,10 @@ mod certified {
             assert!(a.certified, "h = 1/(2s), s = {s}");
             assert!(holds(got) && !holds(got.next_up()), "s = {s}: {got}");
             let closed = 2.0 * s as f64 * (1.0 - 0.5f64.powf(1.0 / s as f64));
-            assert!((got - closed).abs() <= 1e-13 * closed, "s = {s}: {got} vs {closed}");
+            assert!(
+                (got - closed).abs() <= 1e-13 * closed,
+                "s = {s}: {got} vs {closed}"
+            );
         }
     }
 

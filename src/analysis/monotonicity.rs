@@ -511,7 +511,7 @@ struct ExactSsp {
     /// K's rows as (column, entry) for its nonzero entries.
     rows: Vec<Vec<(usize, Exact)>>,
     /// For an explicit rational tableau, `K = K̂/D` with integer K̂ (sparse rows) and D.
-    integer: Option<(Vec<Vec<(usize, BigInt)>>, BigInt)>,
+    integer: Option<IntegerRows>,
     explicit: bool,
     work: std::cell::Cell<u64>,
 }
@@ -733,9 +733,12 @@ impl ExactSsp {
     }
 }
 
+/// Sparse integer rows K̂ (column, entry) and the common denominator D of `K = K̂/D`.
+type IntegerRows = (Vec<Vec<(usize, BigInt)>>, BigInt);
+
 /// `K = K̂/D` for sparse rational rows: integer rows and the common denominator D (at most
 /// 4096 bits), or `None`.
-fn integer_rows(rows: &[Vec<(usize, Exact)>]) -> Option<(Vec<Vec<(usize, BigInt)>>, BigInt)> {
+fn integer_rows(rows: &[Vec<(usize, Exact)>]) -> Option<IntegerRows> {
     let mut d = BigInt::one();
     for (_, v) in rows.iter().flatten() {
         d = d.lcm(v.as_rational()?.denom());

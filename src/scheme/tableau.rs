@@ -303,7 +303,7 @@ impl ButcherTableau {
         }
         let c = match c {
             Some(c) => c,
-            None => a.iter().map(|r| Exact::sum(r)).collect(),
+            None => a.iter().map(Exact::sum).collect(),
         };
         let d = field.map_or(1, |f| f.0);
         if let Some((i, v)) = c

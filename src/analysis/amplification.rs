@@ -499,10 +499,16 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             .iter()
             .map(|r| r.iter().filter(|v| !v.is_zero()).count())
             .sum();
+        // Rational entries: integers on a common denominator, no gcd per product (40 stages:
+        // half of `info`'s time went into the rational products below).
+        if let Some(p) = explicit_integer_path(e, nnz) {
+            return Some(StabilityFunction::from_exact_unscaled(
+                p,
+                ExactPoly::constant(Exact::one()),
+            ));
+        }
         if s.saturating_mul(nnz + s) > MAX_EXACT_WORK {
-            return explicit_integer_path(e, nnz).map(|p| {
-                StabilityFunction::from_exact_unscaled(p, ExactPoly::constant(Exact::one()))
-            });
+            return None;
         }
         // the nonzero entries of each row once: s steps of `nnz` products, not s³ zero tests
         let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {
@@ -611,13 +617,30 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
             .map(|(x, y)| x * y)
             .sum();
         p.push(Exact::rational(BigRational::new(num, den.clone())));
+        // In place: unit entries (SSP(s,2)'s Â is all ones) are additions, no temporaries.
+        // v vanishes before its first nonzero entry (the k-th after k steps): skip those
+        // columns of each row (sorted by column) without looking at them.
+        let mut tmp = BigInt::zero();
+        let first = v.iter().position(|x| !x.is_zero()).unwrap_or(s);
         v = rows
             .iter()
             .map(|row| {
-                row.iter()
-                    .filter(|(j, _)| !v[*j].is_zero())
-                    .map(|(j, a)| a * &v[*j])
-                    .sum()
+                let mut acc = BigInt::zero();
+                let start = row.partition_point(|(j, _)| *j < first);
+                for (j, a) in &row[start..] {
+                    let vj = &v[*j];
+                    if vj.is_zero() {
+                        continue;
+                    }
+                    if a.is_one() {
+                        acc += vj;
+                    } else {
+                        tmp.clone_from(vj);
+                        tmp *= a;
+                        acc += &tmp;
+                    }
+                }
+                acc
             })
             .collect();
         den *= &d;

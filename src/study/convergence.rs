@@ -650,3 +650,163 @@ pub fn fit_order(
         }),
     )
 }
+
+// ------------------------------------------------------- the report of `stability-plot convergence`
+
+/// Catalogue schemes of this nominal order and above are left out of the default set of the
+/// `convergence` command: the fifth-order pairs reach round-off within three levels of the
+/// default ladder, so their fits are never trustworthy there.
+pub const MIN_UNFITTABLE_ORDER: u32 = 5;
+
+/// Whether a scheme of this nominal order is in the default set of the `convergence` command
+/// (below [`MIN_UNFITTABLE_ORDER`], or of unknown order).
+///
+/// ```
+/// # use stepwise::study::convergence::in_default_set;
+/// assert!(in_default_set(Some(4)) && in_default_set(None) && !in_default_set(Some(5)));
+/// ```
+pub fn in_default_set(nominal_order: Option<u32>) -> bool {
+    nominal_order.is_none_or(|p| p < MIN_UNFITTABLE_ORDER)
+}
+
+/// One level as the JSON report prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LevelReport {
+    /// The time step.
+    pub dt: f64,
+    /// The error, `None` (JSON `null`) when the run failed.
+    pub error: Option<f64>,
+}
+
+/// One study as the JSON report prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ConvergenceReport {
+    /// The scheme's id.
+    pub id: String,
+    /// The case's name.
+    pub problem: String,
+    /// The order the scheme claims.
+    pub nominal_order: Option<u32>,
+    /// The observed order, `None` when the fit is not trustworthy.
+    pub observed_order: Option<f64>,
+    /// The ladder, coarsest first.
+    pub levels: Vec<LevelReport>,
+}
+
+impl From<&Convergence> for ConvergenceReport {
+    fn from(r: &Convergence) -> Self {
+        Self {
+            id: r.id.clone(),
+            problem: r.problem.clone(),
+            nominal_order: r.nominal_order,
+            observed_order: r.observed_order().ok(),
+            levels: r
+                .levels
+                .iter()
+                .map(|l| LevelReport {
+                    dt: l.dt,
+                    error: l.error.is_finite().then_some(l.error),
+                })
+                .collect(),
+        }
+    }
+}
+
+fn fmt_e(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.3e}")
+    } else {
+        "failed".into()
+    }
+}
+
+/// The text report: per study its levels (Δt, steps, error, final error, local order,
+/// v-evaluations, class), then one summary line per study.
+pub fn report_text(results: &[Convergence]) -> String {
+    let mut text = String::new();
+    for r in results {
+        let nominal = r
+            .nominal_order
+            .map_or("unknown".to_string(), |p| p.to_string());
+        let observed = match &r.fit {
+            Ok(f) => format!(
+                "observed {:.3} (fit on levels {}–{})",
+                f.order, f.first, f.last
+            ),
+            Err(_) => "observed: not trustworthy".to_string(),
+        };
+        text.push_str(&format!(
+            "{} on {}: nominal order {nominal}, {observed}\n",
+            r.id, r.problem
+        ));
+        text.push_str(&format!(
+            "  {:>5}  {:>12}  {:>10}  {:>11}  {:>11}  {:>7}  {:>8}  class\n",
+            "level", "Δt", "steps", "error", "final error", "order", "v-evals"
+        ));
+        let q = r.local_orders();
+        for (k, l) in r.levels.iter().enumerate() {
+            let order = if k == 0 || !q[k - 1].is_finite() {
+                "".to_string()
+            } else {
+                format!("{:.3}", q[k - 1])
+            };
+            text.push_str(&format!(
+                "  {k:>5}  {:>12.6e}  {:>10}  {:>11}  {:>11}  {order:>7}  {:>8}  {}\n",
+                l.dt,
+                l.steps,
+                fmt_e(l.error),
+                fmt_e(l.final_error),
+                l.stats.v_evaluations,
+                l.class.as_str()
+            ));
+        }
+        text.push('\n');
+    }
+    text.push_str(&format!(
+        "{:<34} {:<18} {:>7} {:>9}\n",
+        "scheme", "problem", "nominal", "observed"
+    ));
+    for r in results {
+        text.push_str(&format!(
+            "{:<34} {:<18} {:>7} {:>9}\n",
+            r.id,
+            r.problem,
+            r.nominal_order.map_or("?".to_string(), |p| p.to_string()),
+            r.observed_order()
+                .map_or("—".to_string(), |p| format!("{p:.3}"))
+        ));
+    }
+    text
+}
+
+/// The studies grouped by case, in the order of `cases` (one figure panel each).
+pub fn panels(cases: &[&str], results: &[Convergence]) -> Vec<(String, Vec<Convergence>)> {
+    cases
+        .iter()
+        .map(|&c| {
+            let of_case = results.iter().filter(|r| r.problem == c).cloned().collect();
+            (c.to_string(), of_case)
+        })
+        .collect()
+}
+
+/// The one-line message for the studies whose fit is not trustworthy (`None` when all are).
+pub fn untrustworthy(results: &[Convergence]) -> Option<String> {
+    let failed: Vec<String> = results
+        .iter()
+        .filter_map(|r| {
+            r.fit
+                .as_ref()
+                .err()
+                .map(|e| format!("{} on {}: {e}", r.id, r.problem))
+        })
+        .collect();
+    match failed.len() {
+        0 => None,
+        1 => Some(failed[0].clone()),
+        n => Some(format!(
+            "{n} fits are not trustworthy; first: {}",
+            failed[0]
+        )),
+    }
+}

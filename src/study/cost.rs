@@ -327,3 +327,229 @@ pub fn rank(wp: &WorkPrecision, target: f64, by: CostMeasure) -> Result<Vec<Choi
     }
     Ok(best)
 }
+
+// ------------------------------------------------------------- the report of `stability-plot cost`
+
+/// One row as the JSON report prints it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CostRowReport {
+    /// The scheme's id.
+    pub id: String,
+    /// The time step.
+    pub dt: f64,
+    /// The error (max norm over the frame times).
+    pub error: f64,
+    /// v-evaluations of the run.
+    pub v_evaluations: u64,
+    /// Median wall time (with `--by seconds` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub seconds: Option<f64>,
+    /// (max − min)/median of the timed samples (with `--by seconds` only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spread: Option<f64>,
+}
+
+impl From<&CostRow> for CostRowReport {
+    fn from(r: &CostRow) -> Self {
+        Self {
+            id: r.id.clone(),
+            dt: r.dt,
+            error: r.error,
+            v_evaluations: r.v_evaluations,
+            seconds: r.timing.map(|t| t.median),
+            spread: r.timing.map(|t| t.spread()),
+        }
+    }
+}
+
+/// The JSON report of the `cost` command.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CostReportJson {
+    /// `evaluations` or `seconds`.
+    pub by: &'static str,
+    /// Every row of the work-precision table.
+    pub rows: Vec<CostRowReport>,
+    /// The cheapest row reaching the target, if any.
+    pub cheapest: Option<CostRowReport>,
+    /// With `--by seconds`: the cheapest and the runner-up cannot be told apart.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub within_noise: Option<bool>,
+}
+
+/// A work-precision table with its ranking for a target error, as the `cost` command reports
+/// it (text or JSON).
+#[derive(Debug, Clone, Copy)]
+pub struct CostReport<'a> {
+    /// The table.
+    pub wp: &'a WorkPrecision,
+    /// Frame times the error is measured at.
+    pub frames: usize,
+    /// Timed samples per row (with [`CostMeasure::Seconds`]).
+    pub repeats: usize,
+    /// What "cheapest" is measured by.
+    pub by: CostMeasure,
+    /// The target error.
+    pub target: f64,
+    /// The ranking of [`rank`], `None` when no row reaches the target.
+    pub ranking: Option<&'a [Choice]>,
+    /// The ids of the schemes studied (those missing from the ranking are named).
+    pub schemes: &'a [&'a str],
+}
+
+/// Seconds in a readable unit.
+fn fmt_secs(s: f64) -> String {
+    if s < 1e-3 {
+        format!("{:.1} µs", s * 1e6)
+    } else if s < 1.0 {
+        format!("{:.2} ms", s * 1e3)
+    } else {
+        format!("{s:.3} s")
+    }
+}
+
+impl CostReport<'_> {
+    fn timed(&self) -> bool {
+        self.by == CostMeasure::Seconds
+    }
+
+    /// With wall time: whether the cheapest and the runner-up are within the noise.
+    pub fn within_noise(&self) -> Option<bool> {
+        let r = self.ranking?;
+        let (first, next) = (r.first()?, r.get(1)?);
+        self.timed().then(|| next.within_noise_of(first))
+    }
+
+    /// The JSON form.
+    pub fn json(&self) -> CostReportJson {
+        CostReportJson {
+            by: if self.timed() {
+                "seconds"
+            } else {
+                "evaluations"
+            },
+            rows: self.wp.rows.iter().map(CostRowReport::from).collect(),
+            cheapest: self.ranking.map(|r| CostRowReport::from(&r[0].row)),
+            within_noise: self.within_noise(),
+        }
+    }
+
+    /// The text form: the table, then the cheapest scheme and the ranking.
+    pub fn text(&self) -> String {
+        let (wp, timed, noise) = (self.wp, self.timed(), self.within_noise());
+        let secs = |r: &CostRow| fmt_secs(r.timing.map_or(f64::NAN, |t| t.median));
+        let mut text = if timed {
+            format!(
+                "work-precision on {} (error: max norm over {} frame times; seconds: median of {} samples, spread = (max − min)/median)\n",
+                wp.problem, self.frames, self.repeats
+            )
+        } else {
+            format!(
+                "work-precision on {} (error: max norm over {} frame times; cost: v-evaluations, deterministic; --by seconds for wall time)\n",
+                wp.problem, self.frames,
+            )
+        };
+        let time_head = if timed {
+            format!(" {:>12} {:>7}", "seconds", "spread")
+        } else {
+            String::new()
+        };
+        text.push_str(&format!(
+            "{:<30} {:>12} {:>11} {:>9} {:>9} {:>8}{time_head}\n",
+            "scheme", "Δt", "error", "v-evals", "Newton", "solves"
+        ));
+        for r in &wp.rows {
+            let time = match r.timing {
+                Some(t) => format!(" {:>12} {:>6.0}%", fmt_secs(t.median), 100.0 * t.spread()),
+                None => String::new(),
+            };
+            text.push_str(&format!(
+                "{:<30} {:>12.6e} {:>11.3e} {:>9} {:>9} {:>8}{time}\n",
+                r.id,
+                r.dt,
+                r.error,
+                r.v_evaluations,
+                r.stats.newton_iterations,
+                r.stats.linear_solves,
+            ));
+        }
+        let Some(ranking) = self.ranking else {
+            return text;
+        };
+        let c = &ranking[0];
+        let measure = match self.by {
+            CostMeasure::Seconds => "median wall time",
+            CostMeasure::Evaluations => "v-evaluations",
+        };
+        let time = if timed {
+            format!(", {}", secs(&c.row))
+        } else {
+            String::new()
+        };
+        text.push_str(&format!(
+            "\ntarget error {:e}: cheapest by {measure} is {} (Δt = {:.6e}, error {:.3e}, {} v-evaluations{time})\n",
+            self.target, c.row.id, c.row.dt, c.row.error, c.row.v_evaluations,
+        ));
+        if let Some(next) = ranking.get(1) {
+            text.push_str(&format!(
+                "  {:.2}× cheaper than the runner-up, {}",
+                next.ratio, next.row.id
+            ));
+            if noise == Some(true) {
+                let (a, b) = (
+                    c.row.timing.expect("timed"),
+                    next.row.timing.expect("timed"),
+                );
+                text.push_str(&format!(
+                    " — within the noise: the samples overlap ({}: {} to {}; {}: {} to {}), so the order may change from run to run; --by evaluations is exact",
+                    c.row.id,
+                    fmt_secs(a.min),
+                    fmt_secs(a.max),
+                    next.row.id,
+                    fmt_secs(b.min),
+                    fmt_secs(b.max)
+                ));
+            } else if noise == Some(false) {
+                text.push_str(" (beyond the noise: the timed samples do not overlap)");
+            }
+            text.push('\n');
+        }
+        let time_head = if timed {
+            format!(" {:>12}", "seconds")
+        } else {
+            String::new()
+        };
+        text.push_str(&format!(
+            "{:<30} {:>12} {:>11} {:>9}{time_head} {:>7}\n",
+            "scheme", "Δt", "error", "v-evals", "× cost"
+        ));
+        for ch in ranking {
+            let time = if timed {
+                format!(" {:>12}", secs(&ch.row))
+            } else {
+                String::new()
+            };
+            let mark = if std::ptr::eq(ch, c) || !ch.within_noise_of(c) {
+                ""
+            } else {
+                "  ≈ (within the noise of the cheapest)"
+            };
+            text.push_str(&format!(
+                "{:<30} {:>12.6e} {:>11.3e} {:>9}{time} {:>7.2}{mark}\n",
+                ch.row.id, ch.row.dt, ch.row.error, ch.row.v_evaluations, ch.ratio
+            ));
+        }
+        let missing: Vec<&str> = self
+            .schemes
+            .iter()
+            .copied()
+            .filter(|id| !ranking.iter().any(|c| c.row.id == *id))
+            .collect();
+        if !missing.is_empty() {
+            text.push_str(&format!(
+                "not reaching the target on this ladder: {}\n",
+                missing.join(", ")
+            ));
+        }
+        text
+    }
+}

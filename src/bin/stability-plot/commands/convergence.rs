@@ -2,24 +2,10 @@
 
 use super::{Failure, Progress, print_json, print_text, resolve_schemes, study_failure};
 use crate::cli::ConvergenceArgs;
-use serde::Serialize;
-use stepwise::study::convergence::{Case, Convergence, ConvergenceStudy};
+use stepwise::study::convergence::{
+    self as conv, Case, Convergence, ConvergenceReport, ConvergenceStudy,
+};
 use stepwise::study::problems::{Problem, SMOOTH};
-
-#[derive(Serialize)]
-struct LevelJson {
-    dt: f64,
-    error: Option<f64>,
-}
-
-#[derive(Serialize)]
-struct StudyJson {
-    id: String,
-    problem: String,
-    nominal_order: Option<u32>,
-    observed_order: Option<f64>,
-    levels: Vec<LevelJson>,
-}
 
 /// The cases named by `--problem` (default: the smooth set).
 pub fn resolve_cases(problems: &[String]) -> Result<Vec<Case<Problem>>, Failure> {
@@ -32,22 +18,10 @@ pub fn resolve_cases(problems: &[String]) -> Result<Vec<Case<Problem>>, Failure>
         .iter()
         .map(|spec| {
             let p = Problem::by_name(spec)?;
-            Case::from_problem(spec.trim(), p, stepwise::study::convergence::DEFAULT_FRAMES)
-                .map_err(study_failure)
+            Case::from_problem(spec.trim(), p, conv::DEFAULT_FRAMES).map_err(study_failure)
         })
         .collect()
 }
-
-fn fmt_e(v: f64) -> String {
-    if v.is_finite() {
-        format!("{v:.3e}")
-    } else {
-        "failed".into()
-    }
-}
-
-/// Catalogue schemes of this nominal order and above are left out of the default set.
-const MIN_UNFITTABLE_ORDER: u32 = 5;
 
 pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     if let Some(path) = &args.output {
@@ -56,9 +30,8 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     }
     let mut schemes = resolve_schemes(&args.schemes, true)?;
     if args.schemes.schemes.is_empty() && args.schemes.tableaux.is_empty() {
-        // The default set: the fifth-order pairs reach round-off within three levels of the
-        // default ladder, so their fits are never trustworthy there (see --help).
-        schemes.retain(|s| s.nominal_order().is_none_or(|p| p < MIN_UNFITTABLE_ORDER));
+        // the default set leaves out the fifth-order pairs (see --help)
+        schemes.retain(|s| conv::in_default_set(s.nominal_order()));
     }
     let study = ConvergenceStudy::default().with_levels(args.levels);
     study.validate().map_err(study_failure)?;
@@ -74,113 +47,20 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
     }
     progress.finish();
     if let Some(path) = &args.output {
-        let panels: Vec<(String, Vec<Convergence>)> = cases
-            .iter()
-            .map(|c| {
-                (
-                    c.name().to_string(),
-                    results
-                        .iter()
-                        .filter(|r| r.problem == c.name())
-                        .cloned()
-                        .collect(),
-                )
-            })
-            .collect();
-        let svg = stepwise::plot::study::convergence_figure(&panels)
+        let names: Vec<&str> = cases.iter().map(|c| c.name()).collect();
+        let svg = stepwise::plot::study::convergence_figure(&conv::panels(&names, &results))
             .map_err(|e| Failure::Run(e.to_string()))?;
         super::write_on_success(path, &svg)?;
     }
     if args.json {
-        let out: Vec<StudyJson> = results
-            .iter()
-            .map(|r| StudyJson {
-                id: r.id.clone(),
-                problem: r.problem.clone(),
-                nominal_order: r.nominal_order,
-                observed_order: r.observed_order().ok(),
-                levels: r
-                    .levels
-                    .iter()
-                    .map(|l| LevelJson {
-                        dt: l.dt,
-                        error: l.error.is_finite().then_some(l.error),
-                    })
-                    .collect(),
-            })
-            .collect();
-        print_json(&out)?;
+        print_json(
+            &results
+                .iter()
+                .map(ConvergenceReport::from)
+                .collect::<Vec<_>>(),
+        )?;
     } else {
-        let mut text = String::new();
-        for r in &results {
-            let nominal = r
-                .nominal_order
-                .map_or("unknown".to_string(), |p| p.to_string());
-            let observed = match &r.fit {
-                Ok(f) => format!(
-                    "observed {:.3} (fit on levels {}–{})",
-                    f.order, f.first, f.last
-                ),
-                Err(_) => "observed: not trustworthy".to_string(),
-            };
-            text.push_str(&format!(
-                "{} on {}: nominal order {nominal}, {observed}\n",
-                r.id, r.problem
-            ));
-            text.push_str(&format!(
-                "  {:>5}  {:>12}  {:>10}  {:>11}  {:>11}  {:>7}  {:>8}  class\n",
-                "level", "Δt", "steps", "error", "final error", "order", "v-evals"
-            ));
-            let q = r.local_orders();
-            for (k, l) in r.levels.iter().enumerate() {
-                let order = if k == 0 || !q[k - 1].is_finite() {
-                    "".to_string()
-                } else {
-                    format!("{:.3}", q[k - 1])
-                };
-                text.push_str(&format!(
-                    "  {k:>5}  {:>12.6e}  {:>10}  {:>11}  {:>11}  {order:>7}  {:>8}  {}\n",
-                    l.dt,
-                    l.steps,
-                    fmt_e(l.error),
-                    fmt_e(l.final_error),
-                    l.stats.v_evaluations,
-                    l.class.as_str()
-                ));
-            }
-            text.push('\n');
-        }
-        text.push_str(&format!(
-            "{:<34} {:<18} {:>7} {:>9}\n",
-            "scheme", "problem", "nominal", "observed"
-        ));
-        for r in &results {
-            text.push_str(&format!(
-                "{:<34} {:<18} {:>7} {:>9}\n",
-                r.id,
-                r.problem,
-                r.nominal_order.map_or("?".to_string(), |p| p.to_string()),
-                r.observed_order()
-                    .map_or("—".to_string(), |p| format!("{p:.3}"))
-            ));
-        }
-        print_text(&text)?;
+        print_text(&conv::report_text(&results))?;
     }
-    let failed: Vec<String> = results
-        .iter()
-        .filter_map(|r| {
-            r.fit
-                .as_ref()
-                .err()
-                .map(|e| format!("{} on {}: {e}", r.id, r.problem))
-        })
-        .collect();
-    match failed.len() {
-        0 => Ok(()),
-        1 => Err(Failure::Run(failed[0].clone())),
-        n => Err(Failure::Run(format!(
-            "{n} fits are not trustworthy; first: {}",
-            failed[0]
-        ))),
-    }
+    conv::untrustworthy(&results).map_or(Ok(()), |m| Err(Failure::Run(m)))
 }

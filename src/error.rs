@@ -436,6 +436,133 @@ pub enum StudyError {
     },
 }
 
+/// Why a [`Simulation`](crate::study::simulation::Simulation) (what `stability-plot simulate`
+/// runs) could not be set up or did not finish. Everything but [`Failed`](Self::Failed) and a
+/// [`Setup`](Self::Setup) error that is not bad input is the caller's input
+/// ([`is_bad_input`](Self::is_bad_input)).
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum SimulationError {
+    /// Neither a scheme nor a tableau file was named.
+    #[error("give --scheme ID or --tableau FILE")]
+    NoMethod,
+    /// The scheme spec or the tableau file is unusable.
+    #[error(transparent)]
+    Scheme(#[from] SchemeError),
+    /// The problem spec is unusable.
+    #[error(transparent)]
+    Problem(#[from] ProblemError),
+    /// The Δt is neither a number nor `stable` nor `adaptive`.
+    #[error("--dt must be a positive number or `stable`, got `{0}`")]
+    BadDt(String),
+    /// A splitting method asked to step a first-order problem.
+    #[error(
+        "{id} is a splitting method for second-order motion (x' = v, v' = a): problem `{problem}` \
+         is first order; use it on spring or van-der-pol, or pick a Runge–Kutta scheme"
+    )]
+    SplittingOnFirstOrder {
+        /// The splitting method's id.
+        id: String,
+        /// The problem's name.
+        problem: String,
+    },
+    /// A splitting method asked for the stability-based Δt, which needs R(z).
+    #[error(
+        "{id} has no R(z), so no stability-based Δt: on an oscillator of frequency ω it is \
+         stable for ωΔt < {bound} (info --scheme {id}); give --dt"
+    )]
+    SplittingHasNoStableDt {
+        /// The splitting method's id.
+        id: String,
+        /// Its stability bound on ωΔt for an oscillator.
+        bound: crate::analysis::Limit,
+    },
+    /// Tolerances given without the error-based Δt they belong to.
+    #[error("--rtol and --atol are the tolerances of --dt adaptive; give --dt adaptive")]
+    TolerancesWithoutAdaptive,
+    /// The error-based Δt asked of a method without embedded weights.
+    #[error(
+        "--dt adaptive needs an error estimate, and {id} has no embedded weights b_hat; use a \
+         pair (dormand-prince, bogacki-shampine, tsitouras5, heun-euler, tr-bdf2) or a \
+         tableau with b_hat"
+    )]
+    NoErrorEstimate {
+        /// The method's id.
+        id: String,
+    },
+    /// The end time is not positive and finite.
+    #[error("--t-end must be positive and finite, got {0}")]
+    BadEndTime(f64),
+    /// No frames asked for.
+    #[error("--frames must be at least 1, got 0")]
+    NoFrames,
+    /// More frames than [`MAX_FRAMES`](crate::study::simulation::MAX_FRAMES).
+    #[error("--frames must be at most {max}, got {frames}")]
+    TooManyFrames {
+        /// The frames asked for.
+        frames: usize,
+        /// The most allowed.
+        max: usize,
+    },
+    /// The stepper or the Δt policy refused its parameters (bad input when
+    /// [`StepError::BadDt`], [`StepError::BadFrames`] or [`StepError::BadParameter`]).
+    #[error(transparent)]
+    Setup(StepError),
+    /// A fixed Δt over the run would exceed the step cap or the work budget, known before the
+    /// run.
+    #[error(transparent)]
+    OverBudget(StepError),
+    /// The run started and failed (a non-finite state, Newton giving up, no stable Δt, the
+    /// budget reached).
+    #[error("{id} on {problem}: {source}")]
+    Failed {
+        /// The method's id.
+        id: String,
+        /// The problem's name.
+        problem: String,
+        /// What failed.
+        source: StepError,
+    },
+}
+
+impl SimulationError {
+    /// Whether the input is at fault (the CLI's exit 2) rather than the run (exit 1).
+    ///
+    /// ```
+    /// # use stepwise::error::{SimulationError, StepError};
+    /// assert!(SimulationError::NoFrames.is_bad_input());
+    /// assert!(SimulationError::Setup(StepError::BadDt { dt: -1.0 }).is_bad_input());
+    /// let nan = StepError::NonFiniteState { step: 7, t: 3.5 };
+    /// assert!(!SimulationError::Setup(nan.clone()).is_bad_input());
+    /// let failed = SimulationError::Failed { id: "rk4".into(), problem: "decay".into(), source: nan };
+    /// assert!(!failed.is_bad_input());
+    /// ```
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Self::Setup(e) => e.is_bad_input(),
+            Self::Failed { .. } => false,
+            _ => true,
+        }
+    }
+}
+
+impl StepError {
+    /// Whether the caller's input is at fault: a bad Δt, frame interval or count, or step
+    /// parameter (rather than a run that failed, or a system the stepper cannot handle).
+    ///
+    /// ```
+    /// # use stepwise::error::StepError;
+    /// assert!(StepError::BadDt { dt: 0.0 }.is_bad_input());
+    /// assert!(!StepError::NonFiniteState { step: 0, t: 0.0 }.is_bad_input());
+    /// ```
+    pub fn is_bad_input(&self) -> bool {
+        matches!(
+            self,
+            Self::BadDt { .. } | Self::BadFrames { .. } | Self::BadParameter { .. }
+        )
+    }
+}
+
 /// Any error stepwise reports.
 #[derive(Debug, Error)]
 #[non_exhaustive]
@@ -458,6 +585,9 @@ pub enum Error {
     /// From the accuracy and cost studies.
     #[error(transparent)]
     Study(#[from] StudyError),
+    /// From a simulation of a built-in problem.
+    #[error(transparent)]
+    Simulation(#[from] SimulationError),
     /// Any other invalid input, with its message.
     #[error("{0}")]
     Input(String),

@@ -30,6 +30,7 @@ pub mod field;
 pub mod force;
 pub mod health;
 pub mod render;
+pub mod run;
 pub mod scene;
 
 pub use attributes::{Attribute, AttributeSet, Particles};

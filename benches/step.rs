@@ -2,9 +2,11 @@
 //! the same arithmetic in the same group (the issue asks the generic explicit step to run at
 //! ≥ 70% of them), and a 10⁵-particle block-diagonal implicit step.
 //!
-//! Run: `cargo bench --bench step -- --warm-up-time 1 --measurement-time 3`
+//! Run: `cargo bench --bench step -- --warm-up-time 1 --measurement-time 3`. It first prints
+//! the hand/generic ratios of Forward Euler and RK4 from alternated rounds (one run, the same
+//! machine load for both); `cargo bench --bench step -- alternated` prints only those.
 
-use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, BenchmarkId, Criterion, criterion_group};
 use nalgebra::DMatrix;
 use std::hint::black_box;
 use stepwise::integrate::{StepParams, Stepper, System};
@@ -224,5 +226,67 @@ fn stable_dt(c: &mut Criterion) {
     g.finish();
 }
 
+/// The issue's ratio from one run: rounds of `STEPS` hand-written Forward Euler steps and
+/// `STEPS` generic ones, alternated so that both see the same machine load; the ratio of the
+/// median round times (hand / generic: ≥ 0.70 asked for) is printed, for RK4 too. Both
+/// contestants start from the same state; Forward Euler's must end on the same bits.
+fn alternated(quick: bool) {
+    const STEPS: usize = 10;
+    let (n, rounds) = if quick { (1000, 1) } else { (N, 15) };
+    let sys = Diffusion { n };
+    let x0 = seeded(n, 0);
+    let dt = 0.1;
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let time = |f: &mut dyn FnMut()| {
+        let start = std::time::Instant::now();
+        f();
+        start.elapsed().as_secs_f64()
+    };
+    for s in [scheme::forward_euler(), scheme::rk4()] {
+        let mut st = Stepper::new(&s, StepParams::default()).unwrap();
+        let (mut xh, mut xg, mut t) = (x0.clone(), x0.clone(), 0.0);
+        let mut k = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+        let mut y = vec![0.0; n];
+        let (mut hand, mut generic) = (Vec::new(), Vec::new());
+        for _ in 0..rounds {
+            hand.push(time(&mut || {
+                for _ in 0..STEPS {
+                    if s.id() == "forward-euler" {
+                        hand_forward_euler(&sys, black_box(&mut xh), &mut k[0], dt);
+                    } else {
+                        hand_rk4(&sys, black_box(&mut xh), &mut k, &mut y, dt);
+                    }
+                }
+            }));
+            generic.push(time(&mut || {
+                for _ in 0..STEPS {
+                    st.step(&sys, &mut t, black_box(&mut xg), dt).unwrap();
+                }
+            }));
+        }
+        if s.id() == "forward-euler" {
+            // the same arithmetic in the same order
+            assert!(xh.iter().zip(&xg).all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+        let (h, g) = (median(hand), median(generic));
+        println!(
+            "alternated, {n} unknowns, {rounds} rounds of {STEPS} steps: {} hand-written {:.3} ms/step, generic {:.3} ms/step, hand/generic = {:.2}",
+            s.id(),
+            1e3 * h / STEPS as f64,
+            1e3 * g / STEPS as f64,
+            h / g
+        );
+    }
+}
+
 criterion_group!(benches, explicit, implicit, stable_dt);
-criterion_main!(benches);
+
+fn main() {
+    // `cargo bench` passes `--bench`; `cargo test --benches` runs this without: one small round
+    alternated(!std::env::args().any(|a| a == "--bench"));
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+}

@@ -100,12 +100,42 @@ pub(super) fn update_in_place<'a>(
     save: &mut [f64],
     terms: impl IntoIterator<Item = (f64, &'a [f64])>,
 ) -> bool {
+    update(x, w, save, None, terms)
+}
+
+/// [`update_in_place`] when the slope `first.1` is not needed after the step: it is the first
+/// term (coefficient `first.0`), and the old `x` is saved over it in the same pass, which
+/// reads it anyway. That is one array written less than with a separate save buffer (a
+/// memory stream fewer: Forward Euler's update reads x and k and writes both, as a
+/// hand-written loop that keeps the old state would). Same bits as [`update_in_place`] with
+/// `first` as the first term. Returns whether the new `x` is finite; the old `x` is in
+/// `first.1` either way.
+pub(super) fn update_in_place_over_slope<'a>(
+    x: &mut [f64],
+    w: f64,
+    first: (f64, &mut [f64]),
+    rest: impl IntoIterator<Item = (f64, &'a [f64])>,
+) -> bool {
+    update(x, w, first.1, Some(first.0), rest)
+}
+
+/// `x ← w x [+ a₀ save] + Σ c_j t_j`, the old `x` into `save`; `a0 = Some(a₀)` when `save`
+/// holds the first term on entry.
+fn update<'a>(
+    x: &mut [f64],
+    w: f64,
+    save: &mut [f64],
+    a0: Option<f64>,
+    terms: impl IntoIterator<Item = (f64, &'a [f64])>,
+) -> bool {
     let n = x.len();
     let save = &mut save[..n];
     let mut it = terms.into_iter();
     let mut g: [(f64, &[f64]); 4] = [(0.0, &[]); 4];
+    // with the first term in `save`, three more fit in the first pass
+    let room = if a0.is_some() { 3 } else { 4 };
     let mut len = 0;
-    while len < 4 {
+    while len < room {
         match it.next() {
             Some(t) => {
                 g[len] = t;
@@ -114,61 +144,18 @@ pub(super) fn update_in_place<'a>(
             None => break,
         }
     }
-    let mut bad = 0u64;
-    match len {
-        0 => {
-            for i in 0..n {
-                let o = x[i];
-                save[i] = o;
-                let v = w * o;
-                x[i] = v;
-                bad |= non_finite(v);
-            }
-        }
-        1 => {
-            let (a, p) = (g[0].0, &g[0].1[..n]);
-            for i in 0..n {
-                let o = x[i];
-                save[i] = o;
-                let v = w * o + a * p[i];
-                x[i] = v;
-                bad |= non_finite(v);
-            }
-        }
-        2 => {
-            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
-            for i in 0..n {
-                let o = x[i];
-                save[i] = o;
-                let v = w * o + a * p[i] + b * q[i];
-                x[i] = v;
-                bad |= non_finite(v);
-            }
-        }
-        3 => {
-            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
-            let (c, r) = (g[2].0, &g[2].1[..n]);
-            for i in 0..n {
-                let o = x[i];
-                save[i] = o;
-                let v = w * o + a * p[i] + b * q[i] + c * r[i];
-                x[i] = v;
-                bad |= non_finite(v);
-            }
-        }
-        _ => {
-            let (a, p, b, q) = (g[0].0, &g[0].1[..n], g[1].0, &g[1].1[..n]);
-            let (c, r, d, u) = (g[2].0, &g[2].1[..n], g[3].0, &g[3].1[..n]);
-            for i in 0..n {
-                let o = x[i];
-                save[i] = o;
-                let v = w * o + a * p[i] + b * q[i] + c * r[i] + d * u[i];
-                x[i] = v;
-                bad |= non_finite(v);
-            }
-        }
-    }
-    if len < 4 {
+    let bad = match (a0, len) {
+        (None, 0) => pass::<0, false>(x, w, save, 0.0, &g),
+        (None, 1) => pass::<1, false>(x, w, save, 0.0, &g),
+        (None, 2) => pass::<2, false>(x, w, save, 0.0, &g),
+        (None, 3) => pass::<3, false>(x, w, save, 0.0, &g),
+        (None, _) => pass::<4, false>(x, w, save, 0.0, &g),
+        (Some(a), 0) => pass::<0, true>(x, w, save, a, &g),
+        (Some(a), 1) => pass::<1, true>(x, w, save, a, &g),
+        (Some(a), 2) => pass::<2, true>(x, w, save, a, &g),
+        (Some(a), _) => pass::<3, true>(x, w, save, a, &g),
+    };
+    if len < room {
         return bad == 0;
     }
     let rest: Vec<(f64, &[f64])> = it.collect();
@@ -183,6 +170,38 @@ pub(super) fn update_in_place<'a>(
         }
     }
     all_finite(x)
+}
+
+/// One fused pass: `x ← w x [+ a0 save] + Σ_{j<N} g_j`, the old `x` into `save` (the sum
+/// left to right, as written out by hand: the same bits for every `N`). Returns the
+/// non-finite flags or-ed.
+#[inline(always)]
+fn pass<const N: usize, const FIRST_IN_SAVE: bool>(
+    x: &mut [f64],
+    w: f64,
+    save: &mut [f64],
+    a0: f64,
+    g: &[(f64, &[f64]); 4],
+) -> u64 {
+    let n = x.len();
+    let save = &mut save[..n];
+    let c: [f64; N] = std::array::from_fn(|j| g[j].0);
+    let p: [&[f64]; N] = std::array::from_fn(|j| &g[j].1[..n]);
+    let mut bad = 0u64;
+    for i in 0..n {
+        let o = x[i];
+        let mut v = w * o;
+        if FIRST_IN_SAVE {
+            v += a0 * save[i];
+        }
+        for j in 0..N {
+            v += c[j] * p[j][i];
+        }
+        save[i] = o;
+        x[i] = v;
+        bad |= non_finite(v);
+    }
+    bad
 }
 
 /// The stages of an explicit Butcher step from `(t, x)`: slopes into `k` (the update
@@ -349,6 +368,39 @@ mod tests {
             [(2.0, &[f64::MAX, 0.0][..])]
         ));
         assert_eq!(save, vec![f64::MAX, 1.0]);
+    }
+
+    #[test]
+    fn update_over_the_slope_gives_the_same_bits_and_keeps_the_old_state_in_it() {
+        let bufs: Vec<Vec<f64>> = (0..7)
+            .map(|j| {
+                (0..5)
+                    .map(|i| ((i * 5 + j * 3) as f64 * 0.37).sin())
+                    .collect()
+            })
+            .collect();
+        for m in 1..=7 {
+            let x0: Vec<f64> = (0..5).map(|i| 1.0 / (1.0 + i as f64)).collect();
+            let coef: Vec<f64> = (0..m).map(|j| 0.1 * (1 + j) as f64 / 3.0).collect();
+            let terms = || coef.iter().zip(&bufs).map(|(&c, b)| (c, b.as_slice()));
+            let (mut want, mut save) = (x0.clone(), vec![0.0; 5]);
+            assert!(update_in_place(&mut want, 0.75, &mut save, terms()));
+            let (mut x, mut slope) = (x0.clone(), bufs[0].clone());
+            let ok =
+                update_in_place_over_slope(&mut x, 0.75, (coef[0], &mut slope), terms().skip(1));
+            assert!(ok);
+            let bits = |v: &[f64]| v.iter().map(|a| a.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&x), bits(&want), "{m} terms");
+            assert_eq!(slope, x0);
+        }
+        let (mut x, mut slope) = (vec![f64::MAX, 1.0], vec![f64::MAX, 0.0]);
+        assert!(!update_in_place_over_slope(
+            &mut x,
+            1.0,
+            (2.0, &mut slope),
+            []
+        ));
+        assert_eq!(slope, vec![f64::MAX, 1.0]);
     }
 
     #[test]

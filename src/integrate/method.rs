@@ -39,7 +39,8 @@
 //!   [`StepError::Unsupported`](crate::error::StepError::Unsupported) for `DtPolicy::Stable` and can use every other policy.
 
 use super::explicit::{
-    all_finite, butcher_stages, error_vector, shu_osher_stages, update_in_place, weighted_rms,
+    all_finite, butcher_stages, error_vector, shu_osher_stages, update_in_place,
+    update_in_place_over_slope, weighted_rms,
 };
 use super::linear::JacobianWork;
 pub use super::newton::StepFailure;
@@ -228,6 +229,35 @@ pub(super) fn butcher_update(
     }
 }
 
+/// [`butcher_update`] when the slopes are not needed after the step (no error estimate, no
+/// first-same-as-last): the old state is saved over the first slope with a nonzero weight
+/// instead of into `save` (one array written less per step; the same bits). False if not
+/// finite (then `x` is restored from that slope's buffer).
+pub(super) fn butcher_update_over_slopes(
+    tab: &ButcherTableau,
+    k: &mut [Vec<f64>],
+    x: &mut [f64],
+    save: &mut [f64],
+    dt: f64,
+) -> bool {
+    let b = tab.b();
+    let Some(j) = b.iter().position(|&bi| bi != 0.0) else {
+        return butcher_update(tab, k, x, save, dt);
+    };
+    let (head, tail) = k.split_at_mut(j + 1);
+    let rest = b[j + 1..]
+        .iter()
+        .zip(tail.iter())
+        .filter(|(bi, _)| **bi != 0.0)
+        .map(|(&bi, ki)| (dt * bi, ki.as_slice()));
+    if update_in_place_over_slope(x, 1.0, (dt * b[j], &mut head[j]), rest) {
+        true
+    } else {
+        x.copy_from_slice(&head[j][..x.len()]);
+        false
+    }
+}
+
 /// The embedded pair of a tableau as the stepping needs it: `d = b − b̂` (exactly, then
 /// rounded, when the tableau is exact) and the estimate's order `min(p, p̂)` from the order
 /// conditions.
@@ -374,7 +404,12 @@ impl Method for ExplicitRk {
                 x.copy_from_slice(&self.save);
                 return Err(StepFailure::NonFinite);
             }
-        } else if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
+        } else if self.weights.is_some() && ctx.tolerance.is_some() {
+            // the error estimate needs the slopes and the old state after the update
+            if !butcher_update(tab, &self.k, x, &mut self.save, dt) {
+                return Err(StepFailure::NonFinite);
+            }
+        } else if !butcher_update_over_slopes(tab, &mut self.k, x, &mut self.save, dt) {
             return Err(StepFailure::NonFinite);
         }
         let error = match (&self.weights, ctx.tolerance) {

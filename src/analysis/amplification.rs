@@ -307,6 +307,28 @@ impl StabilityFunction {
         self.stages.is_some()
     }
 
+    /// The bits of everything the floating-point analysis reads (P's and Q's coefficients, the
+    /// stages of a stage-evaluated method): equal keys give equal float ray limits.
+    pub(crate) fn float_identity(&self) -> Vec<u64> {
+        let mut key = vec![self.p.coeffs().len() as u64, self.q.coeffs().len() as u64];
+        key.extend(
+            self.p
+                .coeffs()
+                .iter()
+                .chain(self.q.coeffs())
+                .map(|c| c.to_bits()),
+        );
+        if let Some(st) = &self.stages {
+            key.push(st.rows.len() as u64);
+            for row in &st.rows {
+                key.push(row.len() as u64);
+                key.extend(row.iter().flat_map(|&(j, a)| [j as u64, a.to_bits()]));
+            }
+            key.extend(st.b.iter().map(|b| b.to_bits()));
+        }
+        key
+    }
+
     /// The exact diagonal of A when the tableau is exact and diagonally implicit
     /// (`Q = Π (1 − a_ii z)`).
     pub(crate) fn exact_diagonal(&self) -> Option<&[Exact]> {

@@ -12,6 +12,7 @@ pub mod isolate;
 mod monotonicity;
 mod order;
 pub mod oscillator;
+pub mod polar;
 pub mod poly;
 pub mod region;
 mod stability;

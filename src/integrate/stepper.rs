@@ -6,6 +6,7 @@
 use super::linear::JacobianWork;
 use super::method::{Method, StepContext, StepFailure, method_for};
 use super::{Stats, StepParams, System};
+use crate::analysis::polar::PolarTable;
 use crate::analysis::{Limit, StabilityFunction, StableDt, float_ray_stability_limit};
 use crate::error::StepError;
 use crate::scheme::Scheme;
@@ -50,15 +51,10 @@ pub struct Stepper {
     pub(super) adaptive: Option<super::frames::AdaptiveState>,
     /// The state before an error-controlled attempt, put back when it is rejected.
     pub(super) x_save: Vec<f64>,
-    /// `float_ray_stability_limit(R, d)` per grid direction `d = e^{i k π/2¹²}` at index
-    /// `k + 2¹²` (`None`: not computed yet; empty until the first stability-based Δt).
-    limits: Vec<Option<Limit>>,
+    /// The method's polar table of stability limits (the process-wide one of its stability
+    /// function, [`PolarTable::shared`]; `None` until the first stability-based Δt).
+    polar: Option<std::sync::Arc<PolarTable>>,
 }
-
-/// Grid of directions for the cached stability limits: `π / 2¹²` (2.4·10⁻⁴ rad).
-const DIRECTION_STEP: f64 = std::f64::consts::PI / 4096.0;
-const GRID_PI: i64 = 4096;
-const GRID_HALF: i64 = 2048;
 
 /// The Newton solves one step of `tab` makes: its implicit diagonal stages (DIRK), or one
 /// coupled solve (fully implicit), or none (explicit).
@@ -136,7 +132,7 @@ impl Stepper {
             frame_steps: super::frames::FrameSteps::none(),
             adaptive: None,
             x_save: Vec::new(),
-            limits: Vec::new(),
+            polar: None,
         })
     }
 
@@ -409,10 +405,11 @@ impl Stepper {
 
     /// The stability-based Δt at `(t, x)`: the Jacobian's spectrum bounded by balanced
     /// Gershgorin discs (see [`linear`](super::linear)), then the method's largest stable Δt
-    /// along those rays with the fudge factor. The limit along each direction is root-found
-    /// once on a grid of directions `π/2¹²` apart and cached; a direction between two grid
-    /// directions takes the smaller of their limits (a real negative or imaginary spectrum
-    /// needs one root finding for the whole run).
+    /// along those rays with the fudge factor. The limit along each direction comes from the
+    /// stability function's [`PolarTable`]: root-found once per process on a grid of
+    /// directions `π/2⁸` apart; a direction between two grid directions takes the radius of a
+    /// region between them on which `|R| ≤ 1` is proved, never above the limit along it (a real
+    /// negative or imaginary spectrum needs one root finding for the whole process).
     /// Costs one v-evaluation and one Jacobian.
     pub fn stable_dt<S: System + ?Sized>(
         &mut self,
@@ -473,32 +470,18 @@ impl Stepper {
         Ok(res)
     }
 
-    /// The stability limit along the direction of angle `theta` (per unit |λ|): the smaller
-    /// of the limits at the two neighbouring directions of a grid of `π/2¹²` (exact at grid
-    /// directions, which include the real and imaginary axes), each root-found once.
+    /// A lower bound of the stability limit along the direction of angle `theta` (per unit
+    /// |λ|), from the method's polar table: the root-found limit on the grid directions
+    /// `kπ/2⁸` (which include the real and imaginary axes), and between them the radius of a
+    /// region on which `|R| ≤ 1` is proved ([`crate::analysis::polar`]). Each entry is computed
+    /// once per process.
     fn direction_limit(&mut self, theta: f64) -> Limit {
-        if self.limits.is_empty() {
-            self.limits = vec![None; (2 * GRID_PI + 1) as usize];
-        }
-        let u = (theta / DIRECTION_STEP).clamp(-GRID_PI as f64, GRID_PI as f64);
-        let (lo, hi) = (u.floor() as i64, u.ceil() as i64);
-        let mut at = |k: i64| -> Limit {
-            let r = self.method.stability_function().expect("checked by caller");
-            *self.limits[(k + GRID_PI) as usize].get_or_insert_with(|| {
-                let a = k as f64 * DIRECTION_STEP;
-                // exact axes where the grid meets them
-                let d = match k {
-                    0 => Complex64::new(1.0, 0.0),
-                    GRID_HALF => Complex64::new(0.0, 1.0),
-                    GRID_PI => Complex64::new(-1.0, 0.0),
-                    k if k == -GRID_HALF => Complex64::new(0.0, -1.0),
-                    k if k == -GRID_PI => Complex64::new(-1.0, 0.0),
-                    _ => Complex64::new(a.cos(), a.sin()),
-                };
-                float_ray_stability_limit(r, d)
+        let method = &self.method;
+        self.polar
+            .get_or_insert_with(|| {
+                PolarTable::shared(method.stability_function().expect("checked by caller"))
             })
-        };
-        if lo == hi { at(lo) } else { at(lo).min(at(hi)) }
+            .limit(theta)
     }
 
     /// [`max_stable_dt`](crate::analysis::max_stable_dt) with the per-direction limits from the

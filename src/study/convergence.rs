@@ -62,6 +62,9 @@ pub const HIGH_ORDER_STEPS: u64 = 4;
 pub const HIGH_ORDER_LEVELS_PER_HALVING: u32 = 2;
 /// Levels of the high-order ladder: Δt from 5/4 frames to about 1/50 of a frame.
 pub const HIGH_ORDER_LEVELS: usize = 18;
+/// The finest levels above round-off whose local orders [`Convergence::drifting_at_round_off`]
+/// reads (three local orders).
+pub const DRIFT_LEVELS: usize = 4;
 /// The fewest asymptotic levels (three local orders) a trustworthy fit needs.
 pub const MIN_ASYMPTOTIC: usize = 4;
 /// Local orders within an asymptotic run differ by at most this.
@@ -327,6 +330,46 @@ impl Convergence {
     /// The observed order, or the reason it cannot be trusted.
     pub fn observed_order(&self) -> Result<f64, StudyError> {
         self.fit.as_ref().map(|f| f.order).map_err(Clone::clone)
+    }
+
+    /// When the fit is refused while the error was still converging: the first and last of the
+    /// local orders of the finest [`DRIFT_LEVELS`] levels above round-off, when they move
+    /// strictly one way (by at least 0.01 in all) and the next level is at round-off. Then the
+    /// scheme's asymptotic regime lies below the round-off floor on this problem: a finer
+    /// ladder cannot help in double precision (the fifth-order pairs on most smooth problems;
+    /// see `fifth_order_regime_on_decay_lies_below_double_precision_round_off` in the tests).
+    ///
+    /// ```
+    /// # use stepwise::study::convergence::{Case, ConvergenceStudy};
+    /// let case = Case::by_spec("vortex").unwrap();
+    /// let ts = stepwise::scheme::tsitouras5();
+    /// let c = ConvergenceStudy::high_order().run(&ts, &case).unwrap();
+    /// let (from, to) = c.drifting_at_round_off().unwrap();
+    /// assert!(from > to && to > 5.1); // still falling towards 5 at round-off
+    /// ```
+    pub fn drifting_at_round_off(&self) -> Option<(f64, f64)> {
+        if self.fit.is_ok() {
+            return None;
+        }
+        let usable = self
+            .levels
+            .iter()
+            .position(|l| l.class == LevelClass::RoundOff)?;
+        if usable < DRIFT_LEVELS
+            || self.levels[usable - DRIFT_LEVELS..usable]
+                .iter()
+                .any(|l| l.class == LevelClass::Failed)
+        {
+            return None;
+        }
+        let q = &self.local_orders()[usable - DRIFT_LEVELS..usable - 1];
+        if q.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        let (first, last) = (q[0], q[q.len() - 1]);
+        let falling = q.windows(2).all(|w| w[1] < w[0]);
+        let rising = q.windows(2).all(|w| w[1] > w[0]);
+        ((falling || rising) && (last - first).abs() >= 0.01).then_some((first, last))
     }
 
     /// The local orders `log₂(e_k / e_{k+1})` between consecutive levels (NaN where a level

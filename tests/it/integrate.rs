@@ -1977,10 +1977,17 @@ fn simulate_prints_the_stable_dt_its_bound_eigenvalue_and_fudge() {
         );
         let key = "limiting eigenvalue λ = ";
         let lambda = &out[out.find(key).unwrap() + key.len()..];
-        let (re, im) = lambda.split_once('+').expect(&out);
+        // `a+bi` or `a−bi` (the bound's limiting point may be either of a conjugate pair)
+        let (re, im, sign) = match lambda.split_once('+') {
+            Some((re, im)) if !re.is_empty() => (re, im, 1.0),
+            _ => {
+                let (re, im) = lambda.split_once('−').expect(&out);
+                (re, im, -1.0)
+            }
+        };
         assert_rel(re.parse::<f64>().unwrap(), limiting.re, PRINTED);
         let im = &im[..im.find('i').unwrap()];
-        assert_rel(im.parse::<f64>().unwrap(), limiting.im, PRINTED);
+        assert_rel(sign * im.parse::<f64>().unwrap(), limiting.im, PRINTED);
         // the Δt used: the longest step is the recommended one
         let used = out
             .lines()

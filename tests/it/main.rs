@@ -21,6 +21,7 @@ mod hostile;
 mod integrate;
 mod particle_steppers;
 mod particles;
+mod polar;
 mod render;
 mod study;
 mod symplectic;

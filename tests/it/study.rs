@@ -144,6 +144,147 @@ fn fifth_order_pairs_fit_on_the_high_order_ladder_or_are_refused_never_wrong() {
     );
 }
 
+/// Fixed-point reals `v · 2^FIX` in big integers: the exact-arithmetic check below.
+const FIX: u32 = 320;
+
+fn fix_mul(a: &num_bigint::BigInt, b: &num_bigint::BigInt) -> num_bigint::BigInt {
+    (a * b) >> FIX
+}
+
+/// A double as a fixed-point number (exact down to 2^−FIX).
+fn fix_of(v: f64) -> num_bigint::BigInt {
+    use num_traits::Float;
+    let (mantissa, exponent, sign) = Float::integer_decode(v);
+    let m = num_bigint::BigInt::from(mantissa) * i64::from(sign);
+    let shift = i32::from(exponent) + FIX as i32;
+    if shift >= 0 {
+        m << shift as u32
+    } else {
+        m >> (-shift) as u32
+    }
+}
+
+fn fix_to_f64(v: &num_bigint::BigInt) -> f64 {
+    use num_traits::ToPrimitive;
+    v.to_f64().unwrap() * (-f64::from(FIX)).exp2()
+}
+
+/// `e^{−1/n}` in fixed point (Taylor series, 2^−FIX accurate).
+fn fix_exp_neg_inv(n: u64) -> num_bigint::BigInt {
+    let one = num_bigint::BigInt::from(1) << FIX;
+    let (mut term, mut sum) = (one.clone(), one);
+    for k in 1..120u64 {
+        term = -term / (k * n);
+        sum += &term;
+    }
+    sum
+}
+
+#[test]
+fn fifth_order_regime_on_decay_lies_below_double_precision_round_off() {
+    // Why the fifth-order pairs are refused on decay: the same high-order ladder computed in
+    // exact arithmetic (x_{n+1} = R(−Δt) x_n, R the pair's stability polynomial, in 320-bit
+    // fixed point) has local orders that settle on 5 only where the error is below the
+    // study's double-precision round-off floor. With that floor the fit is refused on the exact
+    // errors too (so it is the range, not noise); without it the same fit gives 5 ± 0.1.
+    use stepwise::analysis::StabilityFunction;
+    use stepwise::study::convergence::{HIGH_ORDER_FRAMES_PER_STEP, ROUNDOFF_FACTOR};
+    let study = ConvergenceStudy::high_order();
+    let case = Case::by_spec("decay").unwrap();
+    // measured every 5 frames of 1/10: at t = 1/2 and t = 1
+    let per = HIGH_ORDER_FRAMES_PER_STEP as f64 / case.frames() as f64 * case.t_end();
+    assert_eq!(per, 0.5);
+    let (e_half, e_one) = (fix_exp_neg_inv(2), fix_exp_neg_inv(1));
+    for scheme in [
+        stepwise::scheme::dormand_prince(),
+        stepwise::scheme::tsitouras5(),
+    ] {
+        let r = StabilityFunction::from_tableau(scheme.tableau());
+        assert_eq!(r.denominator().coeffs(), &[1.0]);
+        // p_k = 1/k! for k ≤ 5 (the order conditions; a tableau given in doubles meets them
+        // only to ~1e-16, an error of ~1e-16 at every Δt that would end the exact ladder), the
+        // rest (the error terms) as computed from the tableau
+        let mut factorial = 1u64;
+        let p: Vec<_> = (r.numerator().coeffs().iter().enumerate())
+            .map(|(k, &c)| {
+                factorial *= (k as u64).max(1);
+                if k <= 5 {
+                    assert!(
+                        (c * factorial as f64 - 1.0).abs() < 1e-14,
+                        "{}: p{k} = {c}",
+                        scheme.id()
+                    );
+                    (num_bigint::BigInt::from(1) << FIX) / factorial
+                } else {
+                    fix_of(c)
+                }
+            })
+            .collect();
+        let (mut dts, mut errors, mut floors) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..study.levels {
+            let m = study.steps_per_frame_at(k);
+            // z = −Δt = −1/(2m); one step multiplies by R(z)
+            let z = -(num_bigint::BigInt::from(1) << FIX) / (2 * m);
+            let step = p
+                .iter()
+                .rev()
+                .fold(num_bigint::BigInt::from(0), |acc, c| fix_mul(&acc, &z) + c);
+            let (mut x, mut base, mut n) = (num_bigint::BigInt::from(1) << FIX, step, m);
+            while n > 0 {
+                if n & 1 == 1 {
+                    x = fix_mul(&x, &base);
+                }
+                base = fix_mul(&base, &base);
+                n >>= 1;
+            }
+            let x_one = fix_mul(&x, &x);
+            let err = fix_to_f64(&(&x - &e_half))
+                .abs()
+                .max(fix_to_f64(&(&x_one - &e_one)).abs());
+            dts.push(0.5 / m as f64);
+            errors.push(err);
+            floors.push(ROUNDOFF_FACTOR * f64::EPSILON * ((2 * m) as f64).sqrt());
+        }
+        let (_, with_floor) = fit_order(&dts, &errors, &floors, study.min_asymptotic);
+        assert!(with_floor.is_err(), "{}: {with_floor:?}", scheme.id());
+        let (_, exact) = fit_order(
+            &dts,
+            &errors,
+            &vec![0.0; errors.len()],
+            study.min_asymptotic,
+        );
+        let fit = exact.unwrap_or_else(|e| panic!("{}: {e}", scheme.id()));
+        assert!(
+            (fit.order - 5.0).abs() <= ORDER_TOL,
+            "{}: {fit:?}",
+            scheme.id()
+        );
+        // the fit needs levels below the floor: the regime double precision cannot see
+        assert!(
+            errors[fit.last] < floors[fit.last],
+            "{}: {fit:?}",
+            scheme.id()
+        );
+        // the double-precision study: refused, and above its floor it agrees with the exact
+        // computation (round-off ends the ladder, not a defect of the stepper)
+        let c = study.run(&scheme, &case).unwrap();
+        assert!(c.observed_order().is_err(), "{}", scheme.id());
+        // and says why: its local orders are still falling when it reaches round-off
+        let (from, to) = c.drifting_at_round_off().unwrap();
+        assert!(from > to && to > 5.0, "{}: {from} → {to}", scheme.id());
+        for (l, e) in c.levels.iter().zip(&errors) {
+            if l.class != LevelClass::RoundOff {
+                assert!(
+                    (l.error - e).abs() <= 0.05 * e,
+                    "{}: {} vs {e}",
+                    scheme.id(),
+                    l.error
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn user_tableaux_are_measured_at_their_order() {
     let cases = smooth_cases();
@@ -683,9 +824,31 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
     );
     assert!(!err.contains("  "), "one line, no runs of spaces: {err}");
     assert!(
+        !err.contains("round-off:"),
+        "unstable levels are not a drift: {err}"
+    );
+    assert!(
         stdout(&o).is_empty(),
         "a command that fails prints nothing on stdout (issue 14)"
     );
+    // a fifth-order pair still converging at round-off: the reason says so
+    let o = run_cli(&[
+        "convergence",
+        "--scheme",
+        "tsitouras5",
+        "--problem",
+        "vortex",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("tsitouras5 on vortex")
+            && err.contains("still falling")
+            && err.contains("below double-precision round-off"),
+        "{err}"
+    );
+    assert!(!err.contains("  "), "{err}");
     // JSON output fails the same way: no wrong order, nothing on stdout
     let o = run_cli(&[
         "convergence",

@@ -447,7 +447,8 @@ pub struct ConvergenceArgs {
     /// tsitouras5). Named with --scheme, schemes of order 5 and above run on their own ladder
     /// (18 levels from Δt = 5/4 of a frame, √2 per level, measured every 5 frames), where
     /// dormand-prince fits on rotation and time-dependent; elsewhere the run says the fit is
-    /// not trustworthy and exits 1.
+    /// not trustworthy — and, where the local orders are still moving at round-off, that the
+    /// scheme's asymptotic regime lies below double-precision round-off there — and exits 1.
     #[command(flatten)]
     pub schemes: SchemeArgs,
     /// A problem with an exact solution or reference; repeat for several (default: all smooth

@@ -180,7 +180,17 @@ pub fn run(args: ConvergenceArgs) -> Result<(), Failure> {
             r.fit
                 .as_ref()
                 .err()
-                .map(|e| format!("{} on {}: {e}", r.id, r.problem))
+                .map(|e| match r.drifting_at_round_off() {
+                    Some((from, to)) => format!(
+                        "{} on {}: {e}; the local orders are still {} ({from:.2} → {to:.2}) where \
+                         the error reaches round-off: on this problem the scheme's asymptotic \
+                         regime lies below double-precision round-off",
+                        r.id,
+                        r.problem,
+                        if to < from { "falling" } else { "rising" }
+                    ),
+                    None => format!("{} on {}: {e}", r.id, r.problem),
+                })
         })
         .collect();
     match failed.len() {

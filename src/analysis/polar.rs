@@ -233,7 +233,7 @@ impl PolarTable {
     pub fn limit(&self, theta: f64) -> Limit {
         let theta = theta.abs().min(std::f64::consts::PI);
         let u = theta / POLAR_STEP;
-        if u == u.floor() {
+        if u <= u.floor() {
             return self.ray(u as i64);
         }
         let sector = self.sector((u.floor() as i64).min(POLAR_DIVISIONS - 1));

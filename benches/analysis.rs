@@ -37,12 +37,15 @@ fn bench(c: &mut Criterion) {
         b.iter(|| analyze(black_box(&base), &[], 0.9).unwrap())
     });
     let all = catalogue();
-    c.bench_function("analyze/catalogue (info --scheme all)", |b| {
+    c.bench_function("analyze/catalogue, one scheme after another", |b| {
         b.iter(|| {
             for s in &all {
                 black_box(analyze(s, &[], 0.9).unwrap());
             }
         })
+    });
+    c.bench_function("analyze/catalogue in parallel (info --scheme all)", |b| {
+        b.iter(|| black_box(stepwise::analysis::analyze_all(&all, &[], 0.9, false).unwrap()))
     });
     let mut group = c.benchmark_group("analyze/many-stage");
     group.sample_size(10);

@@ -206,6 +206,37 @@ pub struct EmbeddedAnalysis {
     pub analysis: Option<Box<Analysis>>,
 }
 
+/// [`analyze`] (or [`analyze_embedded`] when `embedded`) of every scheme, the schemes
+/// analysed in parallel on rayon's pool (each analysis is a pure function of its scheme, so
+/// the results, in the order of `schemes`, do not depend on the threads); the error is the
+/// one of the first failing scheme in that order.
+///
+/// ```
+/// let all = stepwise::scheme::catalogue();
+/// let many = stepwise::analysis::analyze_all(&all, &[], 0.9, false).unwrap();
+/// let one = stepwise::analysis::analyze(&all[3], &[], 0.9).unwrap();
+/// assert_eq!(serde_json::to_string(&many[3]).unwrap(), serde_json::to_string(&one).unwrap());
+/// ```
+pub fn analyze_all(
+    schemes: &[Scheme],
+    eigenvalues: &[Complex64],
+    fudge: f64,
+    embedded: bool,
+) -> Result<Vec<Analysis>, AnalysisError> {
+    use rayon::prelude::*;
+    let results: Vec<Result<Analysis, AnalysisError>> = schemes
+        .par_iter()
+        .map(|s| {
+            if embedded {
+                analyze_embedded(s, eigenvalues, fudge)
+            } else {
+                analyze(s, eigenvalues, fudge)
+            }
+        })
+        .collect();
+    results.into_iter().collect()
+}
+
 /// [`analyze`], and for a pair also the embedded method's own analysis (stability function,
 /// limits) in [`EmbeddedAnalysis::analysis`].
 ///

@@ -3,7 +3,7 @@
 use super::{Failure, fmt_limit, fmt_num, print_json, resolve_schemes};
 use crate::cli::InfoArgs;
 use stepwise::analysis::oscillator::{DAMPING_RATIOS, SplittingAnalysis, analyze_splitting};
-use stepwise::analysis::{Analysis, analyze, analyze_embedded};
+use stepwise::analysis::{Analysis, analyze_all};
 use stepwise::numbers::{format_polynomial, parse_exact};
 
 pub fn run(args: InfoArgs) -> Result<(), Failure> {
@@ -17,16 +17,7 @@ pub fn run(args: InfoArgs) -> Result<(), Failure> {
         } else {
             Vec::new()
         };
-    let analyses = schemes
-        .iter()
-        .map(|s| {
-            if args.embedded {
-                analyze_embedded(s, &args.eigenvalues, args.fudge)
-            } else {
-                analyze(s, &args.eigenvalues, args.fudge)
-            }
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let analyses = analyze_all(&schemes, &args.eigenvalues, args.fudge, args.embedded)?;
     if !splittings.is_empty() && !args.eigenvalues.is_empty() {
         return Err(Failure::Usage(
             "--eigenvalue applies to Runge–Kutta schemes; a splitting scheme's stability \

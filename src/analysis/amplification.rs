@@ -582,39 +582,17 @@ pub const MAX_INTEGER_PATH_WORDS: f64 = 5e9;
 /// numbers growing by `log₂(D·s)` bits per step (bounded by [`MAX_INTEGER_PATH_WORDS`]).
 fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<ExactPoly> {
     use num_bigint::BigInt;
-    use num_integer::Integer;
     use num_rational::BigRational;
     let s = e.b.len();
     if e.field != 1 || s > MAX_INTEGER_PATH_STAGES || nnz > s * s {
         return None;
     }
-    let lcm = |vals: &mut dyn Iterator<Item = &Exact>| -> Option<BigInt> {
-        let mut l = BigInt::from(1);
-        for v in vals {
-            let r = v.as_rational()?;
-            l = l.lcm(r.denom());
-            if l.bits() > 4096 {
-                return None;
-            }
-        }
-        Some(l)
-    };
-    let d = lcm(&mut e.a.iter().flatten())?;
-    let eb = lcm(&mut e.b.iter())?;
-    let int = |v: &Exact, k: &BigInt| -> BigInt {
-        let r = v.as_rational().expect("rational");
-        r.numer() * (k / r.denom())
-    };
-    let rows: Vec<Vec<(usize, BigInt)>> =
-        e.a.iter()
-            .map(|row| {
-                row.iter()
-                    .enumerate()
-                    .filter(|(_, v)| !v.is_zero())
-                    .map(|(j, v)| (j, int(v, &d)))
-                    .collect()
-            })
-            .collect();
+    let crate::scheme::IntegerTableau {
+        d,
+        rows,
+        e: eb,
+        b: bh,
+    } = e.integer_form()?;
     // Work estimate: s/3 · nnz products of numbers of about s·(bits(D) + log₂ s)/2 bits.
     let entry_bits = rows
         .iter()
@@ -627,7 +605,6 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
     if words > MAX_INTEGER_PATH_WORDS {
         return None;
     }
-    let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &eb)).collect();
     let mut v: Vec<BigInt> = vec![BigInt::from(1); s];
     let mut p = vec![Exact::one()];
     let mut den = eb.clone();

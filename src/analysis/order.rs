@@ -300,38 +300,16 @@ fn field_tree_order(e: &crate::scheme::ExactTableau, all: &[Tree]) -> u32 {
 /// the tableau is not rational or a common denominator passes 4096 bits.
 fn integer_tree_order(e: &crate::scheme::ExactTableau, all: &[Tree]) -> Option<u32> {
     use num_bigint::BigInt;
-    use num_integer::Integer;
     use num_traits::{One, Zero};
     if e.field != 1 {
         return None;
     }
-    let lcm = |vals: &mut dyn Iterator<Item = &Exact>| -> Option<BigInt> {
-        let mut l = BigInt::one();
-        for v in vals {
-            l = l.lcm(v.as_rational()?.denom());
-            if l.bits() > 4096 {
-                return None;
-            }
-        }
-        Some(l)
-    };
-    let d = lcm(&mut e.a.iter().flatten())?;
-    let bd = lcm(&mut e.b.iter())?;
-    let int = |v: &Exact, k: &BigInt| -> BigInt {
-        let r = v.as_rational().expect("rational");
-        r.numer() * (k / r.denom())
-    };
-    let rows: Vec<Vec<(usize, BigInt)>> =
-        e.a.iter()
-            .map(|row| {
-                row.iter()
-                    .enumerate()
-                    .filter(|(_, v)| !v.is_zero())
-                    .map(|(j, v)| (j, int(v, &d)))
-                    .collect()
-            })
-            .collect();
-    let bh: Vec<BigInt> = e.b.iter().map(|v| int(v, &bd)).collect();
+    let crate::scheme::IntegerTableau {
+        d,
+        rows,
+        e: bd,
+        b: bh,
+    } = e.integer_form()?;
     let s = e.b.len();
     let mut order = all.last().map_or(0, |t| t.order as u32);
     let mut phi: Vec<Vec<BigInt>> = Vec::with_capacity(all.len());

@@ -66,6 +66,7 @@ pub use splitting::{
     SplittingScheme, forest_ruth, splitting_by_id, splitting_catalogue, splitting_ids,
     symplectic_euler, symplectic_euler_x, verlet, yoshida4,
 };
+pub(crate) use tableau::IntegerTableau;
 pub use tableau::{ButcherTableau, ExactTableau, MAX_STAGES};
 
 /// A named Runge–Kutta method: its tableau, optional Shu–Osher form, and what the lecture says of it.

@@ -49,7 +49,61 @@ pub struct ExactTableau {
     pub b_hat: Option<Vec<Exact>>,
 }
 
+/// A rational tableau over one common denominator per part: `A = Â/D` and `b = b̂/E` with
+/// integer `Â` (its nonzero entries only, row by row) and `b̂`: the form the gcd-free integer
+/// paths of the analysis (stability polynomial, order conditions) compute in.
+#[derive(Debug, Clone)]
+pub(crate) struct IntegerTableau {
+    /// The common denominator `D` of A.
+    pub d: num_bigint::BigInt,
+    /// Per row, `(j, Â_ij)` for the nonzero entries.
+    pub rows: Vec<Vec<(usize, num_bigint::BigInt)>>,
+    /// The common denominator `E` of b.
+    pub e: num_bigint::BigInt,
+    /// `b̂ = E b`.
+    pub b: Vec<num_bigint::BigInt>,
+}
+
 impl ExactTableau {
+    /// The tableau over common denominators ([`IntegerTableau`]); `None` unless every entry
+    /// is rational and each common denominator stays within 4096 bits.
+    pub(crate) fn integer_form(&self) -> Option<IntegerTableau> {
+        use num_bigint::BigInt;
+        use num_integer::Integer;
+        if self.field != 1 {
+            return None;
+        }
+        let lcm = |vals: &mut dyn Iterator<Item = &Exact>| -> Option<BigInt> {
+            let mut l = BigInt::from(1);
+            for v in vals {
+                l = l.lcm(v.as_rational()?.denom());
+                if l.bits() > 4096 {
+                    return None;
+                }
+            }
+            Some(l)
+        };
+        let d = lcm(&mut self.a.iter().flatten())?;
+        let e = lcm(&mut self.b.iter())?;
+        let int = |v: &Exact, k: &BigInt| -> BigInt {
+            let r = v.as_rational().expect("rational: checked by lcm");
+            r.numer() * (k / r.denom())
+        };
+        let rows = self
+            .a
+            .iter()
+            .map(|row| {
+                row.iter()
+                    .enumerate()
+                    .filter(|(_, v)| !v.is_zero())
+                    .map(|(j, v)| (j, int(v, &d)))
+                    .collect()
+            })
+            .collect();
+        let b = self.b.iter().map(|v| int(v, &e)).collect();
+        Some(IntegerTableau { d, rows, e, b })
+    }
+
     /// True when `c` is exactly the row sums of A.
     pub fn c_is_row_sum(&self) -> bool {
         self.a

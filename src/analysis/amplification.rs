@@ -533,13 +533,7 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
             return None;
         }
         // the nonzero entries of each row once: s steps of `nnz` products, not s³ zero tests
-        let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {
-            row.iter()
-                .enumerate()
-                .filter(|(_, v)| !v.is_zero())
-                .map(|(j, v)| (j, v.clone()))
-                .collect()
-        };
+        let sparse = crate::scheme::exact::nonzero_entries;
         let rows: Vec<_> = a.iter().map(|r| sparse(r)).collect();
         let b = sparse(b);
         let mut v = vec![Exact::one(); s];

@@ -519,13 +519,7 @@ struct ExactSsp {
 impl ExactSsp {
     /// `K = [[A, 0], [bᵀ, 0]]`.
     fn new(a: &[Vec<Exact>], b: &[Exact], explicit: bool) -> Self {
-        let sparse = |row: &[Exact]| -> Vec<(usize, Exact)> {
-            row.iter()
-                .enumerate()
-                .filter(|(_, v)| !v.is_zero())
-                .map(|(j, v)| (j, v.clone()))
-                .collect()
-        };
+        let sparse = crate::scheme::exact::nonzero_entries;
         let mut rows: Vec<Vec<(usize, Exact)>> = a.iter().map(|r| sparse(r)).collect();
         rows.push(sparse(b));
         let integer = explicit.then(|| integer_rows(&rows)).flatten();

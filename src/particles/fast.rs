@@ -673,22 +673,9 @@ fn uniform_lanes(
     v_out: &mut [f64; LANES],
     kx: &mut [[f64; LANES]; MAX_STAGES],
 ) -> bool {
-    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
     let (mut x, mut v) = (*x_out, *v_out);
     for k in 0..plan.substeps {
-        let ak = &plan.a[k * na..(k + 1) * na];
-        let bk = &plan.b[k * nb..(k + 1) * nb];
-        for (st, kst) in kx.iter_mut().enumerate().take(plan.stages) {
-            let mut y = v;
-            for &aij in &ak[plan.a_start[st]..plan.a_start[st + 1]] {
-                y = axpy_n(y, aij, kv);
-            }
-            *kst = std::array::from_fn(|l| tau[l] * y[l]);
-        }
-        for (&st, &bi) in plan.b_cols.iter().zip(bk) {
-            x = axpy_n(x, bi, &kx[st]);
-            v = axpy_n(v, bi, kv);
-        }
+        uniform_substep(plan, k, tau, kv, &mut x, &mut v, kx);
     }
     // Checked once per frame: with no colliders a coordinate that is not finite after a
     // substep stays so (every later operation is `y + a·k` with it inside), so the frame
@@ -702,6 +689,36 @@ fn uniform_lanes(
     }
     (*x_out, *v_out) = (x, v);
     true
+}
+
+/// Substep `k` of the plan on `N` coordinates `x` with velocities `v` (lane `l`: duration
+/// `tau[l]`, velocity slope `kv[l]`): the stage velocities `Yᵢ = v + Σⱼ (Δt aᵢⱼ) kv`, their
+/// slopes `τ Yᵢ` into `kx`, then `x += Σ (Δt bᵢ) kxᵢ` and `v += Σ (Δt bᵢ) kv`, each sum in
+/// the tableau's order.
+#[inline(always)]
+fn uniform_substep<const N: usize>(
+    plan: &Plan,
+    k: usize,
+    tau: &[f64; N],
+    kv: &[f64; N],
+    x: &mut [f64; N],
+    v: &mut [f64; N],
+    kx: &mut [[f64; N]; MAX_STAGES],
+) {
+    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
+    let ak = &plan.a[k * na..(k + 1) * na];
+    let bk = &plan.b[k * nb..(k + 1) * nb];
+    for (st, kst) in kx.iter_mut().enumerate().take(plan.stages) {
+        let mut y = *v;
+        for &aij in &ak[plan.a_start[st]..plan.a_start[st + 1]] {
+            y = axpy_n(y, aij, kv);
+        }
+        *kst = std::array::from_fn(|l| tau[l] * y[l]);
+    }
+    for (&st, &bi) in plan.b_cols.iter().zip(bk) {
+        *x = axpy_n(*x, bi, &kx[st]);
+        *v = axpy_n(*v, bi, kv);
+    }
 }
 
 /// `y + a x`, lane by lane.
@@ -722,7 +739,6 @@ fn uniform_particle(
     x_out: &mut [f64],
     v_out: &mut [f64],
 ) -> Option<u64> {
-    let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
     let kv = [acc[0] * tau, acc[1] * tau, acc[2] * tau];
     let (mut x, mut v) = (
         [x_out[0], x_out[1], x_out[2]],
@@ -732,19 +748,7 @@ fn uniform_particle(
     let mut hits = 0;
     for k in 0..plan.substeps {
         let prev = x;
-        let ak = &plan.a[k * na..(k + 1) * na];
-        let bk = &plan.b[k * nb..(k + 1) * nb];
-        for (st, kst) in kx.iter_mut().enumerate().take(plan.stages) {
-            let mut y = v;
-            for &aij in &ak[plan.a_start[st]..plan.a_start[st + 1]] {
-                y = axpy_n(y, aij, &kv);
-            }
-            *kst = std::array::from_fn(|l| tau * y[l]);
-        }
-        for (&st, &bi) in plan.b_cols.iter().zip(bk) {
-            x = axpy_n(x, bi, &kx[st]);
-            v = axpy_n(v, bi, &kv);
-        }
+        uniform_substep(plan, k, &[tau; 3], &kv, &mut x, &mut v, &mut kx);
         if x.iter().chain(&v).any(|e| (e.to_bits() & EXP) == EXP) {
             return None;
         }
@@ -1124,15 +1128,7 @@ mod tests {
             })];
             w
         };
-        let reference = outcome(&make, 400, true, 1);
-        let fused = outcome(&make, 400, false, 1);
-        assert!(
-            reference.0.starts_with("error: state became non-finite"),
-            "{}",
-            reference.0
-        );
-        assert_eq!(reference.0, fused.0);
-        assert_eq!(reference.1, fused.1);
+        fails_as_on_the_generic_path(&make);
     }
 
     #[test]
@@ -1147,13 +1143,20 @@ mod tests {
                 .unwrap();
             with_particles(w, 300)
         };
-        let reference = outcome(&make, 400, true, 1);
-        let fused = outcome(&make, 400, false, 1);
+        fails_as_on_the_generic_path(&make);
+    }
+
+    /// 400 frames of `make`'s world fail with a non-finite state on the generic path, and the
+    /// fused path fails with the same message and counters.
+    fn fails_as_on_the_generic_path(make: &dyn Fn() -> ParticleWorld) {
+        let reference = outcome(make, 400, true, 1);
+        let fused = outcome(make, 400, false, 1);
         assert!(
             reference.0.starts_with("error: state became non-finite"),
             "{}",
             reference.0
         );
         assert_eq!(reference.0, fused.0);
+        assert_eq!(reference.1, fused.1);
     }
 }

@@ -425,6 +425,15 @@ fn split_square(mut n: u64) -> (u64, u64) {
     (k, m)
 }
 
+/// The nonzero entries of `row` as `(index, value)`, in order: a sparse row of a tableau.
+pub(crate) fn nonzero_entries(row: &[Exact]) -> Vec<(usize, Exact)> {
+    row.iter()
+        .enumerate()
+        .filter(|(_, v)| !v.is_zero())
+        .map(|(j, v)| (j, v.clone()))
+        .collect()
+}
+
 #[cfg(test)]
 #[allow(clippy::float_cmp)] // exact values are intended
 mod tests {

@@ -30,6 +30,28 @@
 //! * Without damping it is plain Newton (`Z ← Z + Δ`) with the same convergence test; the
 //!   semi-implicit variant ([`ImplicitSolve::Linearised`]) takes exactly one correction.
 //!
+//! **Where the damping costs more than plain Newton.** The damped iteration refuses Newton
+//! paths that wander (corrections growing and shrinking for a dozen iterations) and lets the
+//! controller halve Δt instead; plain Newton follows them, and sometimes they converge. In
+//! every such case we found, they converge to a root the solution does not pass through, or
+//! the scheme is far outside its regime either way (tests in `tests/it/integrate.rs`):
+//! - Backward Euler on Van der Pol μ = 1000 at Δt = 1: plain Newton converges on every step,
+//!   to the repelling middle branch (a spurious period-2 orbit x ≈ ±0.7057 of the Backward
+//!   Euler map); damped, the run halves at the folds and follows the relaxation oscillation.
+//!   Over 3000 frames: 1.35M v-evaluations against 57k, for the oscillation instead of the
+//!   spurious orbit.
+//! - TR-BDF2 on the same problem at Δt = 0.1: plain Newton jumps to x ≈ −6, three times
+//!   outside the limit cycle; damped, the run keeps oscillating within |x| < 3 (2.1k against
+//!   0.8k v-evaluations).
+//! - The trapezoid rule on Robertson at Δt = 100 (R(−∞) = −1: the stiff mode is not damped):
+//!   both runs leave the physical states (y₁ < 0 by t = 10⁴), the damped one at 24× the
+//!   work. Backward Euler at the same Δt stays physical and costs the same either way.
+//!
+//! On the cases the damping exists for (`dx/dt = −atan x` at Δt = 100, Robertson in ten
+//! Backward Euler steps within a budget of 20 iterations) it is what makes the step succeed,
+//! and on Van der Pol at Δt = 0.1 it costs less than plain Newton (4.2k against 7.5k
+//! v-evaluations over 100 frames) while plain Newton lands on the middle branch there too.
+//!
 //! # References
 //! P. Deuflhard, *Newton Methods for Nonlinear Problems* (Springer 2004), §3.3 (NLEQ-ERR);
 //! E. Hairer, G. Wanner, *Solving ODEs II*, §IV.8 (stopping criteria, stage recovery).

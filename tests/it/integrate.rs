@@ -1826,6 +1826,109 @@ fn van_der_pol_at_a_tenth_costs_no_more_with_the_damping_than_without() {
     );
 }
 
+/// `frames` frames of length `frame` from the problem's initial state under a constant Δt,
+/// with or without the damping: the counters and the states at the frame times, t = 0 first.
+fn frame_run(
+    scheme: &Scheme,
+    problem: &str,
+    (frame, dt): (f64, f64),
+    frames: usize,
+    damped: bool,
+) -> (stepwise::integrate::Stats, Vec<Vec<f64>>) {
+    let p = Problem::by_name(problem).unwrap();
+    let params = StepParams::default().with_line_search(damped);
+    let mut st = Stepper::new(scheme, params).unwrap();
+    let mut x = p.initial_state();
+    let mut xs = Vec::new();
+    st.run_frames(
+        &p,
+        0.0,
+        &mut x,
+        frame,
+        frames,
+        DtPolicy::Constant(dt),
+        |_, _, x| xs.push(x.to_vec()),
+    )
+    .unwrap();
+    (*st.stats(), xs)
+}
+
+#[test]
+fn where_the_damping_costs_more_than_plain_newton_plain_newton_lands_on_a_spurious_root() {
+    // Issue 10's fold cases, kept as findings: the damped iteration costs more than plain
+    // Newton only where plain Newton's wandering, non-monotone path converges to a root the
+    // solution does not pass through, and the damped run is the one that follows the physics.
+    //
+    // (1) Backward Euler, Van der Pol μ = 1000 (limit cycle |x| ≤ 2, relaxation jumps between
+    // the attracting branches |x| > 1), Δt = 1 (over half a period). Plain Newton converges on
+    // every step, to the repelling middle branch: a spurious period-2 orbit x ≈ ±0.7057 of the
+    // Backward Euler map. The damped iteration refuses those paths, the controller halves, and
+    // the run stays on the attracting branches.
+    let be = scheme::backward_euler();
+    let (damped, xd) = frame_run(&be, "van-der-pol:mu=1000", (1.0, 1.0), 300, true);
+    let (plain, xp) = frame_run(&be, "van-der-pol:mu=1000", (1.0, 1.0), 300, false);
+    assert_eq!((plain.rejected_steps, plain.steps), (0, 300), "{plain:?}");
+    let middle = |xs: &[Vec<f64>]| xs.iter().filter(|x| x[0].abs() < 1.0).count();
+    assert_eq!(xp.len(), 301);
+    assert_eq!(middle(&xp[1..]), 300);
+    for w in xp[10..].windows(2) {
+        // period 2: x flips sign each frame at |x| ≈ 0.7057
+        assert!(
+            w[0][0] * w[1][0] < 0.0 && (w[0][0].abs() - 0.7057).abs() < 1e-3,
+            "{w:?}"
+        );
+    }
+    assert!(middle(&xd[1..]) < 30, "{} of 300 frames", middle(&xd));
+    assert!(xd.iter().all(|x| x[0].abs() <= 2.0 + 1e-9));
+    assert!(damped.halvings > 0 && damped.v_evaluations > plain.v_evaluations);
+    // (2) TR-BDF2, same problem, Δt = 0.1: at the first fold plain Newton jumps to x ≈ −6,
+    // three times outside the limit cycle, and creeps back from there; damped, the run stays
+    // within the overshoot of a one-step jump (|x| < 3) and keeps oscillating.
+    let tr = scheme::tr_bdf2();
+    let (damped, xd) = frame_run(&tr, "van-der-pol:mu=1000", (0.1, 0.1), 100, true);
+    let (plain, xp) = frame_run(&tr, "van-der-pol:mu=1000", (0.1, 0.1), 100, false);
+    let peak = |xs: &[Vec<f64>]| xs.iter().map(|x| x[0].abs()).fold(0.0, f64::max);
+    assert!(
+        peak(&xp) > 5.0 && peak(&xd) < 3.0,
+        "{} {}",
+        peak(&xp),
+        peak(&xd)
+    );
+    let sign_changes = |xs: &[Vec<f64>]| xs.windows(2).filter(|w| w[0][0] * w[1][0] < 0.0).count();
+    assert!(sign_changes(&xp) <= 1 && sign_changes(&xd) >= 3);
+    assert!(damped.v_evaluations > plain.v_evaluations);
+}
+
+#[test]
+fn the_trapezoid_on_robertson_at_a_hundred_leaves_the_physical_states_damped_or_not() {
+    // Issue 10's third fold case, kept as a finding: the trapezoid rule (A-stable, R(−∞) = −1)
+    // at Δt = 100 against Robertson's fast rate ≈ 10⁴ does not damp the stiff mode, and both
+    // runs leave the physical states (concentrations ≥ 0, y₁ ≈ 0.018 at t = 10⁵) long before
+    // the end: y₁ < 0 within 10⁴. The damped iteration costs many times more here (it
+    // refuses the non-monotone Newton paths and halves), for an answer no better; Backward
+    // Euler (L-stable) at the same Δt costs about the same with and without damping and stays
+    // physical.
+    let (damped, xd) = frame_run(&scheme::trapezoid(), "robertson", (1e4, 100.0), 2, true);
+    let (plain, xp) = frame_run(&scheme::trapezoid(), "robertson", (1e4, 100.0), 2, false);
+    for xs in [&xd, &xp] {
+        assert!(xs[1..].iter().all(|x| x[0] < 0.0 && x[2] > 1.0), "{xs:?}");
+    }
+    assert!(
+        damped.v_evaluations > 5 * plain.v_evaluations,
+        "{damped:?} {plain:?}"
+    );
+    let be = scheme::backward_euler();
+    let (d, xd) = frame_run(&be, "robertson", (1e4, 100.0), 10, true);
+    let (p, xp) = frame_run(&be, "robertson", (1e4, 100.0), 10, false);
+    for x in [xd.last().unwrap(), xp.last().unwrap()] {
+        assert!(
+            x.iter().all(|&c| c >= 0.0) && (x[0] - 0.018).abs() < 0.002,
+            "{x:?}"
+        );
+    }
+    assert!(d.v_evaluations <= p.v_evaluations, "{d:?} {p:?}");
+}
+
 // ------------------------------------------------ what the controller did (issue 13)
 
 /// The number after `key` in `text` (up to the next space, `)` or `;`).

@@ -5,6 +5,10 @@
 //!   so this is the machinery's own cost), `ParticleWorld::step_frame` against the plain
 //!   hand-written RK4 loop over the same position and velocity columns
 //!   (`benches/common/gravity.rs`), at N = 10⁵ and 10⁶ on one and two threads;
+//! * `curl`: first-order motion in a curl-noise field (RK4, one step per frame), the
+//!   machinery against the plain hand-written loop over the same field's batch evaluation
+//!   (`benches/common/curl.rs`; the criterion version is `benches/particles.rs`), at
+//!   N = 10⁵ and 10⁶ on one and two threads;
 //! * `campfire`: one frame of the shipped campfire scene with 10⁶ live sparks (plume and curl
 //!   noise, cooling, deaths), against `fields`: the four RK4 evaluations of the same two
 //!   fields at the same points and nothing else (the field arithmetic every RK4 frame of this
@@ -13,9 +17,12 @@
 //! Run: `cargo bench --bench frames` (`FRAMES_ROUNDS`, default 5, sets the rounds; each
 //! figure is the median over the rounds). `cargo test --benches` runs one small round.
 
+#[path = "common/curl.rs"]
+mod curl;
 #[path = "common/gravity.rs"]
 mod gravity;
 
+use curl::{curl_world, hand_curl_rk4, noise};
 use gravity::{DT, gravity_world, hand_gravity_rk4, positions, velocities};
 use rayon::prelude::*;
 use std::hint::black_box;
@@ -135,6 +142,35 @@ fn main() {
             let (m, h) = (median(machinery), median(hand));
             println!(
                 "gravity  N = {n:>7}, {threads} thread(s): machinery {:>8.2} M particle-steps/s, hand-written {:>8.2} M  machinery/hand time = {:.2}",
+                n as f64 / m / 1e6,
+                n as f64 / h / 1e6,
+                m / h
+            );
+        }
+    }
+    for &n in sizes {
+        for threads in [1usize, 2] {
+            let pool = pool(threads);
+            let mut w = curl_world(n);
+            let (f, mut x, mut t) = (noise(), positions(n), 0.0);
+            let (mut machinery, mut hand) = (Vec::new(), Vec::new());
+            for _ in 0..rounds.max(3) {
+                machinery.push(time(|| pool.install(|| w.step_frame().unwrap())));
+                hand.push(time(|| pool.install(|| hand_curl_rk4(&f, t, &mut x))));
+                t += DT;
+                black_box(&x);
+            }
+            // the same field and the same RK4 steps: they agree to round-off
+            let got = w.particles.column(Attribute::Position).unwrap();
+            let diff = got
+                .iter()
+                .zip(&x)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(diff < 1e-9, "machinery and hand loop differ by {diff}");
+            let (m, h) = (median(machinery), median(hand));
+            println!(
+                "curl     N = {n:>7}, {threads} thread(s): machinery {:>8.2} M particle-steps/s, hand-written {:>8.2} M  machinery/hand time = {:.2}",
                 n as f64 / m / 1e6,
                 n as f64 / h / 1e6,
                 m / h

@@ -15,7 +15,7 @@
 //!   scene needs, whoever steps it), on one and two threads.
 //!
 //! Run: `cargo bench --bench frames` (`FRAMES_ROUNDS`, default 5, sets the rounds; each
-//! figure is the median over the rounds). `cargo test --benches` runs one small round.
+//! figure is the median over the rounds; `FRAMES_ONLY=gravity,curl` runs only those parts). `cargo test --benches` runs one small round.
 
 #[path = "common/curl.rs"]
 mod curl;
@@ -111,13 +111,16 @@ fn main() {
         .unwrap_or(5)
         .max(1);
     let rounds = if quick { 1 } else { rounds };
+    // `FRAMES_ONLY=gravity` (or `curl`, `campfire`, comma-separated) runs only those parts
+    let only = std::env::var("FRAMES_ONLY").unwrap_or_default();
+    let part = |name: &str| only.is_empty() || only.split(',').any(|p| p == name);
     println!("frames: dispatch {}", stepwise::simd::instruction_set());
     let sizes: &[usize] = if quick {
         &[3000]
     } else {
         &[100_000, 1_000_000]
     };
-    for &n in sizes {
+    for &n in sizes.iter().filter(|_| part("gravity")) {
         for threads in [1usize, 2] {
             let pool = pool(threads);
             let mut w = gravity_world(n);
@@ -148,7 +151,7 @@ fn main() {
             );
         }
     }
-    for &n in sizes {
+    for &n in sizes.iter().filter(|_| part("curl")) {
         for threads in [1usize, 2] {
             let pool = pool(threads);
             let mut w = curl_world(n);
@@ -183,7 +186,7 @@ fn main() {
     )))
     .unwrap();
     let n = if quick { 3000 } else { 1_000_000 };
-    for threads in [1usize, 2] {
+    for threads in [1usize, 2].into_iter().filter(|_| part("campfire")) {
         let pool = pool(threads);
         let (mut frame, mut fields) = (Vec::new(), Vec::new());
         let world = campfire(&scene, n);

@@ -31,7 +31,10 @@
 //!   motion, a frame is the same arithmetic on each coordinate alone: the interleaved position
 //!   and velocity columns are stepped as flat arrays a few registers at a time, with no
 //!   transposition, no stage positions (nothing reads them) and no call
-//!   ([`run_task_uniform`]); the bits are still the generic path's.
+//!   ([`run_task_uniform`]); the bits are still the generic path's. In a task of particles
+//!   that all lived through the whole frame the velocity slopes' products are formed once
+//!   for the task ([`UniformSlopes`]), and a block's frame is a few adds and multiplies per
+//!   stage on registers (the stage loop unrolled for the common tableaux).
 //! * Collisions are resolved after every substep as in the generic path (from each particle's
 //!   position before the substep). A substep whose new state is not finite stops its tile (the
 //!   tile is left as it was) and the frame fails with the earliest such substep.
@@ -625,19 +628,31 @@ fn run_task_uniform(
     let all_old = first + len <= times.n_old;
     let blocks_x = position[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
     let blocks_v = velocity[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
+    // A task of particles that all lived through the whole frame: one τ, so the velocity
+    // slopes' products are the same for every block of the same axis phase.
+    let slopes =
+        (all_old && blocks > 0).then(|| UniformSlopes::new(plan, acc, times.t1 - times.t0));
     for (q, (x, v)) in blocks_x.zip(blocks_v).enumerate() {
-        let e0 = LANES * q;
-        let tau: [f64; LANES] = if all_old {
-            [times.t1 - times.t0; LANES]
-        } else {
-            std::array::from_fn(|l| tau_of((e0 + l) / 3))
-        };
-        let kv: [f64; LANES] = std::array::from_fn(|l| acc[(e0 + l) % 3] * tau[l]);
         let x = x.try_into().expect("LANES coordinates");
         let v = v.try_into().expect("LANES coordinates");
-        out.failed |= !uniform_lanes(plan, &tau, &kv, x, v, &mut kx);
         #[cfg(test)]
         tests::UNIFORM_LANES.with(|c| c.set(c.get() + LANES as u64));
+        if let Some(sl) = &slopes {
+            #[cfg(test)]
+            tests::UNIFORM_SLOPES.with(|c| c.set(c.get() + LANES as u64));
+            out.failed |= !match sl.rows.len() {
+                1 if sl.simple => sl.step_simple::<1>(plan, q % 3, x, v),
+                2 if sl.simple => sl.step_simple::<2>(plan, q % 3, x, v),
+                3 if sl.simple => sl.step_simple::<3>(plan, q % 3, x, v),
+                4 if sl.simple => sl.step_simple::<4>(plan, q % 3, x, v),
+                _ => sl.step(plan, q % 3, x, v),
+            };
+            continue;
+        }
+        let e0 = LANES * q;
+        let tau: [f64; LANES] = std::array::from_fn(|l| tau_of((e0 + l) / 3));
+        let kv: [f64; LANES] = std::array::from_fn(|l| acc[(e0 + l) % 3] * tau[l]);
+        out.failed |= !uniform_lanes(plan, &tau, &kv, x, v, &mut kx);
     }
     for p in BLOCK * blocks..len {
         let (x, v) = (
@@ -659,6 +674,148 @@ fn run_task_uniform(
 
 /// Coordinates [`uniform_lanes`] steps at once (two AVX2 registers of f64).
 const LANES: usize = 8;
+
+/// The products [`uniform_substep`] forms from the velocity slopes, computed once per task
+/// when every particle of the task has the frame's whole duration `τ`: per axis phase (block
+/// `q` of [`LANES`] interleaved coordinates starts at axis `LANES·q mod 3`, so the lanes' axes
+/// repeat every three blocks), per substep, the stage terms `(Δt aᵢⱼ)·kv` in the plan's order
+/// and the velocity increments `(Δt bᵢ)·kv`, with `kv = τ·acc` per lane. They are the same
+/// IEEE products `uniform_substep` computes for every block, so [`step`](Self::step) gives
+/// its bits while the block's numbers stay in registers and each stage costs an add per
+/// nonzero `aᵢⱼ`, a product by `τ` and the two weighted sums.
+struct UniformSlopes {
+    tau: f64,
+    /// `[phase][substep][a terms, then b terms]`, `terms = na + nb` per substep.
+    terms: Vec<[f64; LANES]>,
+    per_substep: usize,
+    /// Per stage with `bᵢ ≠ 0`, in order: the range of its `a` terms within a substep's.
+    rows: Vec<(usize, usize)>,
+    /// Every such stage has at most one nonzero `aᵢⱼ` (forward Euler, the midpoint rule,
+    /// Heun, Ralston, RK4): [`step_simple`](Self::step_simple) applies.
+    simple: bool,
+}
+
+impl UniformSlopes {
+    fn new(plan: &Plan, acc: [f64; 3], tau: f64) -> Self {
+        let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
+        let per_substep = na + nb;
+        let mut terms = Vec::with_capacity(3 * plan.substeps * per_substep);
+        for phase in 0..3 {
+            let kv: [f64; LANES] = std::array::from_fn(|l| acc[(LANES * phase + l) % 3] * tau);
+            for k in 0..plan.substeps {
+                let coef = plan.a[k * na..(k + 1) * na]
+                    .iter()
+                    .chain(&plan.b[k * nb..(k + 1) * nb]);
+                terms.extend(coef.map(|&c| std::array::from_fn(|l| c * kv[l])));
+            }
+        }
+        let rows: Vec<(usize, usize)> = plan
+            .b_cols
+            .iter()
+            .map(|&st| (plan.a_start[st], plan.a_start[st + 1]))
+            .collect();
+        let simple = rows.iter().all(|&(from, to)| to - from <= 1);
+        Self {
+            tau,
+            terms,
+            per_substep,
+            rows,
+            simple,
+        }
+    }
+
+    /// [`step`](Self::step) for `NB` stages with `bᵢ ≠ 0`, each with at most one `a` term
+    /// (`simple`): the stage loop unrolled, the same operations in the same order.
+    #[inline(always)]
+    fn step_simple<const NB: usize>(
+        &self,
+        plan: &Plan,
+        phase: usize,
+        x_out: &mut [f64; LANES],
+        v_out: &mut [f64; LANES],
+    ) -> bool {
+        let na = plan.a_cols.len();
+        let rows: [(usize, usize); NB] = std::array::from_fn(|j| self.rows[j]);
+        let (mut x, mut v) = (*x_out, *v_out);
+        let phase_terms = &self.terms[phase * plan.substeps * self.per_substep..];
+        for (k, t) in phase_terms
+            .chunks_exact(self.per_substep)
+            .take(plan.substeps)
+            .enumerate()
+        {
+            let bk: &[f64; NB] = plan.b[k * NB..(k + 1) * NB].try_into().expect("NB weights");
+            let dv: &[[f64; LANES]; NB] = t[na..].try_into().expect("NB increments");
+            let v0 = v;
+            for j in 0..NB {
+                let (from, to) = rows[j];
+                let y = if from < to {
+                    let p = &t[from];
+                    std::array::from_fn(|l| v0[l] + p[l])
+                } else {
+                    v0
+                };
+                x = std::array::from_fn(|l| x[l] + bk[j] * (self.tau * y[l]));
+                v = std::array::from_fn(|l| v[l] + dv[j][l]);
+            }
+        }
+        Self::write_if_finite(x, v, x_out, v_out)
+    }
+
+    /// Write `x`, `v` back when every coordinate is finite; false (nothing written) otherwise.
+    #[inline(always)]
+    fn write_if_finite(
+        x: [f64; LANES],
+        v: [f64; LANES],
+        x_out: &mut [f64; LANES],
+        v_out: &mut [f64; LANES],
+    ) -> bool {
+        // `e − e` is +0 for a finite e and NaN otherwise, and a sum with a NaN is NaN: the
+        // block is finite exactly when the sum is 0 (summed as a tree: short chains)
+        let z: [f64; LANES] = std::array::from_fn(|l| (x[l] - x[l]) + (v[l] - v[l]));
+        let z: [f64; 4] = std::array::from_fn(|l| z[l] + z[l + 4]);
+        if (z[0] + z[2]) + (z[1] + z[3]) != 0.0 {
+            return false;
+        }
+        (*x_out, *v_out) = (x, v);
+        true
+    }
+
+    /// The frame of the block of phase `phase` (see [`uniform_lanes`]): false, with the
+    /// coordinates left as they were, when a substep is not finite.
+    #[inline(always)]
+    fn step(
+        &self,
+        plan: &Plan,
+        phase: usize,
+        x_out: &mut [f64; LANES],
+        v_out: &mut [f64; LANES],
+    ) -> bool {
+        let na = plan.a_cols.len();
+        let nb = plan.b_cols.len();
+        let (mut x, mut v) = (*x_out, *v_out);
+        let phase_terms = &self.terms[phase * plan.substeps * self.per_substep..];
+        for (k, t) in phase_terms
+            .chunks_exact(self.per_substep)
+            .take(plan.substeps)
+            .enumerate()
+        {
+            let (a_terms, b_terms) = t.split_at(na);
+            let bk = &plan.b[k * nb..(k + 1) * nb];
+            let v0 = v;
+            // only the stages with bᵢ ≠ 0 reach the state: with a uniform acceleration no
+            // stage reads another stage's position slope
+            for ((&(from, to), &bi), dv) in self.rows.iter().zip(bk).zip(b_terms) {
+                let mut y = v0;
+                for p in &a_terms[from..to] {
+                    y = std::array::from_fn(|l| y[l] + p[l]);
+                }
+                x = std::array::from_fn(|l| x[l] + bi * (self.tau * y[l]));
+                v = std::array::from_fn(|l| v[l] + dv[l]);
+            }
+        }
+        Self::write_if_finite(x, v, x_out, v_out)
+    }
+}
 
 /// The frame of `LANES` coordinates `x` with velocities `v`, lane `l` of duration `tau[l]`
 /// and velocity slope `kv[l]` (`τ` times its axis' acceleration); false, with the
@@ -807,6 +964,8 @@ mod tests {
         pub(super) static FUSED_FRAMES: Cell<u64> = const { Cell::new(0) };
         /// Coordinates stepped by the uniform-acceleration lanes on this thread.
         pub(super) static UNIFORM_LANES: Cell<u64> = const { Cell::new(0) };
+        /// Coordinates of those stepped with a task's shared slopes ([`super::UniformSlopes`]).
+        pub(super) static UNIFORM_SLOPES: Cell<u64> = const { Cell::new(0) };
     }
 
     fn scene(name: &str) -> Scene {
@@ -1094,17 +1253,27 @@ mod tests {
                     .num_threads(1)
                     .build()
                     .unwrap();
-                let lanes = pool.install(|| {
+                let (lanes, slopes) = pool.install(|| {
                     UNIFORM_LANES.with(|c| c.set(0));
+                    UNIFORM_SLOPES.with(|c| c.set(0));
                     let mut w = make();
                     let n = w.particles.len() as u64;
                     w.step_frame().unwrap();
-                    (UNIFORM_LANES.with(Cell::get), n)
+                    (
+                        (UNIFORM_LANES.with(Cell::get), n),
+                        UNIFORM_SLOPES.with(Cell::get),
+                    )
                 });
                 // all but the last few particles of each task, in whole blocks
                 assert!(
                     lanes.0 >= 3 * (lanes.1 - 2 * super::BLOCK as u64),
                     "{what}: {lanes:?}"
+                );
+                // the first task (old particles only) with its shared slopes, the last (with
+                // the frame's newborns) lane by lane
+                assert!(
+                    slopes >= 3 * super::TASK as u64 && slopes < lanes.0,
+                    "{what}: {slopes} of {lanes:?}"
                 );
             }
         }

@@ -769,9 +769,9 @@ impl UniformSlopes {
         x_out: &mut [f64; LANES],
         v_out: &mut [f64; LANES],
     ) -> bool {
-        // `e − e` is +0 for a finite e and NaN otherwise, and a sum with a NaN is NaN: the
+        // `0·e` is ±0 for a finite e and NaN otherwise, and a sum with a NaN is NaN: the
         // block is finite exactly when the sum is 0 (summed as a tree: short chains)
-        let z: [f64; LANES] = std::array::from_fn(|l| (x[l] - x[l]) + (v[l] - v[l]));
+        let z: [f64; LANES] = std::array::from_fn(|l| (x[l] * 0.0) + (v[l] * 0.0));
         let z: [f64; 4] = std::array::from_fn(|l| z[l] + z[l + 4]);
         if (z[0] + z[2]) + (z[1] + z[3]) != 0.0 {
             return false;

@@ -9,7 +9,7 @@
 //! ([`Exact::field`]); arithmetic between two different roots panics, and the parsers refuse such
 //! input with a message instead.
 
-use num_bigint::BigInt;
+use num_bigint::{BigInt, BigUint};
 use num_integer::Integer;
 use num_rational::BigRational;
 use num_traits::{One, Signed, ToPrimitive, Zero};
@@ -102,7 +102,8 @@ impl Exact {
         self.a.is_zero() && self.b.is_zero()
     }
 
-    /// The exact sign: `a + b√d` compared with 0 (by `a²` against `b²d` when the parts disagree).
+    /// The exact sign: `a + b√d` compared with 0 (by `a²` against `b²d` when the parts
+    /// disagree, in integers: `p²s²` against `r²dq²` for `a = p/q`, `b = r/s`).
     pub fn sign(&self) -> Ordering {
         let sa = self.a.cmp(&BigRational::zero());
         let sb = self.b.cmp(&BigRational::zero());
@@ -112,9 +113,9 @@ impl Exact {
         if sa == Ordering::Equal {
             return sb;
         }
-        let a2 = &self.a * &self.a;
-        let b2d = &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
-        match a2.cmp(&b2d) {
+        let ps = self.a.numer() * self.b.denom();
+        let rq = self.b.numer() * self.a.denom();
+        match (&ps * &ps).cmp(&(&rq * &rq * BigInt::from(self.d))) {
             Ordering::Greater => sa,
             Ordering::Less => sb,
             Ordering::Equal => Ordering::Equal,
@@ -151,9 +152,14 @@ impl Exact {
         if self.b.is_zero() {
             return Some(Self::rational(self.a.recip()));
         }
-        let norm =
-            &self.a * &self.a - &self.b * &self.b * BigRational::from_integer(BigInt::from(self.d));
-        Some(Self::with_root(&self.a / &norm, -(&self.b / &norm), self.d))
+        let dd = BigRational::from_integer(BigInt::from(self.d));
+        let b2d = rat_mul(&rat_mul(&self.b, &self.b), &dd);
+        let norm = rat_add(&rat_mul(&self.a, &self.a), &-b2d).recip();
+        Some(Self::with_root(
+            rat_mul(&self.a, &norm),
+            -rat_mul(&self.b, &norm),
+            self.d,
+        ))
     }
 
     /// `x^n`.
@@ -229,22 +235,75 @@ fn field_of(x: &Exact, y: &Exact) -> u64 {
     })
 }
 
-/// The gcd of two integers, with Euclid's remainder steps while their sizes differ:
-/// num-integer's binary gcd takes O(n²) word operations on an n-word number and a small one,
-/// which is what exact products of a many-stage tableau's entries meet at every step.
+/// The gcd of two integers by Lehmer's algorithm (Knuth, TAOCP vol. 2, §4.5.2, Algorithm L):
+/// Euclid's steps are simulated on the leading 63 bits in machine words and applied to the
+/// full numbers as one 2×2 combination, and the last 64 bits go by a binary gcd in a word.
+/// num-integer's binary gcd on big numbers allocates a new number at every shift (O(n) steps
+/// of O(n) words each, with an allocation per step); exact arithmetic in ℚ and ℚ(√d) spends
+/// most of its time in the gcds that keep fractions reduced.
 pub fn gcd_big(a: &BigInt, b: &BigInt) -> BigInt {
-    let (mut x, mut y) = (a.abs(), b.abs());
+    BigInt::from(gcd_uint(a.magnitude().clone(), b.magnitude().clone()))
+}
+
+/// [`gcd_big`] on magnitudes.
+fn gcd_uint(mut a: BigUint, mut b: BigUint) -> BigUint {
+    if a < b {
+        std::mem::swap(&mut a, &mut b);
+    }
+    while !b.is_zero() {
+        let n = a.bits();
+        if n <= 64 {
+            let (x, y) = (a.to_u64().expect("64 bits"), b.to_u64().expect("64 bits"));
+            return BigUint::from(gcd_u64(x, y));
+        }
+        let shift = n - 63;
+        let lead = |v: &BigUint| (v >> shift).to_u64().expect("63 bits") as i128;
+        let (mut x, mut y) = (lead(&a), lead(&b));
+        // u' = A·u + B·v, v' = C·u + D·v while the quotients of the leading bits are certain.
+        let (mut ca, mut cb, mut cc, mut cd) = (1i128, 0i128, 0i128, 1i128);
+        while y + cc != 0 && y + cd != 0 {
+            let q = (x + ca) / (y + cc);
+            if q != (x + cb) / (y + cd) {
+                break;
+            }
+            (ca, cc) = (cc, ca - q * cc);
+            (cb, cd) = (cd, cb - q * cd);
+            (x, y) = (y, x - q * y);
+        }
+        if cb == 0 {
+            let r = &a % &b;
+            a = b;
+            b = r;
+        } else {
+            let (u, v) = (BigInt::from(a), BigInt::from(b));
+            let next_a = &u * ca + &v * cb;
+            let next_b = u * cc + v * cd;
+            a = next_a.into_parts().1;
+            b = next_b.into_parts().1;
+        }
+    }
+    a
+}
+
+/// The gcd of two words by the binary algorithm.
+fn gcd_u64(mut a: u64, mut b: u64) -> u64 {
+    if a == 0 {
+        return b;
+    }
+    if b == 0 {
+        return a;
+    }
+    let shift = (a | b).trailing_zeros();
+    a >>= a.trailing_zeros();
     loop {
-        if x < y {
-            std::mem::swap(&mut x, &mut y);
+        b >>= b.trailing_zeros();
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
         }
-        if y.is_zero() {
-            return x;
+        b -= a;
+        if b == 0 {
+            return a << shift;
         }
-        if x.bits() <= y.bits() + 64 {
-            return x.gcd(&y);
-        }
-        x = &x % &y;
     }
 }
 
@@ -303,9 +362,10 @@ impl std::ops::Mul for &Exact {
             return Exact::rational(rat_mul(&self.a, &o.a));
         }
         let dd = BigRational::from_integer(BigInt::from(d));
+        let bb = rat_mul(&rat_mul(&self.b, &o.b), &dd);
         Exact::with_root(
-            &self.a * &o.a + &self.b * &o.b * dd,
-            &self.a * &o.b + &self.b * &o.a,
+            rat_add(&rat_mul(&self.a, &o.a), &bb),
+            rat_add(&rat_mul(&self.a, &o.b), &rat_mul(&self.b, &o.a)),
             d,
         )
     }
@@ -453,6 +513,76 @@ mod tests {
         assert_eq!(split_square(1_000_003u64 * 1_000_003), (1_000_003, 1));
         let r2 = sqrt_rational(&BigRational::from_integer(8.into())).unwrap();
         assert_eq!(&r2 * &r2, Exact::int(8));
+    }
+
+    /// Lehmer's gcd against num-integer's binary gcd: zero, signs, equal values, powers of
+    /// two, the 64-bit boundary, sizes that differ by hundreds of bits, and products of
+    /// large powers with a big common factor (many Lehmer steps before the word gcd).
+    #[test]
+    fn lehmer_gcd_agrees_with_the_binary_gcd() {
+        let p = |b: u32, e: u32| BigInt::from(b).pow(e);
+        let common = &p(3, 41) * &p(13, 7) + BigInt::one();
+        let mut cases = vec![
+            (BigInt::zero(), BigInt::zero()),
+            (BigInt::zero(), p(7, 30)),
+            (-p(2, 100), p(2, 64)),
+            (p(7, 40), -p(7, 40)),
+            (BigInt::from(u64::MAX), BigInt::from(u64::MAX - 2)),
+            ((BigInt::one() << 64usize) + 1u8, BigInt::from(u64::MAX)),
+            (p(3, 400), p(5, 3)),
+            (&p(3, 90) * &common, &p(11, 50) * &common),
+            (&p(2, 70) * &common * 6u8, &p(2, 65) * &common * 9u8),
+        ];
+        // Deterministic pseudo-random pairs of 60–900 bits with a random common factor.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        for _ in 0..200 {
+            let (wa, wb, wg) = (1 + next() % 12, 1 + next() % 12, next() % 4);
+            let mut num =
+                |words: u64| (0..words).fold(BigInt::zero(), |acc, _| (acc << 64usize) + next());
+            let g = num(wg) + 1u8;
+            let (a, b) = (num(wa) * &g, num(wb) * &g);
+            cases.push((a, b));
+        }
+        for (a, b) in cases {
+            assert_eq!(gcd_big(&a, &b), a.gcd(&b), "gcd({a}, {b})");
+        }
+        assert_eq!(gcd_u64(0, 0), 0);
+        assert_eq!(gcd_u64(48, 180), 12);
+    }
+
+    /// The sign of `a + b√d` when the parts disagree, decided in integers, against the
+    /// square comparison in rationals and the nearest double.
+    #[test]
+    fn sign_of_mixed_parts() {
+        let r = |p: i64, q: i64| BigRational::new(p.into(), q.into());
+        for (a, b, d) in [
+            (r(7, 5), r(-1, 1), 2u64),
+            (r(-7, 5), r(1, 1), 2),
+            (r(3, 2), r(-1, 1), 2),
+            (r(-99, 70), r(1, 1), 2),
+            (r(-577, 408), r(1, 1), 2),
+            (r(2, 1), r(-1, 1), 4),
+            (r(1, 4), r(-1, 6), 3),
+        ] {
+            let x = Exact::with_root(a.clone(), b.clone(), d);
+            let a2 = &a * &a;
+            let b2d = &b * &b * BigRational::from_integer(d.into());
+            let want = match a2.cmp(&b2d) {
+                Ordering::Greater => a.cmp(&BigRational::zero()),
+                Ordering::Less => b.cmp(&BigRational::zero()),
+                Ordering::Equal => Ordering::Equal,
+            };
+            assert_eq!(x.sign(), want, "{x}");
+            if want != Ordering::Equal {
+                assert_eq!(x.to_f64().partial_cmp(&0.0), Some(want), "{x}");
+            }
+        }
     }
 
     #[test]

@@ -158,18 +158,29 @@ impl Polynomial {
         }
         let reduced = Polynomial::new(c.to_vec());
         let d = reduced.derivative();
-        // The QR iteration is bounded; in the rare case it cycles, Aberth's iteration takes over.
-        let guesses: Vec<Complex64> =
-            match nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 10_000) {
-                Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
-                None => aberth(&reduced),
-            };
+        // The QR iteration is bounded; when it cycles, Aberth's iteration takes over. nalgebra's
+        // double-shift QR has no exceptional shifts, so a spectrum symmetric about 0 (an even
+        // polynomial: every margin along the imaginary axis) makes it cycle until the cap; the
+        // cap is LAPACK's (dlahqr: 30 sweeps per eigenvalue, at least 300), where 10,000 took
+        // 17 ms for the 12th-degree imaginary margin of Tsitouras 5.
+        let guesses: Vec<Complex64> = match nalgebra::linalg::Schur::try_new(
+            comp,
+            f64::EPSILON,
+            MAX_QR_SWEEPS_PER_ROOT * m.max(10),
+        ) {
+            Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
+            None => aberth(&reduced),
+        };
         for z0 in guesses {
             roots.push(polish_complex(&reduced, &d, z0));
         }
         roots
     }
 }
+
+/// The QR sweeps allowed per root before [`Polynomial::roots`] falls back to Aberth's
+/// iteration (LAPACK's dlahqr uses 30).
+const MAX_QR_SWEEPS_PER_ROOT: usize = 30;
 
 /// All roots by the Aberth–Ehrlich simultaneous iteration, from points on a circle of the
 /// Cauchy root bound (a fallback for the companion-matrix eigenvalues).

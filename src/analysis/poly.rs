@@ -521,6 +521,43 @@ mod tests {
         }
     }
 
+    /// An even polynomial, `(x² − 1/4)(x² + 4)(x² − 9)`: its companion matrix's spectrum is
+    /// symmetric about 0 and nalgebra's QR cycles on it, at the capped sweeps and at 10,000
+    /// alike, so the roots come from Aberth's iteration, and they are right.
+    #[test]
+    fn roots_of_an_even_polynomial_where_the_qr_cycles() {
+        let q = p(&[-0.25, 0.0, 1.0])
+            .mul(&p(&[4.0, 0.0, 1.0]))
+            .mul(&p(&[-9.0, 0.0, 1.0]));
+        let m = 6;
+        let mut comp = DMatrix::<f64>::zeros(m, m);
+        for i in 1..m {
+            comp[(i, i - 1)] = 1.0;
+        }
+        for i in 0..m {
+            comp[(i, m - 1)] = -q.coeffs()[i];
+        }
+        let qr = |cap| nalgebra::linalg::Schur::try_new(comp.clone(), f64::EPSILON, cap);
+        assert!(qr(MAX_QR_SWEEPS_PER_ROOT * m.max(10)).is_none());
+        assert!(qr(10_000).is_none());
+        let roots = q.roots();
+        let want = [
+            Complex64::new(-3.0, 0.0),
+            Complex64::new(-0.5, 0.0),
+            Complex64::new(0.0, -2.0),
+            Complex64::new(0.0, 2.0),
+            Complex64::new(0.5, 0.0),
+            Complex64::new(3.0, 0.0),
+        ];
+        assert_eq!(roots.len(), 6);
+        for w in want {
+            assert!(
+                roots.iter().any(|z| (z - w).norm() < 1e-12),
+                "{w} not among {roots:?}"
+            );
+        }
+    }
+
     #[test]
     fn extent_simple_and_touching() {
         // 1 - τ: extent 1.

@@ -577,7 +577,19 @@ mod certified {
     fn every_limit_is_a_certified_lower_bound() {
         let fx = fixtures();
         let rows = fx["schemes"].as_array().unwrap();
-        assert!(rows.len() >= 15);
+        assert!(rows.len() >= 24);
+        // Every catalogue scheme with an exact tableau has its row; Tsitouras 5 is published
+        // as decimals and stored as doubles, so it is not certified (and says so).
+        for s in stepwise::scheme::catalogue() {
+            let covered = rows.iter().any(|r| r["scheme"] == s.id());
+            assert_eq!(covered, s.id() != "tsitouras5", "{} in the fixture", s.id());
+            assert_eq!(
+                analyze(&s, &[], 0.9).unwrap().certified,
+                covered,
+                "{}",
+                s.id()
+            );
+        }
         for row in rows {
             let name = row["scheme"].as_str().unwrap();
             let s = load(name);

@@ -158,18 +158,29 @@ impl Polynomial {
         }
         let reduced = Polynomial::new(c.to_vec());
         let d = reduced.derivative();
-        // The QR iteration is bounded; in the rare case it cycles, Aberth's iteration takes over.
-        let guesses: Vec<Complex64> =
-            match nalgebra::linalg::Schur::try_new(comp, f64::EPSILON, 10_000) {
-                Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
-                None => aberth(&reduced),
-            };
+        // The QR iteration is bounded; when it cycles, Aberth's iteration takes over. nalgebra's
+        // double-shift QR has no exceptional shifts, so a spectrum symmetric about 0 (an even
+        // polynomial: every margin along the imaginary axis) makes it cycle until the cap; the
+        // cap is LAPACK's (dlahqr: 30 sweeps per eigenvalue, at least 300), where 10,000 took
+        // 17 ms for the 12th-degree imaginary margin of Tsitouras 5.
+        let guesses: Vec<Complex64> = match nalgebra::linalg::Schur::try_new(
+            comp,
+            f64::EPSILON,
+            MAX_QR_SWEEPS_PER_ROOT * m.max(10),
+        ) {
+            Some(schur) => schur.complex_eigenvalues().iter().copied().collect(),
+            None => aberth(&reduced),
+        };
         for z0 in guesses {
             roots.push(polish_complex(&reduced, &d, z0));
         }
         roots
     }
 }
+
+/// The QR sweeps allowed per root before [`Polynomial::roots`] falls back to Aberth's
+/// iteration (LAPACK's dlahqr uses 30).
+const MAX_QR_SWEEPS_PER_ROOT: usize = 30;
 
 /// All roots by the Aberth–Ehrlich simultaneous iteration, from points on a circle of the
 /// Cauchy root bound (a fallback for the companion-matrix eigenvalues).
@@ -507,6 +518,43 @@ mod tests {
         r.sort_by(f64::total_cmp);
         for (a, b) in r.iter().zip([-3.0, 1.0, 2.0]) {
             assert!((a - b).abs() < 1e-14, "{a} vs {b}");
+        }
+    }
+
+    /// An even polynomial, `(x² − 1/4)(x² + 4)(x² − 9)`: its companion matrix's spectrum is
+    /// symmetric about 0 and nalgebra's QR cycles on it, at the capped sweeps and at 10,000
+    /// alike, so the roots come from Aberth's iteration, and they are right.
+    #[test]
+    fn roots_of_an_even_polynomial_where_the_qr_cycles() {
+        let q = p(&[-0.25, 0.0, 1.0])
+            .mul(&p(&[4.0, 0.0, 1.0]))
+            .mul(&p(&[-9.0, 0.0, 1.0]));
+        let m = 6;
+        let mut comp = DMatrix::<f64>::zeros(m, m);
+        for i in 1..m {
+            comp[(i, i - 1)] = 1.0;
+        }
+        for i in 0..m {
+            comp[(i, m - 1)] = -q.coeffs()[i];
+        }
+        let qr = |cap| nalgebra::linalg::Schur::try_new(comp.clone(), f64::EPSILON, cap);
+        assert!(qr(MAX_QR_SWEEPS_PER_ROOT * m.max(10)).is_none());
+        assert!(qr(10_000).is_none());
+        let roots = q.roots();
+        let want = [
+            Complex64::new(-3.0, 0.0),
+            Complex64::new(-0.5, 0.0),
+            Complex64::new(0.0, -2.0),
+            Complex64::new(0.0, 2.0),
+            Complex64::new(0.5, 0.0),
+            Complex64::new(3.0, 0.0),
+        ];
+        assert_eq!(roots.len(), 6);
+        for w in want {
+            assert!(
+                roots.iter().any(|z| (z - w).norm() < 1e-12),
+                "{w} not among {roots:?}"
+            );
         }
     }
 

@@ -13,7 +13,9 @@ use super::{
 };
 use super::{MARGIN_RIGHT, MARGIN_TOP, X_LABEL, chart_on};
 use crate::scheme::catalogue;
-use crate::study::convergence::{Case, Convergence, ConvergenceStudy, LevelClass};
+use crate::study::convergence::{
+    Arithmetic, Case, Convergence, ConvergenceStudy, DEFAULT_LEVELS, LevelClass,
+};
 use crate::study::cost::{CostStudy, WorkPrecision};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -28,15 +30,18 @@ const PLOT: (u32, u32) = (600, 440);
 const Y_LABEL: u32 = 62;
 /// Errors below this are not drawn (round-off).
 const Y_FLOOR: f64 = -16.0;
+/// The same for a panel with studies in double-double arithmetic (their round-off is ~10⁻³²).
+const Y_FLOOR_DOUBLE_DOUBLE: f64 = -24.0;
 
-/// Every catalogue scheme's convergence on [`FIGURE_PROBLEM`] with the default ladder.
+/// Every catalogue scheme's convergence on [`FIGURE_PROBLEM`] with the ladder for its order
+/// ([`ConvergenceStudy::for_order`]: the default one, and for the fifth-order pairs the
+/// high-order ladder in double-double arithmetic).
 pub fn convergence_data() -> Result<Vec<Convergence>, PlotError> {
     let case = Case::by_spec(FIGURE_PROBLEM).map_err(|e| PlotError::Input(e.to_string()))?;
-    let study = ConvergenceStudy::default();
     catalogue()
         .iter()
         .map(|s| {
-            study
+            ConvergenceStudy::for_order(s.nominal_order(), DEFAULT_LEVELS)
                 .run(s, &case)
                 .map_err(|e| PlotError::Input(e.to_string()))
         })
@@ -128,6 +133,9 @@ fn marker(
 fn order_line(c: &Convergence) -> String {
     let nominal = c.nominal_order.map_or("?".into(), |p| p.to_string());
     match &c.fit {
+        Ok(f) if c.arithmetic == Arithmetic::DoubleDouble => {
+            format!("order {nominal}, observed {:.2} (double-double)", f.order)
+        }
         Ok(f) => format!("order {nominal}, observed {:.2}", f.order),
         Err(_) => format!("order {nominal}, observed: not trustworthy"),
     }
@@ -156,11 +164,19 @@ fn convergence_panel(
             .flat_map(|c| c.levels.iter().map(|l| l.dt.log10())),
         -12.0,
     );
+    let y_floor = if studies
+        .iter()
+        .any(|c| c.arithmetic == Arithmetic::DoubleDouble)
+    {
+        Y_FLOOR_DOUBLE_DOUBLE
+    } else {
+        Y_FLOOR
+    };
     let y = decades(
         studies
             .iter()
             .flat_map(|c| c.levels.iter().map(|l| l.error.log10())),
-        Y_FLOOR,
+        y_floor,
     );
     let mut chart = chart_on(&left, x.0..x.1, y.0..y.1, Y_LABEL)?;
     mesh(&mut chart, x, y, "Δt", "max error")?;

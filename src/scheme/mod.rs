@@ -56,7 +56,7 @@ pub mod splitting;
 mod tableau;
 
 pub use catalogue::{
-    SchemeId, backward_euler, bogacki_shampine, by_spec, catalogue, dormand_prince, forward_euler,
+    PublishedDigits, SchemeId, published_digits, backward_euler, bogacki_shampine, by_spec, catalogue, dormand_prince, forward_euler,
     heun, heun_euler, implicit_midpoint, known_ids, midpoint, modified_euler, modified_euler_exact,
     rk3, rk4, sdirk2, tr_bdf2, trapezoid, tsitouras5, tvd_rk3,
 };

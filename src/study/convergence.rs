@@ -37,8 +37,10 @@
 use crate::error::{StepError, StudyError};
 use crate::integrate::{Stats, StepParams, Stepper, System};
 use crate::scheme::Scheme;
+use crate::study::precise::{self, DoubleDouble, PreciseProblem, PreciseStepper, PreciseTableau};
 use crate::study::problems::{Problem, SMOOTH};
 use serde::Serialize;
+use std::sync::OnceLock;
 
 /// Default number of levels of the Δt ladder.
 pub const DEFAULT_LEVELS: usize = 10;
@@ -48,20 +50,24 @@ pub const MIN_LEVELS: usize = 6;
 pub const MAX_LEVELS: usize = 20;
 /// Default number of frames (error measurement times) over `[0, T]`.
 pub const DEFAULT_FRAMES: usize = 10;
-/// Schemes of this nominal order and above reach round-off within about three levels of the
-/// default ladder (one step per frame at the coarsest): they are measured on
-/// [`ConvergenceStudy::high_order`]'s ladder, which starts at [`HIGH_ORDER_FRAMES_PER_STEP`]
-/// frames per step.
+/// Schemes of this nominal order and above reach double-precision round-off within about three
+/// levels of the default ladder (one step per frame at the coarsest), and on most smooth
+/// problems before their local orders settle: they are measured on
+/// [`ConvergenceStudy::high_order`]'s ladder, in double-double arithmetic.
 pub const HIGH_ORDER: u32 = 5;
 /// Frames per measurement interval of the high-order ladder: half the default case's
 /// [`DEFAULT_FRAMES`], so the error is measured at T/2 and T.
 pub const HIGH_ORDER_FRAMES_PER_STEP: u64 = 5;
-/// Steps per interval at the coarsest level of the high-order ladder: Δt₀ = 5/4 frames.
-pub const HIGH_ORDER_STEPS: u64 = 4;
+/// Steps per interval at the coarsest level of the high-order ladder: Δt₀ = 5/16 of a frame.
+/// (Coarser levels are pre-asymptotic for the fifth-order pairs on every smooth problem; the
+/// last of them to settle, Van der Pol at μ = 1, needs its finest level near 1/4600 of a
+/// frame.)
+pub const HIGH_ORDER_STEPS: u64 = 16;
 /// Levels per halving of Δt on the high-order ladder (Δt shrinks by about √2 per level).
 pub const HIGH_ORDER_LEVELS_PER_HALVING: u32 = 2;
-/// Levels of the high-order ladder: Δt from 5/4 frames to about 1/50 of a frame.
-pub const HIGH_ORDER_LEVELS: usize = 18;
+/// Levels of the high-order ladder ([`MAX_LEVELS`]): Δt from 5/16 of a frame to about 1/4600
+/// of a frame, 9.5 halvings.
+pub const HIGH_ORDER_LEVELS: usize = 20;
 /// The finest levels above round-off whose local orders [`Convergence::drifting_at_round_off`]
 /// reads (three local orders).
 pub const DRIFT_LEVELS: usize = 4;
@@ -88,6 +94,11 @@ pub struct Case<S> {
     frames: usize,
     solution: Vec<Vec<f64>>,
     tolerance: f64,
+    /// The built-in problem in double-double, when the case is one ([`Case::from_problem`]).
+    precise: Option<PreciseProblem>,
+    /// Its solution at the frame times in double-double and that solution's accuracy,
+    /// computed on first use (`None` inside: the problem has none).
+    precise_cache: OnceLock<Option<(Vec<Vec<DoubleDouble>>, f64)>>,
 }
 
 impl<S: System> Case<S> {
@@ -137,6 +148,8 @@ impl<S: System> Case<S> {
             frames,
             solution,
             tolerance,
+            precise: None,
+            precise_cache: OnceLock::new(),
         })
     }
 
@@ -177,6 +190,23 @@ impl<S: System> Case<S> {
         frame_times(self.t_end, self.frames)
     }
 
+    /// The solution at the frame times in double-double and its accuracy (0 when exact), when
+    /// the problem has one in that arithmetic ([`PreciseProblem::solution_at`]); computed once.
+    pub fn precise_solution(&self) -> Option<&(Vec<Vec<DoubleDouble>>, f64)> {
+        let problem = self.precise.as_ref()?;
+        self.precise_cache
+            .get_or_init(|| problem.solution_at(&self.precise_frame_times()))
+            .as_ref()
+    }
+
+    /// The frame times `f T / F` in double-double (`T` the double end time, exactly).
+    pub fn precise_frame_times(&self) -> Vec<DoubleDouble> {
+        let (t, n) = (DoubleDouble::from(self.t_end), DoubleDouble::from(self.frames as f64));
+        (1..=self.frames)
+            .map(|f| t * DoubleDouble::from(f as f64) / n)
+            .collect()
+    }
+
     /// The solution at the frame times.
     pub fn solution(&self) -> &[Vec<f64>] {
         &self.solution
@@ -207,7 +237,10 @@ impl Case<Problem> {
             })?;
         let tolerance = problem.solution_tolerance();
         let x0 = problem.initial_state();
-        Self::checked(name, problem, x0, t_end, frames, solution, tolerance)
+        let precise = PreciseProblem::of(&problem);
+        let mut case = Self::checked(name, problem, x0, t_end, frames, solution, tolerance)?;
+        case.precise = Some(precise);
+        Ok(case)
     }
 
     /// A built-in problem by spec (`decay`, `van-der-pol:mu=1`) with [`DEFAULT_FRAMES`].
@@ -320,6 +353,8 @@ pub struct Convergence {
     pub problem: String,
     /// The order the scheme claims.
     pub nominal_order: Option<u32>,
+    /// The arithmetic the levels were stepped in.
+    pub arithmetic: Arithmetic,
     /// The ladder, coarsest first.
     pub levels: Vec<Level>,
     /// The fit, or why there is no trustworthy one.
@@ -336,16 +371,25 @@ impl Convergence {
     /// local orders of the finest [`DRIFT_LEVELS`] levels above round-off, when they move
     /// strictly one way (by at least 0.01 in all) and the next level is at round-off. Then the
     /// scheme's asymptotic regime lies below the round-off floor on this problem: a finer
-    /// ladder cannot help in double precision (the fifth-order pairs on most smooth problems;
-    /// see `fifth_order_regime_on_decay_lies_below_double_precision_round_off` in the tests).
+    /// ladder cannot help in double precision (the fifth-order pairs on most smooth problems,
+    /// which [`ConvergenceStudy::high_order`] therefore steps in double-double; see
+    /// `fifth_order_regime_on_decay_lies_below_double_precision_round_off` in the tests).
     ///
     /// ```
-    /// # use stepwise::study::convergence::{Case, ConvergenceStudy};
+    /// # use stepwise::study::convergence::{Arithmetic, Case, ConvergenceStudy};
     /// let case = Case::by_spec("vortex").unwrap();
     /// let ts = stepwise::scheme::tsitouras5();
-    /// let c = ConvergenceStudy::high_order().run(&ts, &case).unwrap();
+    /// // the high-order ladder from 4 steps per interval over 18 levels, in doubles
+    /// let study = ConvergenceStudy::high_order()
+    ///     .with_arithmetic(Arithmetic::Double)
+    ///     .with_steps_per_frame(4)
+    ///     .with_levels(18);
+    /// let c = study.run(&ts, &case).unwrap();
     /// let (from, to) = c.drifting_at_round_off().unwrap();
     /// assert!(from > to && to > 5.1); // still falling towards 5 at round-off
+    /// // in double-double (the high-order study's default) it fits
+    /// let c = ConvergenceStudy::high_order().run(&ts, &case).unwrap();
+    /// assert!((c.observed_order().unwrap() - 5.0).abs() < 0.1);
     /// ```
     pub fn drifting_at_round_off(&self) -> Option<(f64, f64)> {
         if self.fit.is_ok() {
@@ -390,6 +434,37 @@ fn local_order(e0: f64, e1: f64, dt0: f64, dt1: f64) -> f64 {
     (e0 / e1).log2() / r
 }
 
+/// The arithmetic a study steps in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Arithmetic {
+    /// Doubles, by the [`Stepper`] every other part of the toolkit uses.
+    #[default]
+    Double,
+    /// Double-double ([`crate::study::precise`]) for explicit tableaux on built-in problems
+    /// (other schemes and cases step in doubles): round-off about 10⁻³² instead of 10⁻¹⁶, the
+    /// same rule for the floor with `ε =` [`precise::EPSILON`].
+    DoubleDouble,
+}
+
+impl Arithmetic {
+    /// The words the reports print.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Arithmetic::Double => "double",
+            Arithmetic::DoubleDouble => "double-double",
+        }
+    }
+
+    /// The machine epsilon of the round-off floor.
+    pub fn epsilon(self) -> f64 {
+        match self {
+            Arithmetic::Double => f64::EPSILON,
+            Arithmetic::DoubleDouble => precise::EPSILON,
+        }
+    }
+}
+
 /// The settings of a convergence study (a plain struct with `with_*` setters).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ConvergenceStudy {
@@ -414,6 +489,10 @@ pub struct ConvergenceStudy {
     /// Stepping parameters. Default: Newton to `1e-13` relative and no Δt halving, so every
     /// level takes exactly the steps of its ladder (a failed Newton marks the level failed).
     pub params: StepParams,
+    /// The arithmetic of the runs. Default [`Arithmetic::Double`];
+    /// [`high_order`](Self::high_order) steps explicit tableaux on built-in problems in
+    /// [`Arithmetic::DoubleDouble`].
+    pub arithmetic: Arithmetic,
 }
 
 impl Default for ConvergenceStudy {
@@ -427,6 +506,7 @@ impl Default for ConvergenceStudy {
             params: StepParams::default()
                 .with_newton_tol(1e-13)
                 .with_max_halvings(0),
+            arithmetic: Arithmetic::Double,
         }
     }
 }
@@ -438,22 +518,31 @@ impl ConvergenceStudy {
         self
     }
 
-    /// The ladder for schemes of [`HIGH_ORDER`] and above: measured every
-    /// [`HIGH_ORDER_FRAMES_PER_STEP`] frames, from [`HIGH_ORDER_STEPS`] steps per interval (Δt₀
-    /// = 5/4 of a frame, longer than the default ladder's one frame), Δt shrinking by √2 per
-    /// level ([`HIGH_ORDER_LEVELS_PER_HALVING`]) over [`HIGH_ORDER_LEVELS`] levels. A fifth-order
-    /// scheme's error falls 32× per halving, so the default ladder has only about three levels
-    /// between its pre-asymptotic coarse end and round-off; this one has about twice as many.
+    /// The ladder for schemes of [`HIGH_ORDER`] and above, in [`Arithmetic::DoubleDouble`]:
+    /// measured every [`HIGH_ORDER_FRAMES_PER_STEP`] frames, from [`HIGH_ORDER_STEPS`] steps
+    /// per interval (Δt₀ = 5/16 of a frame), Δt shrinking by √2 per level
+    /// ([`HIGH_ORDER_LEVELS_PER_HALVING`]) over [`HIGH_ORDER_LEVELS`] levels; the asymptotic run
+    /// must span three halvings of Δt (7 levels), as four levels of the default ladder do.
+    ///
+    /// Why this arithmetic and this ladder: the local orders tend to p as
+    /// `q_k = p + O(Δt_k)` (the next term of the error expansion `C_p Δtᵖ + C_{p+1} Δtᵖ⁺¹`),
+    /// and for the fifth-order pairs on most smooth problems `C₆/C₅` is large (Tsitouras's pair
+    /// makes its fifth-order error terms small on purpose), so the local orders come within
+    /// 0.05 of 5 only where the error is 10⁻¹⁴ … 10⁻²⁰, below the round-off floor of a
+    /// double-precision run (`ROUNDOFF_FACTOR · ε · √steps`, about 10⁻¹³). In double-double
+    /// that floor is about 10⁻²⁸, so the ladder can go on to where the local orders have
+    /// settled; its coarse end starts where they are no longer wildly pre-asymptotic.
     ///
     /// ```
-    /// # use stepwise::study::convergence::{Case, ConvergenceStudy};
+    /// # use stepwise::study::convergence::{Arithmetic, Case, ConvergenceStudy};
     /// let case = Case::by_spec("rotation").unwrap();
     /// let dp = stepwise::scheme::dormand_prince();
     /// let c = ConvergenceStudy::high_order().run(&dp, &case).unwrap();
+    /// assert_eq!(c.arithmetic, Arithmetic::DoubleDouble);
     /// assert!((c.observed_order().unwrap() - 5.0).abs() < 0.1);
-    /// // 5 frames of 2π/10 in 4 steps: Δt₀ = π/4, longer than a frame
-    /// assert!((c.levels[0].dt - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
-    /// assert_eq!(c.levels[1].steps, 2 * 6); // round(4√2) steps on each of 2 intervals
+    /// // 5 frames of 2π/10 in 16 steps: Δt₀ = π/16
+    /// assert!((c.levels[0].dt - std::f64::consts::PI / 16.0).abs() < 1e-15);
+    /// assert_eq!(c.levels[1].steps, 2 * 23); // round(16√2) steps on each of 2 intervals
     /// ```
     pub fn high_order() -> Self {
         Self {
@@ -463,6 +552,7 @@ impl ConvergenceStudy {
             levels_per_halving: HIGH_ORDER_LEVELS_PER_HALVING,
             // the asymptotic run must span 3 halvings of Δt, as the default ladder's 4 levels do
             min_asymptotic: 3 * HIGH_ORDER_LEVELS_PER_HALVING as usize + 1,
+            arithmetic: Arithmetic::DoubleDouble,
             ..Self::default()
         }
     }
@@ -505,6 +595,12 @@ impl ConvergenceStudy {
     /// Set the stepping parameters.
     pub fn with_params(mut self, params: StepParams) -> Self {
         self.params = params;
+        self
+    }
+
+    /// Set the arithmetic of the runs.
+    pub fn with_arithmetic(mut self, arithmetic: Arithmetic) -> Self {
+        self.arithmetic = arithmetic;
         self
     }
 
@@ -609,14 +705,41 @@ impl ConvergenceStudy {
             .flatten()
             .chain(&case.x0)
             .fold(1.0f64, |m, v| m.max(v.abs()));
+        // double-double when asked for and possible: an explicit tableau on a built-in problem
+        // with a solution in that arithmetic
+        let precise = match self.arithmetic {
+            Arithmetic::Double => None,
+            Arithmetic::DoubleDouble => PreciseTableau::of(scheme).and_then(|tab| {
+                Some((tab, case.precise.as_ref()?, case.precise_solution()?))
+            }),
+        };
+        let (arithmetic, tolerance) = match &precise {
+            Some((_, _, (_, tol))) => (Arithmetic::DoubleDouble, *tol),
+            None => (Arithmetic::Double, case.tolerance),
+        };
         let mut levels = Vec::with_capacity(self.levels);
         let mut out = Vec::new();
         for k in 0..self.levels {
-            let mut stepper = Stepper::new(scheme, self.params)?;
             let m = self.steps_per_frame_at(k);
             let steps = m * intervals as u64;
-            let floor = (ROUNDOFF_FACTOR * f64::EPSILON * (steps as f64).sqrt() * scale)
-                .max(REFERENCE_MARGIN * case.tolerance);
+            let floor = (ROUNDOFF_FACTOR * arithmetic.epsilon() * (steps as f64).sqrt() * scale)
+                .max(REFERENCE_MARGIN * tolerance);
+            if let Some((tab, problem, (solution, _))) = &precise {
+                let (error, final_error, failure, stats) =
+                    run_precise_level(tab, problem, case, self.frames_per_step, m, solution);
+                levels.push(Level {
+                    dt: self.dt_at(case, k),
+                    steps,
+                    error,
+                    final_error,
+                    floor,
+                    class: LevelClass::PreAsymptotic,
+                    stats,
+                    failure,
+                });
+                continue;
+            }
+            let mut stepper = Stepper::new(scheme, self.params)?;
             let run = run_level(&mut stepper, case, self.frames_per_step, m, &mut out);
             let (error, final_error, failure) = match run {
                 Ok(()) => {
@@ -661,10 +784,50 @@ impl ConvergenceStudy {
             name: scheme.name().to_string(),
             problem: case.name.clone(),
             nominal_order: scheme.nominal_order(),
+            arithmetic,
             levels,
             fit,
         })
     }
+}
+
+/// One level in double-double ([`crate::study::precise`]): `m` equal steps per interval of
+/// `frames_per_step` frames, each step's start time from its index as in [`run_level`]; the
+/// max-norm error over the measured frames and at the last, why it failed, and the counters.
+fn run_precise_level<S>(
+    tab: &PreciseTableau,
+    problem: &PreciseProblem,
+    case: &Case<S>,
+    frames_per_step: u64,
+    m: u64,
+    solution: &[Vec<DoubleDouble>],
+) -> (f64, f64, Option<String>, Stats) {
+    type D = DoubleDouble;
+    let per = frames_per_step.max(1) as usize;
+    let (t_end, frames) = (D::from(case.t_end), D::from(case.frames as f64));
+    let dt = t_end / frames * D::from(per as f64) / D::from(m as f64);
+    let mut stepper = PreciseStepper::new(tab.clone(), problem.initial_state().len());
+    let mut x = problem.initial_state().to_vec();
+    let mut errors = Vec::new();
+    for f in (0..case.frames).step_by(per) {
+        let t0 = t_end * D::from(f as f64) / frames;
+        for i in 0..m {
+            let t = t0 + D::from(i as f64) * dt;
+            if !stepper.step(problem, t, &mut x, dt) {
+                let failure = Some("non-finite state".to_string());
+                return (f64::INFINITY, f64::INFINITY, failure, stepper.stats);
+            }
+        }
+        let exact = &solution[f + per - 1];
+        errors.push(
+            x.iter()
+                .zip(exact)
+                .fold(0.0f64, |e, (&a, &b)| e.max((a - b).abs().to_f64())),
+        );
+    }
+    let last = *errors.last().expect("at least one frame");
+    let max = errors.iter().copied().fold(0.0, f64::max);
+    (max, last, None, stepper.stats)
 }
 
 /// Step failures that say "this Δt is too large for this scheme", not "the system is broken".
@@ -838,9 +1001,10 @@ pub fn fit_order(
 // ------------------------------------------------------- the report of `stability-plot convergence`
 
 /// Whether a scheme of this nominal order is in the default set of the `convergence` command:
-/// below [`HIGH_ORDER`], or of unknown order. The fifth-order pairs are left out: even on
-/// [`ConvergenceStudy::high_order`]'s ladder most of the smooth problems give no trustworthy fit
-/// for them.
+/// below [`HIGH_ORDER`], or of unknown order. The fifth-order pairs are left out of the default
+/// set for its cost: [`ConvergenceStudy::high_order`] runs them in double-double arithmetic
+/// on a 20-level ladder reaching 46 000 steps (about 4 s for both pairs on the six smooth
+/// problems); name them with `--scheme`.
 ///
 /// ```
 /// # use stepwise::study::convergence::in_default_set;
@@ -870,8 +1034,15 @@ pub struct ConvergenceReport {
     pub nominal_order: Option<u32>,
     /// The observed order, `None` when the fit is not trustworthy.
     pub observed_order: Option<f64>,
+    /// The arithmetic of the runs (left out when double).
+    #[serde(skip_serializing_if = "is_double")]
+    pub arithmetic: Arithmetic,
     /// The ladder, coarsest first.
     pub levels: Vec<LevelReport>,
+}
+
+fn is_double(a: &Arithmetic) -> bool {
+    *a == Arithmetic::Double
 }
 
 impl From<&Convergence> for ConvergenceReport {
@@ -881,6 +1052,7 @@ impl From<&Convergence> for ConvergenceReport {
             problem: r.problem.clone(),
             nominal_order: r.nominal_order,
             observed_order: r.observed_order().ok(),
+            arithmetic: r.arithmetic,
             levels: r
                 .levels
                 .iter()
@@ -916,8 +1088,12 @@ pub fn report_text(results: &[Convergence]) -> String {
             ),
             Err(_) => "observed: not trustworthy".to_string(),
         };
+        let arithmetic = match r.arithmetic {
+            Arithmetic::Double => "",
+            Arithmetic::DoubleDouble => ", in double-double arithmetic",
+        };
         text.push_str(&format!(
-            "{} on {}: nominal order {nominal}, {observed}\n",
+            "{} on {}: nominal order {nominal}, {observed}{arithmetic}\n",
             r.id, r.problem
         ));
         text.push_str(&format!(

@@ -8,6 +8,7 @@ pub mod adaptive;
 pub mod convergence;
 pub mod cost;
 pub mod energy;
+pub mod precise;
 pub mod problems;
 pub mod simulation;
 pub mod tvd;

@@ -307,6 +307,18 @@ fn listings() -> Vec<(&'static str, String)> {
             sp(&["convergence", "--scheme", "rk4", "--problem", "stiff-decay"]),
         ),
         (
+            "convergence-fifth-order-vdp.txt",
+            sp(&[
+                "convergence",
+                "--scheme",
+                "dormand-prince",
+                "--scheme",
+                "tsitouras5",
+                "--problem",
+                "van-der-pol:mu=1",
+            ]),
+        ),
+        (
             "particles-campfire.txt",
             particles_run(
                 &root().join("scenes/campfire.toml"),

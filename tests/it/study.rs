@@ -99,9 +99,21 @@ fn observed_orders_match_nominal_for_every_catalogue_scheme_on_every_smooth_prob
 }
 
 #[test]
-fn fifth_order_pairs_fit_on_the_high_order_ladder_or_are_refused_never_wrong() {
-    use stepwise::study::convergence::HIGH_ORDER_FRAMES_PER_STEP;
+fn fifth_order_pairs_fit_within_0_1_on_every_smooth_problem_in_double_double() {
+    // Issue 11's must-show: observed orders within 0.1 on the study problems, for
+    // Dormand–Prince 5(4) and Tsitouras 5(4) too, under the fit's unchanged rules (7 asymptotic
+    // levels spanning three halvings of Δt, local orders agreeing to 0.1, nothing at or below
+    // the round-off floor 100·ε·√steps·max‖x‖ or 30× the reference's accuracy). The
+    // high-order study steps them in double-double, so ε is 2⁻¹⁰⁴.
+    use stepwise::study::convergence::{
+        AGREEMENT, Arithmetic, HIGH_ORDER_FRAMES_PER_STEP, HIGH_ORDER_LEVELS, REFERENCE_MARGIN,
+        ROUNDOFF_FACTOR,
+    };
+    use stepwise::study::precise;
     let study = ConvergenceStudy::high_order();
+    assert_eq!(study.arithmetic, Arithmetic::DoubleDouble);
+    assert_eq!(study.min_asymptotic, 7);
+    let double = study.with_arithmetic(Arithmetic::Double);
     let mut fitted = Vec::new();
     for scheme in [
         stepwise::scheme::dormand_prince(),
@@ -109,39 +121,101 @@ fn fifth_order_pairs_fit_on_the_high_order_ladder_or_are_refused_never_wrong() {
     ] {
         for case in smooth_cases() {
             let c = study.run(&scheme, &case).unwrap();
-            // the ladder: from 5/4 of a frame, measured every 5 frames, Δt shrinking by √2
+            let what = format!("{} on {}", c.id, c.problem);
+            assert_eq!(c.arithmetic, Arithmetic::DoubleDouble, "{what}");
+            assert_eq!(c.levels.len(), HIGH_ORDER_LEVELS);
+            // the ladder: from 5/16 of a frame, measured every 5 frames, Δt shrinking by √2
             let frame = case.t_end() / case.frames() as f64;
-            assert!((c.levels[0].dt - 1.25 * frame).abs() < 1e-12 * frame);
+            assert!((c.levels[0].dt - frame * 5.0 / 16.0).abs() < 1e-12 * frame);
             for w in c.levels.windows(2) {
                 let r = w[0].dt / w[1].dt;
-                assert!(r > 1.3 && r < 1.55, "{r}");
+                assert!(r > 1.35 && r < 1.48, "{r}");
             }
             let intervals = (case.frames() as u64 / HIGH_ORDER_FRAMES_PER_STEP) as f64;
+            let scale = case
+                .solution()
+                .iter()
+                .flatten()
+                .chain(case.initial_state())
+                .fold(1.0f64, |m, v| m.max(v.abs()));
+            let tolerance = case.precise_solution().unwrap().1;
             for l in &c.levels {
                 assert_eq!(l.stats.steps, l.steps);
+                // first same as last: 7 stages, 6 evaluations per step after the first
+                assert_eq!(l.stats.v_evaluations, 6 * l.steps + 1, "{what}");
                 assert!((l.steps as f64 * l.dt - intervals * 5.0 * frame).abs() < 1e-9);
+                // the floor is the study's rule with double-double's ε
+                let floor = (ROUNDOFF_FACTOR * precise::EPSILON * (l.steps as f64).sqrt() * scale)
+                    .max(REFERENCE_MARGIN * tolerance);
+                assert_eq!(l.floor, floor, "{what}");
+                assert!(l.error.is_finite() && l.failure.is_none(), "{what}");
             }
-            // else refused: a run spanning three halvings of Δt with agreeing local orders
-            // does not exist above round-off (Tsitouras's pair minimises its fifth-order error
-            // terms: local orders near 6 down to round-off)
-            if let Ok(p) = c.observed_order() {
-                assert!(
-                    (p - 5.0).abs() <= ORDER_TOL,
-                    "{} on {}: {p}",
-                    c.id,
-                    c.problem
-                );
-                fitted.push(format!("{} on {}", c.id, c.problem));
+            let fit = c.fit.as_ref().unwrap_or_else(|e| panic!("{what}: {e}"));
+            assert!((fit.order - 5.0).abs() <= ORDER_TOL, "{what}: {fit:?}");
+            // the asymptotic run: ≥ 7 levels, local orders within 0.1, errors above the floor
+            assert!(fit.last - fit.first + 1 >= 7, "{what}: {fit:?}");
+            let q = &c.local_orders()[fit.first..fit.last];
+            let (lo, hi) = q.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+            assert!(hi - lo <= AGREEMENT, "{what}: {q:?}");
+            for l in &c.levels[fit.first..=fit.last] {
+                assert_eq!(l.class, LevelClass::Asymptotic);
+                assert!(l.error > l.floor, "{what}");
             }
+            // the double-double stepper against the double-precision Stepper on the same
+            // ladder: the same counts, and the same errors wherever the double run is above
+            // its own (double) floor
+            let d = double.run(&scheme, &case).unwrap();
+            assert_eq!(d.arithmetic, Arithmetic::Double);
+            let mut compared = 0;
+            for (a, b) in c.levels.iter().zip(&d.levels) {
+                assert_eq!(a.stats.v_evaluations, b.stats.v_evaluations, "{what}");
+                if b.error > b.floor {
+                    assert!(
+                        (a.error - b.error).abs() <= 0.05 * a.error,
+                        "{what}: {} vs {}",
+                        a.error,
+                        b.error
+                    );
+                    compared += 1;
+                }
+            }
+            assert!(compared >= 3, "{what}: {compared}");
+            fitted.push(what);
         }
     }
-    assert_eq!(
-        fitted,
-        [
-            "dormand-prince on rotation",
-            "dormand-prince on time-dependent"
-        ]
-    );
+    assert_eq!(fitted.len(), 12);
+}
+
+#[test]
+fn van_der_pol_reference_in_double_double_is_accurate_to_its_tolerance() {
+    // The double-double reference (RK4 at 2⁻¹², 2⁻¹³, 2⁻¹⁴ extrapolated twice) against the
+    // same extrapolation from 2⁻¹³, whose error is 64× smaller: their difference bounds the
+    // reference's error. And the double-precision reference agrees within its own tolerance.
+    use stepwise::study::precise::{
+        PreciseProblem, REFERENCE_STEPS_PER_UNIT, REFERENCE_TOLERANCE as DD_TOLERANCE,
+    };
+    let case = Case::by_spec("van-der-pol:mu=1").unwrap();
+    let (reference, tol) = case.precise_solution().unwrap().clone();
+    assert_eq!(tol, DD_TOLERANCE);
+    let problem = PreciseProblem::of(&Problem::by_name("van-der-pol:mu=1").unwrap());
+    let times = case.precise_frame_times();
+    let finer = problem
+        .richardson_reference(&times, 2.0 * REFERENCE_STEPS_PER_UNIT)
+        .unwrap();
+    let mut worst = 0.0f64;
+    for (((r, f), x), t) in reference.iter().zip(&finer).zip(case.solution()).zip(&times) {
+        for ((a, b), c) in r.iter().zip(f).zip(x) {
+            worst = worst.max((*a - *b).abs().to_f64());
+            assert!(
+                (a.to_f64() - c).abs() <= REFERENCE_TOLERANCE,
+                "t = {}: {a:?} vs {c}",
+                t.to_f64()
+            );
+        }
+    }
+    assert!(worst <= DD_TOLERANCE, "{worst:e}");
+    // and it is not trivially so: the reference moves the solution by more than round-off
+    assert!(reference[9][0].to_f64().abs() > 0.1);
 }
 
 /// Fixed-point reals `v · 2^FIX` in big integers: the exact-arithmetic check below.
@@ -188,8 +262,12 @@ fn fifth_order_regime_on_decay_lies_below_double_precision_round_off() {
     // study's double-precision round-off floor. With that floor the fit is refused on the exact
     // errors too (so it is the range, not noise); without it the same fit gives 5 ± 0.1.
     use stepwise::analysis::StabilityFunction;
-    use stepwise::study::convergence::{HIGH_ORDER_FRAMES_PER_STEP, ROUNDOFF_FACTOR};
-    let study = ConvergenceStudy::high_order();
+    use stepwise::study::convergence::{Arithmetic, HIGH_ORDER_FRAMES_PER_STEP, ROUNDOFF_FACTOR};
+    // the high-order ladder of session 5, in doubles: from 4 steps per interval, 18 levels
+    let study = ConvergenceStudy::high_order()
+        .with_arithmetic(Arithmetic::Double)
+        .with_steps_per_frame(4)
+        .with_levels(18);
     let case = Case::by_spec("decay").unwrap();
     // measured every 5 frames of 1/10: at t = 1/2 and t = 1
     let per = HIGH_ORDER_FRAMES_PER_STEP as f64 / case.frames() as f64 * case.t_end();
@@ -282,6 +360,23 @@ fn fifth_order_regime_on_decay_lies_below_double_precision_round_off() {
                 );
             }
         }
+        // the same ladder in double-double: every level agrees with the exact computation
+        // (to 10⁻⁶ relative, down to errors of 10⁻²⁰), and the fit is trustworthy and 5 ± 0.1
+        let dd = study
+            .with_arithmetic(Arithmetic::DoubleDouble)
+            .run(&scheme, &case)
+            .unwrap();
+        assert_eq!(dd.arithmetic, Arithmetic::DoubleDouble);
+        for (l, e) in dd.levels.iter().zip(&errors) {
+            assert!(
+                (l.error - e).abs() <= 1e-6 * e,
+                "{}: {} vs {e}",
+                scheme.id(),
+                l.error
+            );
+        }
+        let p = dd.observed_order().unwrap();
+        assert!((p - 5.0).abs() <= ORDER_TOL, "{}: {p}", scheme.id());
     }
 }
 
@@ -831,7 +926,8 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
         stdout(&o).is_empty(),
         "a command that fails prints nothing on stdout (issue 14)"
     );
-    // a fifth-order pair still converging at round-off: the reason says so
+    // a fifth-order pair that in doubles was still converging at round-off (the reason said
+    // so: `Convergence::drifting_at_round_off`) fits in double-double, and says in which
     let o = run_cli(&[
         "convergence",
         "--scheme",
@@ -839,16 +935,27 @@ fn untrustworthy_fit_exits_1_with_a_reason() {
         "--problem",
         "vortex",
     ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert_eq!(err.lines().count(), 1, "{err}");
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = stdout(&o);
+    let head = out.lines().next().unwrap();
     assert!(
-        err.contains("tsitouras5 on vortex")
-            && err.contains("still falling")
-            && err.contains("below double-precision round-off"),
-        "{err}"
+        head.starts_with("tsitouras5 on vortex: nominal order 5, observed 5.0")
+            && head.ends_with(", in double-double arithmetic"),
+        "{head}"
     );
-    assert!(!err.contains("  "), "{err}");
+    let o = run_cli(&[
+        "convergence",
+        "--scheme",
+        "dormand-prince",
+        "--problem",
+        "decay",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v[0]["arithmetic"], "double-double");
+    assert_eq!(v[0]["levels"].as_array().unwrap().len(), 20);
+    assert!((v[0]["observed_order"].as_f64().unwrap() - 5.0).abs() <= ORDER_TOL);
     // JSON output fails the same way: no wrong order, nothing on stdout
     let o = run_cli(&[
         "convergence",

@@ -444,11 +444,11 @@ command says so and exits 1 instead of printing an order. Bad arguments exit 2."
 #[derive(Debug, Args)]
 pub struct ConvergenceArgs {
     /// Schemes to study (default: the catalogue but its fifth-order pairs, dormand-prince and
-    /// tsitouras5). Named with --scheme, schemes of order 5 and above run on their own ladder
-    /// (18 levels from Δt = 5/4 of a frame, √2 per level, measured every 5 frames), where
-    /// dormand-prince fits on rotation and time-dependent; elsewhere the run says the fit is
-    /// not trustworthy — and, where the local orders are still moving at round-off, that the
-    /// scheme's asymptotic regime lies below double-precision round-off there — and exits 1.
+    /// tsitouras5, for their cost: about 4 s). Named with --scheme, explicit schemes of order 5
+    /// and above run in double-double arithmetic (about 32 digits: in doubles their local
+    /// orders are still moving when the error reaches round-off) on their own ladder (20 levels
+    /// from Δt = 5/16 of a frame, √2 per level, measured every 5 frames), where both pairs fit
+    /// within 0.1 of 5 on every smooth problem. A refused fit says why and exits 1.
     #[command(flatten)]
     pub schemes: SchemeArgs,
     /// A problem with an exact solution or reference; repeat for several (default: all smooth
@@ -462,7 +462,8 @@ pub struct ConvergenceArgs {
     #[arg(long, default_value_t = stepwise::study::convergence::DEFAULT_LEVELS, value_name = "N", allow_hyphen_values = true, value_parser = parse_count, verbatim_doc_comment)]
     pub levels: usize,
     /// Print a JSON array [{"id", "problem", "nominal_order", "observed_order",
-    /// "levels": [{"dt", "error"}, ...]}, ...] instead of tables.
+    /// "levels": [{"dt", "error"}, ...]}, ...] instead of tables ("arithmetic":
+    /// "double-double" added for the runs in that arithmetic).
     #[arg(long, verbatim_doc_comment)]
     pub json: bool,
     /// Also draw the log-log error against Δt into this SVG file (one panel per problem).

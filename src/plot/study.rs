@@ -153,7 +153,7 @@ fn convergence_panel(
         &if multi {
             format!("Convergence on {problem}: error against Δt")
         } else {
-            format!("Convergence on {problem}: max error over 10 frames against Δt (log-log)")
+            format!("Convergence on {problem}: max error at the frame times against Δt (log-log)")
         },
     )?;
     let chart_w = Y_LABEL + PLOT.0 + MARGIN_RIGHT;

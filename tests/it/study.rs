@@ -162,13 +162,13 @@ fn fifth_order_pairs_fit_within_0_1_on_every_smooth_problem_in_double_double() {
                 assert!(l.error > l.floor, "{what}");
             }
             // the double-double stepper against the double-precision Stepper on the same
-            // ladder: the same counts, and the same errors wherever the double run is above
-            // its own (double) floor
+            // ladder: the same steps, and the same errors wherever the double run is above its
+            // own (double) floor
             let d = double.run(&scheme, &case).unwrap();
             assert_eq!(d.arithmetic, Arithmetic::Double);
             let mut compared = 0;
             for (a, b) in c.levels.iter().zip(&d.levels) {
-                assert_eq!(a.stats.v_evaluations, b.stats.v_evaluations, "{what}");
+                assert_eq!(a.stats.steps, b.stats.steps, "{what}");
                 if b.error > b.floor {
                     assert!(
                         (a.error - b.error).abs() <= 0.05 * a.error,
@@ -179,7 +179,10 @@ fn fifth_order_pairs_fit_within_0_1_on_every_smooth_problem_in_double_double() {
                     compared += 1;
                 }
             }
-            assert!(compared >= 3, "{what}: {compared}");
+            // (decay has the fewest: its two coarsest levels; the exact decay ladder in
+            // `fifth_order_regime_on_decay_lies_below_double_precision_round_off` checks every
+            // level of the double-double stepper)
+            assert!(compared >= 2, "{what}: {compared}");
             fitted.push(what);
         }
     }

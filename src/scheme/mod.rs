@@ -56,9 +56,10 @@ pub mod splitting;
 mod tableau;
 
 pub use catalogue::{
-    PublishedDigits, SchemeId, published_digits, backward_euler, bogacki_shampine, by_spec, catalogue, dormand_prince, forward_euler,
-    heun, heun_euler, implicit_midpoint, known_ids, midpoint, modified_euler, modified_euler_exact,
-    rk3, rk4, sdirk2, tr_bdf2, trapezoid, tsitouras5, tvd_rk3,
+    PublishedDigits, SchemeId, backward_euler, bogacki_shampine, by_spec, catalogue,
+    dormand_prince, forward_euler, heun, heun_euler, implicit_midpoint, known_ids, midpoint,
+    modified_euler, modified_euler_exact, published_digits, rk3, rk4, sdirk2, tr_bdf2, trapezoid,
+    tsitouras5, tvd_rk3,
 };
 pub use file::{from_toml_file, from_toml_str};
 pub use shu_osher::ShuOsher;

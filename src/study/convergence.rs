@@ -201,7 +201,10 @@ impl<S: System> Case<S> {
 
     /// The frame times `f T / F` in double-double (`T` the double end time, exactly).
     pub fn precise_frame_times(&self) -> Vec<DoubleDouble> {
-        let (t, n) = (DoubleDouble::from(self.t_end), DoubleDouble::from(self.frames as f64));
+        let (t, n) = (
+            DoubleDouble::from(self.t_end),
+            DoubleDouble::from(self.frames as f64),
+        );
         (1..=self.frames)
             .map(|f| t * DoubleDouble::from(f as f64) / n)
             .collect()
@@ -709,9 +712,8 @@ impl ConvergenceStudy {
         // with a solution in that arithmetic
         let precise = match self.arithmetic {
             Arithmetic::Double => None,
-            Arithmetic::DoubleDouble => PreciseTableau::of(scheme).and_then(|tab| {
-                Some((tab, case.precise.as_ref()?, case.precise_solution()?))
-            }),
+            Arithmetic::DoubleDouble => PreciseTableau::of(scheme)
+                .and_then(|tab| Some((tab, case.precise.as_ref()?, case.precise_solution()?))),
         };
         let (arithmetic, tolerance) = match &precise {
             Some((_, _, (_, tol))) => (Arithmetic::DoubleDouble, *tol),

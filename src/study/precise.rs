@@ -363,9 +363,8 @@ impl PreciseTableau {
             if e.field != 1 {
                 return None;
             }
-            let q = |v: &crate::scheme::exact::Exact| {
-                v.as_rational().map(DoubleDouble::from_rational)
-            };
+            let q =
+                |v: &crate::scheme::exact::Exact| v.as_rational().map(DoubleDouble::from_rational);
             return Some(Self {
                 a: (0..s)
                     .map(|i| e.a[i][..i].iter().map(q).collect::<Option<Vec<_>>>())
@@ -528,7 +527,10 @@ impl PreciseProblem {
             return None;
         }
         if self.exact(DoubleDouble::ZERO).is_some() {
-            let x = times.iter().map(|&t| self.exact(t)).collect::<Option<_>>()?;
+            let x = times
+                .iter()
+                .map(|&t| self.exact(t))
+                .collect::<Option<_>>()?;
             return Some((x, 0.0));
         }
         match self.kind {
@@ -536,7 +538,11 @@ impl PreciseProblem {
                 type Cache = Vec<(Vec<u64>, Option<Vec<Vec<DoubleDouble>>>)>;
                 static CACHE: std::sync::Mutex<Cache> = std::sync::Mutex::new(Vec::new());
                 let key: Vec<u64> = std::iter::once(mu.to_bits())
-                    .chain(self.x0.iter().flat_map(|v| [v.hi.to_bits(), v.lo.to_bits()]))
+                    .chain(
+                        self.x0
+                            .iter()
+                            .flat_map(|v| [v.hi.to_bits(), v.lo.to_bits()]),
+                    )
                     .chain(times.iter().flat_map(|t| [t.hi.to_bits(), t.lo.to_bits()]))
                     .collect();
                 let mut cache = CACHE.lock().unwrap_or_else(|e| e.into_inner());
@@ -709,22 +715,78 @@ mod tests {
     #[test]
     fn arithmetic_and_functions_reach_about_32_digits() {
         let tol = 1e-30;
-        close(D::ONE.exp(), "2.718281828459045235360287471352662497757", tol);
-        close(D::from(-10.0).exp(), "0.00004539992976248485153559151556055061023792", tol);
-        close(D::from(5.5).exp(), "244.6919322642203879151889495118393501842", tol);
-        close(D::from(-0.3).exp(), "0.7408182206817178742916082359446519848763", tol);
-        close(D::ONE.cos(), "0.5403023058681397174009366074429766037323", tol);
-        close(D::ONE.sin(), "0.8414709848078965066525023216302989996226", tol);
-        close(D::from(100.0).sin(), "-0.506365641109758793656557610459785432065", tol);
-        close(D::from(100.0).cos(), "0.8623188722876839341019385139508425355101", tol);
-        close(D::from(-2.5).sin(), "-0.5984721441039564940518547021861622717036", tol);
-        close(D::from(-2.5).cos(), "-0.8011436155469337148335027904673516644286", tol);
-        close(D::from(5.0).sin().exp(), "0.3833049951722714053006742989927169943242", tol);
-        close(D::from(2.0).sqrt(), "1.41421356237309504880168872420969807857", tol);
+        close(
+            D::ONE.exp(),
+            "2.718281828459045235360287471352662497757",
+            tol,
+        );
+        close(
+            D::from(-10.0).exp(),
+            "0.00004539992976248485153559151556055061023792",
+            tol,
+        );
+        close(
+            D::from(5.5).exp(),
+            "244.6919322642203879151889495118393501842",
+            tol,
+        );
+        close(
+            D::from(-0.3).exp(),
+            "0.7408182206817178742916082359446519848763",
+            tol,
+        );
+        close(
+            D::ONE.cos(),
+            "0.5403023058681397174009366074429766037323",
+            tol,
+        );
+        close(
+            D::ONE.sin(),
+            "0.8414709848078965066525023216302989996226",
+            tol,
+        );
+        close(
+            D::from(100.0).sin(),
+            "-0.506365641109758793656557610459785432065",
+            tol,
+        );
+        close(
+            D::from(100.0).cos(),
+            "0.8623188722876839341019385139508425355101",
+            tol,
+        );
+        close(
+            D::from(-2.5).sin(),
+            "-0.5984721441039564940518547021861622717036",
+            tol,
+        );
+        close(
+            D::from(-2.5).cos(),
+            "-0.8011436155469337148335027904673516644286",
+            tol,
+        );
+        close(
+            D::from(5.0).sin().exp(),
+            "0.3833049951722714053006742989927169943242",
+            tol,
+        );
+        close(
+            D::from(2.0).sqrt(),
+            "1.41421356237309504880168872420969807857",
+            tol,
+        );
         // the double 2π: its half is π less about 1.2e-16, where sine is the remainder
         let half_tau = D::from(std::f64::consts::TAU) / D::from(2.0);
-        close(half_tau.cos(), "-0.9999999999999999999999999999999925012011", tol);
-        close(half_tau.sin(), "1.224646799147353177226065932274997997083e-16", 1e-15);
+        close(
+            half_tau.cos(),
+            "-0.9999999999999999999999999999999925012011",
+            tol,
+        );
+        close(
+            half_tau.sin(),
+            "1.224646799147353177226065932274997997083e-16",
+            1e-15,
+        );
         // exact operations
         let third = D::ONE / D::from(3.0);
         assert!((third * D::from(3.0) - D::ONE).abs().to_f64() < 1e-32);

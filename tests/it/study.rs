@@ -155,7 +155,9 @@ fn fifth_order_pairs_fit_within_0_1_on_every_smooth_problem_in_double_double() {
             // the asymptotic run: ≥ 7 levels, local orders within 0.1, errors above the floor
             assert!(fit.last - fit.first + 1 >= 7, "{what}: {fit:?}");
             let q = &c.local_orders()[fit.first..fit.last];
-            let (lo, hi) = q.iter().fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+            let (lo, hi) = q
+                .iter()
+                .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
             assert!(hi - lo <= AGREEMENT, "{what}: {q:?}");
             for l in &c.levels[fit.first..=fit.last] {
                 assert_eq!(l.class, LevelClass::Asymptotic);
@@ -206,7 +208,12 @@ fn van_der_pol_reference_in_double_double_is_accurate_to_its_tolerance() {
         .richardson_reference(&times, 2.0 * REFERENCE_STEPS_PER_UNIT)
         .unwrap();
     let mut worst = 0.0f64;
-    for (((r, f), x), t) in reference.iter().zip(&finer).zip(case.solution()).zip(&times) {
+    for (((r, f), x), t) in reference
+        .iter()
+        .zip(&finer)
+        .zip(case.solution())
+        .zip(&times)
+    {
         for ((a, b), c) in r.iter().zip(f).zip(x) {
             worst = worst.max((*a - *b).abs().to_f64());
             assert!(

@@ -726,42 +726,35 @@ impl ConvergenceStudy {
             let steps = m * intervals as u64;
             let floor = (ROUNDOFF_FACTOR * arithmetic.epsilon() * (steps as f64).sqrt() * scale)
                 .max(REFERENCE_MARGIN * tolerance);
-            if let Some((tab, problem, (solution, _))) = &precise {
-                let (error, final_error, failure, stats) =
-                    run_precise_level(tab, problem, case, self.frames_per_step, m, solution);
-                levels.push(Level {
-                    dt: self.dt_at(case, k),
-                    steps,
-                    error,
-                    final_error,
-                    floor,
-                    class: LevelClass::PreAsymptotic,
-                    stats,
-                    failure,
-                });
-                continue;
-            }
-            let mut stepper = Stepper::new(scheme, self.params)?;
-            let run = run_level(&mut stepper, case, self.frames_per_step, m, &mut out);
-            let (error, final_error, failure) = match run {
-                Ok(()) => {
-                    let errs = frame_errors(&out, &measured);
-                    let last = *errs.last().expect("at least one frame");
-                    let max = errs.iter().copied().fold(0.0, f64::max);
-                    if max.is_finite() {
-                        (max, last, None)
-                    } else {
-                        (
-                            f64::INFINITY,
-                            f64::INFINITY,
-                            Some("non-finite state".into()),
-                        )
-                    }
+            let (error, final_error, failure, stats) = match &precise {
+                Some((tab, problem, (solution, _))) => {
+                    run_precise_level(tab, problem, case, self.frames_per_step, m, solution)
                 }
-                Err(e) if is_level_failure(&e) => {
-                    (f64::INFINITY, f64::INFINITY, Some(e.to_string()))
+                None => {
+                    let mut stepper = Stepper::new(scheme, self.params)?;
+                    let run = run_level(&mut stepper, case, self.frames_per_step, m, &mut out);
+                    let (error, final_error, failure) = match run {
+                        Ok(()) => {
+                            let errs = frame_errors(&out, &measured);
+                            let last = *errs.last().expect("at least one frame");
+                            let max = errs.iter().copied().fold(0.0, f64::max);
+                            if max.is_finite() {
+                                (max, last, None)
+                            } else {
+                                (
+                                    f64::INFINITY,
+                                    f64::INFINITY,
+                                    Some("non-finite state".into()),
+                                )
+                            }
+                        }
+                        Err(e) if is_level_failure(&e) => {
+                            (f64::INFINITY, f64::INFINITY, Some(e.to_string()))
+                        }
+                        Err(e) => return Err(e.into()),
+                    };
+                    (error, final_error, failure, *stepper.stats())
                 }
-                Err(e) => return Err(e.into()),
             };
             levels.push(Level {
                 dt: self.dt_at(case, k),
@@ -770,7 +763,7 @@ impl ConvergenceStudy {
                 final_error,
                 floor,
                 class: LevelClass::PreAsymptotic,
-                stats: *stepper.stats(),
+                stats,
                 failure,
             });
         }

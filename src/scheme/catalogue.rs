@@ -622,8 +622,8 @@ pub fn tsitouras5() -> Scheme {
         1.0 / 66.0,
     ];
     let rows: Vec<&[f64]> = rows.iter().map(Vec::as_slice).collect();
-    let c = row(&d.c);
-    let t = ButcherTableau::explicit(&rows, &row(&d.b)).expect("a valid 7-stage tableau");
+    let c = row(d.c);
+    let t = ButcherTableau::explicit(&rows, &row(d.b)).expect("a valid 7-stage tableau");
     let t = ButcherTableau::new(t.a().to_vec(), t.b().to_vec(), Some(c))
         .and_then(|t| t.with_embedded(b_hat, Some(4)))
         .expect("a valid pair");

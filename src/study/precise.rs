@@ -81,12 +81,12 @@ impl DoubleDouble {
     pub const ONE: Self = Self { hi: 1.0, lo: 0.0 };
     /// π/2 to double-double accuracy.
     pub const FRAC_PI_2: Self = Self {
-        hi: 1.5707963267948966,
+        hi: std::f64::consts::FRAC_PI_2,
         lo: 6.123233995736766e-17,
     };
     /// ln 2 to double-double accuracy.
     pub const LN_2: Self = Self {
-        hi: 0.6931471805599453,
+        hi: std::f64::consts::LN_2,
         lo: 2.3190468138462996e-17,
     };
 
@@ -386,7 +386,10 @@ impl PreciseTableau {
             };
             // the digits are the scheme's only if they round to its doubles
             let same = |x: &[DoubleDouble], y: &[f64]| {
-                x.len() == y.len() && x.iter().zip(y).all(|(a, b)| a.to_f64() == *b)
+                x.len() == y.len()
+                    && x.iter()
+                        .zip(y)
+                        .all(|(a, b)| a.to_f64().to_bits() == b.to_bits())
             };
             if (0..s).all(|i| same(&t.a[i], &tab.a()[i][..i]))
                 && same(&t.b, tab.b())
@@ -523,7 +526,9 @@ impl PreciseProblem {
     /// [`REFERENCE_STEPS_PER_UNIT`]), accurate to [`REFERENCE_TOLERANCE`], computed once per
     /// process for each μ and set of times; `None` otherwise.
     pub fn solution_at(&self, times: &[DoubleDouble]) -> Option<(Vec<Vec<DoubleDouble>>, f64)> {
-        if times.windows(2).any(|w| w[1] < w[0]) || times.iter().any(|t| !(t.hi >= 0.0)) {
+        if times.windows(2).any(|w| w[1] < w[0])
+            || times.iter().any(|t| t.hi.is_nan() || t.hi < 0.0)
+        {
             return None;
         }
         if self.exact(DoubleDouble::ZERO).is_some() {
@@ -800,7 +805,7 @@ mod tests {
     fn decimals_and_rationals_round_to_the_nearest_double_double() {
         let r = BigRational::new(1.into(), 10.into());
         let tenth = D::from_rational(&r);
-        assert_eq!(tenth.hi(), 0.1);
+        assert_eq!(tenth.hi().to_bits(), 0.1f64.to_bits());
         // 0.1 − fl(0.1) = −5.551115123125783e-18 (to 16 digits)
         assert!((tenth.lo() + 5.551115123125783e-18).abs() < 1e-32);
         assert_eq!(D::parse_decimal("0.1"), Some(tenth));

@@ -836,8 +836,8 @@ pub(crate) fn is_level_failure(e: &StepError) -> bool {
 }
 
 /// Step `case` from its initial state with `m` equal steps per interval of `frames_per_step`
-/// frames, landing exactly on the frame time ending every interval; the states there go into
-/// `out`. (The frame-landing controller of
+/// frames (equal up to an ulp: each from one index time to the next), landing exactly on the
+/// frame time ending every interval; the states there go into `out`. (The frame-landing controller of
 /// [`crate::integrate::frames`] would do the same with a constant Δt, except that its
 /// "half the remainder" rule may split the last step of a frame when the accumulated time
 /// falls an ulp short; here each step's start time is computed from its index instead.)
@@ -853,11 +853,19 @@ pub(crate) fn run_level<S: System>(
     let frame_dt = case.t_end / case.frames as f64 * per as f64;
     let dt = frame_dt / m as f64;
     let mut x = case.x0.clone();
+    let frame_time = |f: usize| case.t_end * f as f64 / case.frames as f64;
     for f in (0..case.frames).step_by(per) {
-        let t0 = case.t_end * f as f64 / case.frames as f64;
+        let (t0, t1) = (frame_time(f), frame_time(f + per));
+        // step i runs from t0 + iΔt to the next index time (the interval's end for the last),
+        // with Δt the difference of the two: an exact difference of nearby doubles, so the
+        // step ends on the next index time to the bit, where the next step starts, and a
+        // first-same-as-last pair reuses its last slope there (with Δt itself, t + Δt misses
+        // the index time by an ulp on some steps and the first stage is evaluated again)
+        let time = |i: u64| if i == m { t1 } else { t0 + i as f64 * dt };
         for i in 0..m {
-            let mut t = t0 + i as f64 * dt;
-            stepper.step(&case.system, &mut t, &mut x, dt)?;
+            let (mut t, end) = (time(i), time(i + 1));
+            let h = end - t;
+            stepper.step(&case.system, &mut t, &mut x, h)?;
         }
         out.push(x.clone());
     }

@@ -1127,3 +1127,44 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn fsal_pairs_reuse_their_last_slope_on_every_step_of_a_double_precision_ladder() {
+    // Issue 11: a first-same-as-last pair wastes no v-evaluation. Every step of a ladder level
+    // runs from one index time to the next, so it ends where the next one starts, to the bit,
+    // and the pair's last slope is the next step's first: s − 1 evaluations per step, plus the
+    // very first. (With t + Δt for the end, some steps missed the next index time by an ulp and
+    // evaluated their first stage again: Dormand–Prince on decay, 288 evaluations for 46 steps
+    // instead of 277.) The cost study counts the same runs.
+    use stepwise::study::convergence::Arithmetic;
+    let high = ConvergenceStudy::high_order().with_arithmetic(Arithmetic::Double);
+    for scheme in [
+        stepwise::scheme::dormand_prince(),
+        stepwise::scheme::tsitouras5(),
+        stepwise::scheme::bogacki_shampine(),
+    ] {
+        assert!(scheme.tableau().is_fsal());
+        let s = scheme.tableau().stages() as u64;
+        for (study, problem) in [
+            (&high, "decay"),
+            (&high, "vortex"),
+            (&ConvergenceStudy::default(), "time-dependent"),
+            (&ConvergenceStudy::default(), "logistic"),
+        ] {
+            let case = Case::by_spec(problem).unwrap();
+            let c = study.run(&scheme, &case).unwrap();
+            assert_eq!(c.arithmetic, Arithmetic::Double);
+            for l in &c.levels {
+                assert!(l.failure.is_none(), "{}", scheme.id());
+                assert_eq!(l.stats.steps, l.steps);
+                assert_eq!(
+                    l.stats.v_evaluations,
+                    (s - 1) * l.steps + 1,
+                    "{} on {problem} at Δt = {}",
+                    scheme.id(),
+                    l.dt
+                );
+            }
+        }
+    }
+}

@@ -23,7 +23,7 @@ mod curl;
 mod gravity;
 
 use curl::{curl_world, hand_curl_rk4, noise};
-use gravity::{DT, gravity_world, hand_gravity_rk4, positions, velocities};
+use gravity::{DT, gravity_world, hand_gravity_rk4, max_abs_diff, positions, velocities};
 use rayon::prelude::*;
 use std::hint::black_box;
 use std::time::Instant;
@@ -101,6 +101,32 @@ fn fields_only(fields: &[Box<dyn Field>], soa: &[Vec<f64>; 3], out: &mut [Vec<f6
         });
 }
 
+/// Median seconds of a machinery frame of `w` and of one run of `hand`, alternated over
+/// `rounds` rounds (at least 3) on `pool`.
+fn alternate(
+    rounds: usize,
+    pool: &rayon::ThreadPool,
+    w: &mut ParticleWorld,
+    mut hand: impl FnMut() + Send,
+) -> (f64, f64) {
+    let (mut machinery, mut hand_times) = (Vec::new(), Vec::new());
+    for _ in 0..rounds.max(3) {
+        machinery.push(time(|| pool.install(|| w.step_frame().unwrap())));
+        hand_times.push(time(|| pool.install(&mut hand)));
+    }
+    (median(machinery), median(hand_times))
+}
+
+/// Print a workload's rates and the machinery/hand time ratio.
+fn report(label: &str, n: usize, threads: usize, (m, h): (f64, f64)) {
+    println!(
+        "{label:<8} N = {n:>7}, {threads} thread(s): machinery {:>8.2} M particle-steps/s, hand-written {:>8.2} M  machinery/hand time = {:.2}",
+        n as f64 / m / 1e6,
+        n as f64 / h / 1e6,
+        m / h
+    );
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; `cargo test --benches` runs this with no `--bench`:
     // then one small round checks that everything runs.
@@ -125,30 +151,16 @@ fn main() {
             let pool = pool(threads);
             let mut w = gravity_world(n);
             let (mut p, mut v) = (positions(n), velocities(n));
-            let (mut machinery, mut hand) = (Vec::new(), Vec::new());
-            for _ in 0..rounds.max(3) {
-                machinery.push(time(|| pool.install(|| w.step_frame().unwrap())));
-                hand.push(time(|| {
-                    pool.install(|| hand_gravity_rk4(DT, &mut p, &mut v))
-                }));
+            let times = alternate(rounds, &pool, &mut w, || {
+                hand_gravity_rk4(DT, &mut p, &mut v);
                 black_box((&p, &v));
-            }
+            });
             // both contestants took the same steps: RK4 is exact for a parabola, so they
             // agree to round-off
             let got = w.particles.column(Attribute::Position).unwrap();
-            let diff = got
-                .iter()
-                .zip(&p)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let diff = max_abs_diff(got, &p);
             assert!(diff < 1e-9, "machinery and hand loop differ by {diff}");
-            let (m, h) = (median(machinery), median(hand));
-            println!(
-                "gravity  N = {n:>7}, {threads} thread(s): machinery {:>8.2} M particle-steps/s, hand-written {:>8.2} M  machinery/hand time = {:.2}",
-                n as f64 / m / 1e6,
-                n as f64 / h / 1e6,
-                m / h
-            );
+            report("gravity", n, threads, times);
         }
     }
     for &n in sizes.iter().filter(|_| part("curl")) {
@@ -156,28 +168,16 @@ fn main() {
             let pool = pool(threads);
             let mut w = curl_world(n);
             let (f, mut x, mut t) = (noise(), positions(n), 0.0);
-            let (mut machinery, mut hand) = (Vec::new(), Vec::new());
-            for _ in 0..rounds.max(3) {
-                machinery.push(time(|| pool.install(|| w.step_frame().unwrap())));
-                hand.push(time(|| pool.install(|| hand_curl_rk4(&f, t, &mut x))));
+            let times = alternate(rounds, &pool, &mut w, || {
+                hand_curl_rk4(&f, t, &mut x);
                 t += DT;
                 black_box(&x);
-            }
+            });
             // the same field and the same RK4 steps: they agree to round-off
             let got = w.particles.column(Attribute::Position).unwrap();
-            let diff = got
-                .iter()
-                .zip(&x)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
+            let diff = max_abs_diff(got, &x);
             assert!(diff < 1e-9, "machinery and hand loop differ by {diff}");
-            let (m, h) = (median(machinery), median(hand));
-            println!(
-                "curl     N = {n:>7}, {threads} thread(s): machinery {:>8.2} M particle-steps/s, hand-written {:>8.2} M  machinery/hand time = {:.2}",
-                n as f64 / m / 1e6,
-                n as f64 / h / 1e6,
-                m / h
-            );
+            report("curl", n, threads, times);
         }
     }
     let scene = Scene::load(std::path::Path::new(concat!(

@@ -18,7 +18,7 @@ mod curl;
 mod gravity;
 
 use curl::{curl_world, hand_curl_rk4, noise};
-use gravity::{DT, gravity_world, hand_gravity_rk4, positions, velocities};
+use gravity::{DT, gravity_world, hand_gravity_rk4, max_abs_diff, positions, velocities};
 
 fn pool(threads: usize) -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()
@@ -67,11 +67,7 @@ fn gravity_rk4(c: &mut Criterion) {
         hand_gravity_rk4(DT, &mut p, &mut v);
     }
     let got = w.particles.column(Attribute::Position).unwrap();
-    let diff = got
-        .iter()
-        .zip(&p)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let diff = max_abs_diff(got, &p);
     assert!(diff < 1e-12, "machinery and hand loop differ by {diff}");
 
     let mut g = c.benchmark_group("gravity-rk4");

@@ -69,3 +69,11 @@ pub fn gravity_world(n: usize) -> stepwise::particles::ParticleWorld {
     }
     w
 }
+
+/// The largest `|a − b|` over two coordinate arrays.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+}

@@ -38,18 +38,18 @@
 //! - Backward Euler on Van der Pol μ = 1000 at Δt = 1: plain Newton converges on every step,
 //!   to the repelling middle branch (a spurious period-2 orbit x ≈ ±0.7057 of the Backward
 //!   Euler map); damped, the run halves at the folds and follows the relaxation oscillation.
-//!   Over 3000 frames: 1.35M v-evaluations against 57k, for the oscillation instead of the
-//!   spurious orbit.
+//!   (Measured over 3000 frames with `stability-plot simulate`: 1.35M v-evaluations against
+//!   57k, for the oscillation instead of the spurious orbit.)
 //! - TR-BDF2 on the same problem at Δt = 0.1: plain Newton jumps to x ≈ −6, three times
-//!   outside the limit cycle; damped, the run keeps oscillating within |x| < 3 (2.1k against
-//!   0.8k v-evaluations).
+//!   outside the limit cycle; damped, the run keeps oscillating within |x| < 3, at more
+//!   v-evaluations.
 //! - The trapezoid rule on Robertson at Δt = 100 (R(−∞) = −1: the stiff mode is not damped):
-//!   both runs leave the physical states (y₁ < 0 by t = 10⁴), the damped one at 24× the
-//!   work. Backward Euler at the same Δt stays physical and costs the same either way.
+//!   both runs leave the physical states (y₁ < 0 by t = 10⁴), the damped one at more than 5×
+//!   the work. Backward Euler at the same Δt stays physical and costs no more damped.
 //!
 //! On the cases the damping exists for (`dx/dt = −atan x` at Δt = 100, Robertson in ten
 //! Backward Euler steps within a budget of 20 iterations) it is what makes the step succeed,
-//! and on Van der Pol at Δt = 0.1 it costs less than plain Newton (4.2k against 7.5k
+//! and on Van der Pol at Δt = 0.1 it costs no more than plain Newton (under 5,000
 //! v-evaluations over 100 frames) while plain Newton lands on the middle branch there too.
 //!
 //! # References

@@ -34,7 +34,7 @@
 //!   ([`run_task_uniform`]); the bits are still the generic path's. In a task of particles
 //!   that all lived through the whole frame the velocity slopes' products are formed once
 //!   for the task ([`UniformSlopes`]), and a block's frame is a few adds and multiplies per
-//!   stage on registers (the stage loop unrolled for the common tableaux).
+//!   stage on registers (the stage loop unrolled for up to four weighted stages).
 //! * Collisions are resolved after every substep as in the generic path (from each particle's
 //!   position before the substep). A substep whose new state is not finite stops its tile (the
 //!   tile is left as it was) and the frame fails with the earliest such substep.
@@ -640,12 +640,13 @@ fn run_task_uniform(
         if let Some(sl) = &slopes {
             #[cfg(test)]
             tests::UNIFORM_SLOPES.with(|c| c.set(c.get() + LANES as u64));
+            // the stage count as a constant where it is small, so the stage loop unrolls
             out.failed |= !match sl.rows.len() {
-                1 if sl.simple => sl.step_simple::<1>(plan, q % 3, x, v),
-                2 if sl.simple => sl.step_simple::<2>(plan, q % 3, x, v),
-                3 if sl.simple => sl.step_simple::<3>(plan, q % 3, x, v),
-                4 if sl.simple => sl.step_simple::<4>(plan, q % 3, x, v),
-                _ => sl.step(plan, q % 3, x, v),
+                1 => sl.step(plan, 1, q % 3, x, v),
+                2 => sl.step(plan, 2, q % 3, x, v),
+                3 => sl.step(plan, 3, q % 3, x, v),
+                4 => sl.step(plan, 4, q % 3, x, v),
+                nb => sl.step(plan, nb, q % 3, x, v),
             };
             continue;
         }
@@ -690,9 +691,6 @@ struct UniformSlopes {
     per_substep: usize,
     /// Per stage with `bᵢ ≠ 0`, in order: the range of its `a` terms within a substep's.
     rows: Vec<(usize, usize)>,
-    /// Every such stage has at most one nonzero `aᵢⱼ` (forward Euler, the midpoint rule,
-    /// Heun, Ralston, RK4): [`step_simple`](Self::step_simple) applies.
-    simple: bool,
 }
 
 impl UniformSlopes {
@@ -714,51 +712,12 @@ impl UniformSlopes {
             .iter()
             .map(|&st| (plan.a_start[st], plan.a_start[st + 1]))
             .collect();
-        let simple = rows.iter().all(|&(from, to)| to - from <= 1);
         Self {
             tau,
             terms,
             per_substep,
             rows,
-            simple,
         }
-    }
-
-    /// [`step`](Self::step) for `NB` stages with `bᵢ ≠ 0`, each with at most one `a` term
-    /// (`simple`): the stage loop unrolled, the same operations in the same order.
-    #[inline(always)]
-    fn step_simple<const NB: usize>(
-        &self,
-        plan: &Plan,
-        phase: usize,
-        x_out: &mut [f64; LANES],
-        v_out: &mut [f64; LANES],
-    ) -> bool {
-        let na = plan.a_cols.len();
-        let rows: [(usize, usize); NB] = std::array::from_fn(|j| self.rows[j]);
-        let (mut x, mut v) = (*x_out, *v_out);
-        let phase_terms = &self.terms[phase * plan.substeps * self.per_substep..];
-        for (k, t) in phase_terms
-            .chunks_exact(self.per_substep)
-            .take(plan.substeps)
-            .enumerate()
-        {
-            let bk: &[f64; NB] = plan.b[k * NB..(k + 1) * NB].try_into().expect("NB weights");
-            let dv: &[[f64; LANES]; NB] = t[na..].try_into().expect("NB increments");
-            let v0 = v;
-            for j in 0..NB {
-                let (from, to) = rows[j];
-                let y = if from < to {
-                    let p = &t[from];
-                    std::array::from_fn(|l| v0[l] + p[l])
-                } else {
-                    v0
-                };
-                x = std::array::from_fn(|l| x[l] + bk[j] * (self.tau * y[l]));
-                v = std::array::from_fn(|l| v[l] + dv[j][l]);
-            }
-        }
-        Self::write_if_finite(x, v, x_out, v_out)
     }
 
     /// Write `x`, `v` back when every coordinate is finite; false (nothing written) otherwise.
@@ -780,18 +739,19 @@ impl UniformSlopes {
         true
     }
 
-    /// The frame of the block of phase `phase` (see [`uniform_lanes`]): false, with the
-    /// coordinates left as they were, when a substep is not finite.
+    /// The frame of the block of phase `phase` (see [`uniform_lanes`]), whose plan has `nb`
+    /// stages with `bᵢ ≠ 0`: false, with the coordinates left as they were, when a substep is
+    /// not finite.
     #[inline(always)]
     fn step(
         &self,
         plan: &Plan,
+        nb: usize,
         phase: usize,
         x_out: &mut [f64; LANES],
         v_out: &mut [f64; LANES],
     ) -> bool {
         let na = plan.a_cols.len();
-        let nb = plan.b_cols.len();
         let (mut x, mut v) = (*x_out, *v_out);
         let phase_terms = &self.terms[phase * plan.substeps * self.per_substep..];
         for (k, t) in phase_terms
@@ -804,13 +764,14 @@ impl UniformSlopes {
             let v0 = v;
             // only the stages with bᵢ ≠ 0 reach the state: with a uniform acceleration no
             // stage reads another stage's position slope
-            for ((&(from, to), &bi), dv) in self.rows.iter().zip(bk).zip(b_terms) {
+            for j in 0..nb {
+                let (from, to) = self.rows[j];
                 let mut y = v0;
                 for p in &a_terms[from..to] {
                     y = std::array::from_fn(|l| y[l] + p[l]);
                 }
-                x = std::array::from_fn(|l| x[l] + bi * (self.tau * y[l]));
-                v = std::array::from_fn(|l| v[l] + dv[l]);
+                x = std::array::from_fn(|l| x[l] + bk[j] * (self.tau * y[l]));
+                v = std::array::from_fn(|l| v[l] + b_terms[j][l]);
             }
         }
         Self::write_if_finite(x, v, x_out, v_out)

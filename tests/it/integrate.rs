@@ -1782,26 +1782,10 @@ fn a_method_defined_outside_the_crate_steps_to_frame_times() {
 
 #[test]
 fn van_der_pol_at_a_tenth_costs_no_more_with_the_damping_than_without() {
-    let p = Problem::by_name("van-der-pol:mu=1000").unwrap();
-    let run = |ls: bool| {
-        let mut st = Stepper::new(
-            &scheme::backward_euler(),
-            StepParams::default().with_line_search(ls),
-        )
-        .unwrap();
-        let mut x = p.initial_state();
-        let mut xs = Vec::new();
-        st.run_frames(
-            &p,
-            0.0,
-            &mut x,
-            0.1,
-            100,
-            DtPolicy::Constant(0.1),
-            |_, _, x| xs.push(x[0]),
-        )
-        .unwrap();
-        (*st.stats(), xs)
+    let be = scheme::backward_euler();
+    let run = |damped: bool| {
+        let (stats, xs) = frame_run(&be, "van-der-pol:mu=1000", (0.1, 0.1), 100, damped);
+        (stats, xs[1..].iter().map(|x| x[0]).collect::<Vec<_>>())
     };
     let (damped, xd) = run(true);
     let (plain, xp) = run(false);
@@ -1889,7 +1873,7 @@ fn where_the_damping_costs_more_than_plain_newton_plain_newton_lands_on_a_spurio
     let (plain, xp) = frame_run(&tr, "van-der-pol:mu=1000", (0.1, 0.1), 100, false);
     let peak = |xs: &[Vec<f64>]| xs.iter().map(|x| x[0].abs()).fold(0.0, f64::max);
     assert!(
-        peak(&xp) > 5.0 && peak(&xd) < 3.0,
+        peak(&xp) > 5.5 && peak(&xd) < 3.0,
         "{} {}",
         peak(&xp),
         peak(&xd)

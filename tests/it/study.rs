@@ -1135,7 +1135,8 @@ fn fsal_pairs_reuse_their_last_slope_on_every_step_of_a_double_precision_ladder(
     // and the pair's last slope is the next step's first: s − 1 evaluations per step, plus the
     // very first. (With t + Δt for the end, some steps missed the next index time by an ulp and
     // evaluated their first stage again: Dormand–Prince on decay, 288 evaluations for 46 steps
-    // instead of 277.) The cost study counts the same runs.
+    // instead of 277; Bogacki–Shampine on vortex at 320 steps, 1013 instead of 961.) The cost
+    // study counts the same runs.
     use stepwise::study::convergence::Arithmetic;
     let high = ConvergenceStudy::high_order().with_arithmetic(Arithmetic::Double);
     for scheme in [
@@ -1148,6 +1149,7 @@ fn fsal_pairs_reuse_their_last_slope_on_every_step_of_a_double_precision_ladder(
         for (study, problem) in [
             (&high, "decay"),
             (&high, "vortex"),
+            (&ConvergenceStudy::default(), "vortex"),
             (&ConvergenceStudy::default(), "time-dependent"),
             (&ConvergenceStudy::default(), "logistic"),
         ] {

@@ -292,7 +292,7 @@ impl ExprParser {
         let r = if exp >= 0 {
             BigRational::from_integer(m * ten.pow(exp as u32))
         } else {
-            BigRational::new(m, ten.pow((-exp) as u32))
+            crate::scheme::exact::reduced(m, ten.pow((-exp) as u32))
         };
         Ok(Exact::rational(r))
     }

@@ -43,8 +43,12 @@ pub struct StabilityFunction {
     /// The exact diagonal of a diagonally implicit tableau: `Q = Π (1 − a_ii z)`, so the poles
     /// of R are known exactly (used by the certified threshold factor).
     diagonal: Option<Vec<Exact>>,
-    /// P on an integer scale, for the exact isolation of many-stage limits.
+    /// P on an integer scale, for the exact isolation of many-stage limits (and of a float
+    /// tableau's published P).
     integer: Option<std::sync::Arc<IntegerForm>>,
+    /// The exact P and Q of a float tableau's published decimals
+    /// ([`ButcherTableau::published`]), behind its certified limits.
+    published: Option<std::sync::Arc<(ExactPoly, ExactPoly)>>,
 }
 
 /// A rational polynomial R on a scale where its coefficients are integers:
@@ -67,7 +71,12 @@ impl IntegerForm {
         let mut pow = BigRational::one();
         let mut r = Vec::with_capacity(p.coeffs().len());
         for v in p.coeffs() {
-            r.push(v.as_rational()? * &pow);
+            // On the scale 1 the coefficients as they are (a product reduces by a gcd).
+            r.push(if scale.is_one() {
+                v.as_rational()?.clone()
+            } else {
+                v.as_rational()? * &pow
+            });
             pow *= &d;
         }
         let n = IntPoly::from_rationals(&r);
@@ -204,6 +213,7 @@ impl StabilityFunction {
             stages: None,
             diagonal: None,
             integer: None,
+            published: None,
         }
     }
 
@@ -222,6 +232,7 @@ impl StabilityFunction {
             stages: None,
             diagonal: None,
             integer: None,
+            published: None,
         }
     }
 
@@ -249,6 +260,28 @@ impl StabilityFunction {
     /// The exact P and Q, when the tableau was exact and small enough (see [`MAX_EXACT_WORK`]).
     pub fn exact(&self) -> Option<(&ExactPoly, &ExactPoly)> {
         self.exact.as_ref().map(|(p, q)| (p, q))
+    }
+
+    /// The exact P and Q the certified limits are those of: [`exact`](Self::exact) for an exact
+    /// tableau; for an explicit float tableau that carries its published decimals
+    /// ([`ButcherTableau::published`]: Tsitouras 5(4)) the R of those decimals read exactly,
+    /// while [`numerator`](Self::numerator) stays the R of the doubles (what the method steps
+    /// with). Its limits are isolated on P's integer form ([`super::isolate`]).
+    ///
+    /// ```
+    /// # use stepwise::analysis::StabilityFunction;
+    /// let r = StabilityFunction::from_tableau(stepwise::scheme::tsitouras5().tableau());
+    /// assert!(r.exact().is_none());
+    /// let (p, q) = r.certified_exact().unwrap();
+    /// assert_eq!((p.degree(), q.degree()), (Some(6), Some(0)));
+    /// // Σb of the decimals is 1 − 1.4e-85; of the doubles, 1 − 2.2e-16.
+    /// assert_ne!(p.coeffs()[1], stepwise::scheme::exact::Exact::one());
+    /// assert_eq!(p.coeffs()[1].to_f64(), 1.0);
+    /// assert_eq!(r.numerator().coeffs()[1], 1.0 - f64::EPSILON);
+    /// ```
+    pub fn certified_exact(&self) -> Option<(&ExactPoly, &ExactPoly)> {
+        self.exact()
+            .or_else(|| self.published.as_deref().map(|(p, q)| (p, q)))
     }
 
     /// The stability function of a tableau.
@@ -282,6 +315,12 @@ impl StabilityFunction {
             })
             .unwrap_or_else(BigInt::one);
         r.integer = r.integer_form_at(scale);
+        if r.exact.is_none()
+            && let Some((p, form)) = published_polynomial(t)
+        {
+            r.integer = Some(std::sync::Arc::new(form));
+            r.published = Some(std::sync::Arc::new((p, ExactPoly::constant(Exact::one()))));
+        }
         if t.is_explicit() && t.stages() > STAGE_EVALUATION_ABOVE {
             r.stages = Some(std::sync::Arc::new(ExplicitStages {
                 rows: t
@@ -560,6 +599,20 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
     ))
 }
 
+/// The exact P of an explicit float tableau's published decimals
+/// ([`ButcherTableau::published`]) and its [`IntegerForm`]: every limit of the published method is then the first sign change of
+/// an integer polynomial. Sturm sequences over ℚ on its 1700-bit coefficients would cost about
+/// a second (Tsitouras 5); the integer isolation costs milliseconds.
+fn published_polynomial(t: &ButcherTableau) -> Option<(ExactPoly, IntegerForm)> {
+    let e = t.published().filter(|_| t.is_explicit())?;
+    let nnz = e.a.iter().flatten().filter(|v| !v.is_zero()).count();
+    let p = explicit_integer_path(e, nnz)?;
+    // On the scale 1 (the limits in R's own variable: the threshold factor's largest good
+    // radius is then a double itself, not a double times D rounded down).
+    let form = IntegerForm::new(&p, BigInt::one())?;
+    Some((p, form))
+}
+
 /// The most stages for which an explicit rational tableau beyond [`MAX_EXACT_WORK`] still gets
 /// its exact P, by integer arithmetic on a common denominator (see [`explicit_integer_path`]):
 /// every tableau the parser accepts.
@@ -576,7 +629,6 @@ pub const MAX_INTEGER_PATH_WORDS: f64 = 5e9;
 /// numbers growing by `log₂(D·s)` bits per step (bounded by [`MAX_INTEGER_PATH_WORDS`]).
 fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<ExactPoly> {
     use num_bigint::BigInt;
-    use num_rational::BigRational;
     let s = e.b.len();
     if e.field != 1 || s > MAX_INTEGER_PATH_STAGES || nnz > s * s {
         return None;
@@ -609,7 +661,10 @@ fn explicit_integer_path(e: &crate::scheme::ExactTableau, nnz: usize) -> Option<
             .filter(|(_, y)| !y.is_zero())
             .map(|(x, y)| x * y)
             .sum();
-        p.push(Exact::rational(BigRational::new(num, den.clone())));
+        p.push(Exact::rational(crate::scheme::exact::reduced(
+            num,
+            den.clone(),
+        )));
         // In place: unit entries (SSP(s,2)'s Â is all ones) are additions, no temporaries.
         // v vanishes before its first nonzero entry (the k-th after k steps): skip those
         // columns of each row (sorted by column) without looking at them.

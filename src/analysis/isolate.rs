@@ -21,6 +21,7 @@
 //! of signs", SYMSAC 1976.
 
 use super::exact_poly::{Extent, bisect_bracket};
+use crate::scheme::exact::gcd_big;
 use num_bigint::BigInt;
 use num_integer::Integer;
 use num_rational::BigRational;
@@ -48,7 +49,7 @@ impl IntPoly {
         // lcm(l, d) = l·d/gcd(d, l mod d): the remainder first, the binary gcd on small numbers.
         let l = r.iter().fold(BigInt::one(), |l, v| {
             let d = v.denom();
-            let g = d.gcd(&(&l % d));
+            let g = gcd_big(d, &(&l % d));
             l / g * d
         });
         Self::new(r.iter().map(|v| v.numer() * (&l / v.denom())).collect()).primitive()
@@ -79,7 +80,7 @@ impl IntPoly {
             g = if g.is_zero() {
                 v.abs()
             } else {
-                g.gcd(&(v % &g))
+                gcd_big(&g, &(v % &g))
             };
             if g.is_one() {
                 return self.clone();
@@ -138,7 +139,59 @@ impl IntPoly {
     }
 
     /// The exact sign of `p(x)`, by Horner's rule on `x = a/b` cleared of denominators.
+    ///
+    /// A floating-point Horner evaluation with a rigorous error bound decides first
+    /// ([`Self::float_sign_at`]); the exact evaluation runs only when that bound does not
+    /// separate the value from 0 (near a root), so the answer is always the exact sign.
     pub fn sign_at(&self, x: &BigRational) -> Ordering {
+        match self.float_sign_at(x) {
+            Some(s) => s,
+            None => self.exact_sign_at(x),
+        }
+    }
+
+    /// The sign of `p(x)` when a floating-point evaluation decides it, else `None`.
+    ///
+    /// The coefficients, scaled by one power of two so that the largest is about 2⁹⁰⁰, are
+    /// rounded to doubles (relative error ≤ 2⁻⁵², from their leading 64 bits), x to its nearest
+    /// double (≤ 2⁻⁵³), and p is evaluated by Horner's rule together with `Σ|c_i||x|^i`. The
+    /// three errors (coefficients, x, Horner: Higham, *Accuracy and Stability of Numerical
+    /// Algorithms*, §5.1) total less than `(3n + 3)·2⁻⁵³·Σ|c_i||x|^i` for n coefficients; the
+    /// sign is reported only when the computed value exceeds `(8n + 16)·2⁻⁵³` times that sum
+    /// (plus an absolute allowance for underflow). `None` near a root, for x beyond 2^±64, and
+    /// when a non-zero coefficient is 2¹⁸⁰⁰ times smaller than the largest (it would vanish in
+    /// the scaling).
+    pub fn float_sign_at(&self, x: &BigRational) -> Option<Ordering> {
+        let n = self.c.len();
+        let top = self.c.iter().map(BigInt::bits).max()? as i64;
+        let shift = top - 900;
+        let xf = crate::scheme::exact::rational_to_f64(x);
+        let size = xf.abs();
+        if !(xf == 0.0 || (size >= 2f64.powi(-64) && size <= 2f64.powi(64))) {
+            return None;
+        }
+        let (mut acc, mut mag) = (0.0f64, 0.0f64);
+        for v in self.c.iter().rev() {
+            let c = scaled_to_f64(v, shift)?;
+            acc = acc * xf + c;
+            mag = mag * size + c.abs();
+        }
+        if !(acc.is_finite() && mag.is_finite()) {
+            return None;
+        }
+        let tiny = f64::from_bits(1);
+        let bound = mag * ((8 * n + 16) as f64 * f64::EPSILON / 2.0) + (4 * n) as f64 * tiny;
+        if acc > bound {
+            Some(Ordering::Greater)
+        } else if acc < -bound {
+            Some(Ordering::Less)
+        } else {
+            None
+        }
+    }
+
+    /// The exact sign of `p(x)` by homogeneous Horner in integers.
+    fn exact_sign_at(&self, x: &BigRational) -> Ordering {
         let (a, b) = (x.numer(), x.denom());
         let Some(last) = self.c.last() else {
             return Ordering::Equal;
@@ -189,12 +242,12 @@ impl IntPoly {
         if self.c.is_empty() {
             return Some(other.primitive().positive_lead());
         }
-        let (f, g) = (self.primitive(), other.primitive());
-        if f.c.len() == 1 || g.c.len() == 1 {
+        if self.c.len() == 1 || other.c.len() == 1 || self.coprime_mod_one_prime(other) {
             return Some(Self::one());
         }
+        let (f, g) = (self.primitive(), other.primitive());
         let (lf, lg) = (f.c.last().expect("non-zero"), g.c.last().expect("non-zero"));
-        let lc = lf.gcd(lg);
+        let lc = gcd_big(lf, lg);
         // Mignotte: a factor's coefficients, scaled to leading coefficient lc, stay below
         // lc·2^deg·‖f‖; the modulus must exceed twice that.
         let norm_bits = |p: &Self| p.c.iter().map(|v| v.bits()).max().unwrap_or(0);
@@ -242,6 +295,21 @@ impl IntPoly {
             }
         }
         None
+    }
+
+    /// True when the gcd modulo the first prime that divides neither leading coefficient is a
+    /// constant: then the polynomials are coprime over ℚ (a common factor h of degree ≥ 1 would
+    /// divide both modulo p with its degree kept, as p does not divide h's leading coefficient,
+    /// a divisor of theirs). Decides the usual case (`gcd(f, f')` of a square-free f) without
+    /// the contents, whose gcds on thousand-bit coefficients cost more than the rest.
+    fn coprime_mod_one_prime(&self, other: &Self) -> bool {
+        let (lf, lg) = (self.c.last(), other.c.last());
+        let Some(p) = Primes::new().take(8).find(|&p| {
+            lf.is_some_and(|v| reduce(v, p) != 0) && lg.is_some_and(|v| reduce(v, p) != 0)
+        }) else {
+            return false;
+        };
+        gcd_mod(&self.reduce(p), &other.reduce(p), p).len() == 1
     }
 
     fn positive_lead(self) -> Self {
@@ -293,6 +361,29 @@ impl IntPoly {
         }
         Some(out.primitive())
     }
+}
+
+/// `v·2^(−shift)` as a double with relative error at most 2⁻⁵² (its leading 64 bits, rounded),
+/// for `v·2^(−shift)` of at most 2⁹⁰⁰; `None` when a non-zero value is below 2⁻⁹⁰⁰ (it would
+/// lose its relative accuracy to underflow).
+fn scaled_to_f64(v: &BigInt, shift: i64) -> Option<f64> {
+    if v.is_zero() {
+        return Some(0.0);
+    }
+    let bits = v.bits() as i64;
+    let drop = (bits - 64).max(0);
+    let e = drop - shift;
+    if bits - shift < -900 || bits - shift > 901 {
+        return None;
+    }
+    let lead = (v.magnitude() >> drop as usize).to_u64()? as f64;
+    // 2^e exactly (a normal double: −964 ≤ e ≤ 900).
+    let pow = f64::from_bits(((e + 1023) as u64) << 52);
+    Some(if v.is_negative() {
+        -lead * pow
+    } else {
+        lead * pow
+    })
 }
 
 trait SignOrdering {

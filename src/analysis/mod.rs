@@ -152,7 +152,11 @@ pub struct Analysis {
     /// the parser's 500 stages; dense many-stage tableaux whose coefficient is not a simple
     /// rational may exceed it, and this is then false although the stability limits are still
     /// certified). False also for float tableaux and for tableaux too large for exact
-    /// arithmetic.
+    /// arithmetic — except a float tableau that carries the decimals it was rounded from
+    /// ([`ButcherTableau::published`](crate::scheme::ButcherTableau::published): Tsitouras
+    /// 5(4)), whose limits are certified for the method *as published*, its decimals read as
+    /// exact rationals (the doubles it steps with differ from them by round-off, and their
+    /// exact R by about 1e-16; [`StabilityFunction::certified_exact`]).
     pub certified: bool,
     /// Diagnoses for the user (a declared order that disagrees, decimals that are not exact).
     pub warnings: Vec<String>,
@@ -343,7 +347,7 @@ pub fn analyze(
         monotonicity::threshold_factor_certified(&r, Some(monotone));
     let a_stable = stability::is_a_stable_given(&r, imag);
     let (ssp, ssp_certified) = monotonicity::ssp_coefficient_certified(t, || threshold);
-    let certified = r.exact().is_some()
+    let certified = r.certified_exact().is_some()
         && real_certified
         && imag_certified
         && monotone_certified

@@ -406,8 +406,10 @@ pub(crate) fn ssp_coefficient_certified(
         }
         K[(s, i)] = t.b()[i];
     }
+    // A float tableau's published decimals, if any: C of the method as published.
     let exact = t
         .exact()
+        .or_else(|| t.published())
         .map(|e| ExactSsp::new(&e.a, &e.b, t.is_explicit()));
     if let Some(x) = &exact {
         // r = 0: K ≥ 0 exactly (no work to speak of).

@@ -535,6 +535,39 @@ pub struct PublishedDigits {
     pub c: &'static [&'static str],
 }
 
+impl PublishedDigits {
+    /// The digits read as exact rationals (every decimal is one): the method as published, of
+    /// which the catalogue's double tableau is the rounding ([`ButcherTableau::published`]).
+    ///
+    /// ```
+    /// let d = stepwise::scheme::published_digits("tsitouras5").unwrap();
+    /// let e = d.exact_tableau();
+    /// // The nodes are the row sums only to the printed digits, and b sums to 1 − 1.4e-85.
+    /// let sum = e.b.iter().fold(stepwise::scheme::exact::Exact::zero(), |s, v| &s + v);
+    /// assert!(sum != stepwise::scheme::exact::Exact::one() && (sum.to_f64() - 1.0).abs() < 1e-80);
+    /// ```
+    pub fn exact_tableau(&self) -> super::ExactTableau {
+        let read = |v: &str| parse_exact(v).expect("a published decimal");
+        let s = self.b.len();
+        let a = self
+            .a
+            .iter()
+            .map(|row| {
+                let mut r: Vec<Exact> = row.iter().map(|v| read(v)).collect();
+                r.resize(s, Exact::zero());
+                r
+            })
+            .collect();
+        super::ExactTableau {
+            a,
+            b: self.b.iter().map(|v| read(v)).collect(),
+            c: self.c.iter().map(|v| read(v)).collect(),
+            field: 1,
+            b_hat: None,
+        }
+    }
+}
+
 /// The published digits of the catalogue scheme `id`, when its tableau is given in decimals.
 pub fn published_digits(id: &str) -> Option<&'static PublishedDigits> {
     match id {
@@ -597,8 +630,10 @@ static TSITOURAS5_DIGITS: PublishedDigits = PublishedDigits {
 
 /// Tsitouras 5(4), first same as last (DifferentialEquations.jl's default `Tsit5`). Published
 /// as decimals (not exact fractions), so the tableau is in floating point and its order
-/// conditions are decided to 1e-12: the digits below are the 80-digit values of the paper's
-/// construction (as in OrdinaryDiffEq.jl), each read as its nearest double.
+/// conditions are decided to 1e-12: the digits below are the 85-digit values of the paper's
+/// construction (as in OrdinaryDiffEq.jl), each read as its nearest double. The tableau also
+/// carries those decimals read exactly ([`ButcherTableau::published`]): the stability and
+/// monotonicity limits of the analysis are certified for the method as published.
 pub fn tsitouras5() -> Scheme {
     let f = |v: &str| -> f64 { v.parse().expect("a decimal") };
     let row = |r: &[&str]| r.iter().map(|v| f(v)).collect::<Vec<f64>>();
@@ -626,7 +661,9 @@ pub fn tsitouras5() -> Scheme {
     let t = ButcherTableau::explicit(&rows, &row(d.b)).expect("a valid 7-stage tableau");
     let t = ButcherTableau::new(t.a().to_vec(), t.b().to_vec(), Some(c))
         .and_then(|t| t.with_embedded(b_hat, Some(4)))
-        .expect("a valid pair");
+        .expect("a valid pair")
+        .with_published(d.exact_tableau())
+        .expect("the doubles are the published digits rounded");
     Scheme::new(
         "tsitouras5",
         "Tsitouras 5(4)",

@@ -245,6 +245,22 @@ pub fn gcd_big(a: &BigInt, b: &BigInt) -> BigInt {
     BigInt::from(gcd_uint(a.magnitude().clone(), b.magnitude().clone()))
 }
 
+/// `n/d` in lowest terms (`d ≠ 0`), reduced by [`gcd_big`]: the same value as
+/// `BigRational::new`, whose binary gcd costs far more on numbers of thousands of bits.
+pub(crate) fn reduced(n: BigInt, d: BigInt) -> BigRational {
+    assert!(!d.is_zero(), "a zero denominator");
+    if n.is_zero() {
+        return BigRational::zero();
+    }
+    let g = gcd_big(&n, &d);
+    let (n, d) = if g.is_one() { (n, d) } else { (n / &g, d / &g) };
+    if d.is_negative() {
+        BigRational::new_raw(-n, -d)
+    } else {
+        BigRational::new_raw(n, d)
+    }
+}
+
 /// [`gcd_big`] on magnitudes.
 fn gcd_uint(mut a: BigUint, mut b: BigUint) -> BigUint {
     if a < b {

@@ -23,6 +23,9 @@ pub struct ButcherTableau {
     c: Vec<f64>,
     exact: Option<ExactTableau>,
     embedded: Option<Embedded>,
+    /// The method as published, when the floats are the roundings of longer decimals
+    /// ([`ButcherTableau::published`]).
+    published: Option<std::sync::Arc<ExactTableau>>,
 }
 
 /// Embedded weights `b̂` of a pair: a second solution `x̂ = x_n + Δt Σ b̂_i K_i` from the same
@@ -185,6 +188,7 @@ impl ButcherTableau {
             c,
             exact: None,
             embedded: None,
+            published: None,
         })
     }
 
@@ -290,6 +294,7 @@ impl ButcherTableau {
             c: self.c.clone(),
             exact,
             embedded: None,
+            published: None,
         })
     }
 
@@ -384,6 +389,40 @@ impl ButcherTableau {
     /// The exact entries, when the tableau was written exactly.
     pub fn exact(&self) -> Option<&ExactTableau> {
         self.exact.as_ref()
+    }
+
+    /// The method as published, for a float tableau whose entries are the nearest doubles of
+    /// longer published decimals (Tsitouras 5(4)): those decimals read as exact rationals. The
+    /// doubles are what the integrators step with and what the order conditions are checked on;
+    /// the certified limits of the analysis are those of this exact tableau (see
+    /// [`crate::analysis::Analysis::certified`]).
+    pub fn published(&self) -> Option<&ExactTableau> {
+        self.published.as_deref()
+    }
+
+    /// The same float tableau carrying the exact tableau it was rounded from
+    /// ([`published`](Self::published)); `None` when the tableau is exact already, the shapes
+    /// differ, or some double of A or b is not the nearest double of its published entry.
+    pub(crate) fn with_published(mut self, published: ExactTableau) -> Option<Self> {
+        let s = self.stages();
+        let rounds_to = |x: &[f64], e: &[Exact]| {
+            x.len() == e.len()
+                && x.iter()
+                    .zip(e)
+                    .all(|(x, e)| x.to_bits() == e.to_f64().to_bits())
+        };
+        let fits = self.exact.is_none()
+            && published.a.len() == s
+            && self
+                .a
+                .iter()
+                .zip(&published.a)
+                .all(|(x, e)| rounds_to(x, e))
+            && rounds_to(&self.b, &published.b);
+        fits.then(|| {
+            self.published = Some(std::sync::Arc::new(published));
+            self
+        })
     }
 
     /// An explicit tableau from the strictly-lower rows of A, written as in a paper: row i lists

@@ -49,7 +49,18 @@ pub struct StabilityFunction {
     /// The exact P and Q of a float tableau's published decimals
     /// ([`ButcherTableau::published`]), behind its certified limits.
     published: Option<std::sync::Arc<(ExactPoly, ExactPoly)>>,
+    /// True when the exact limits are isolated on [`Self::integer`] although the margins are
+    /// of Sturm's degrees: P's coefficients are longer than [`LONG_COEFFICIENT_BITS`].
+    prefer_integer: bool,
 }
+
+/// Past this many bits in a numerator or denominator of an exact polynomial P (Q = 1), its
+/// limits are isolated on P's integer form ([`super::isolate`]: modular gcds, Descartes) rather
+/// than by Sturm sequences over ℚ, whose remainders grow with the coefficients: Tsitouras 5's
+/// 85-digit decimals as a tableau file give coefficients of up to 1900 bits, 1.8 s by Sturm and
+/// milliseconds by the integer isolation. Tableaux of fractions and short decimals stay far
+/// below it.
+pub const LONG_COEFFICIENT_BITS: u64 = 1024;
 
 /// A rational polynomial R on a scale where its coefficients are integers:
 /// `P(Dσ) = N(σ)/N(0)` with coprime integer coefficients of N, `N(0) > 0` and `D > 0` (the
@@ -214,6 +225,7 @@ impl StabilityFunction {
             diagonal: None,
             integer: None,
             published: None,
+            prefer_integer: false,
         }
     }
 
@@ -233,6 +245,7 @@ impl StabilityFunction {
             diagonal: None,
             integer: None,
             published: None,
+            prefer_integer: false,
         }
     }
 
@@ -315,6 +328,19 @@ impl StabilityFunction {
             })
             .unwrap_or_else(BigInt::one);
         r.integer = r.integer_form_at(scale);
+        if r.integer.is_none()
+            && let Some((p, q)) = r.exact()
+            && q.degree() == Some(0)
+            && q.coeffs()[0] == Exact::one()
+            && p.coeffs().iter().any(|c| {
+                c.as_rational()
+                    .is_some_and(|v| v.numer().bits().max(v.denom().bits()) > LONG_COEFFICIENT_BITS)
+            })
+            && let Some(form) = IntegerForm::new(p, BigInt::one())
+        {
+            r.integer = Some(std::sync::Arc::new(form));
+            r.prefer_integer = true;
+        }
         if r.exact.is_none()
             && let Some((p, form)) = published_polynomial(t)
         {
@@ -375,9 +401,16 @@ impl StabilityFunction {
     }
 
     /// P on an integer scale, for a polynomial R with rational coefficients whose margins are
-    /// beyond [`MAX_EXACT_MARGIN_DEGREE`].
+    /// beyond [`MAX_EXACT_MARGIN_DEGREE`] (or whose coefficients are longer than
+    /// [`LONG_COEFFICIENT_BITS`], or which comes from published decimals).
     pub(crate) fn integer_form(&self) -> Option<&IntegerForm> {
         self.integer.as_deref()
+    }
+
+    /// True when the limits of an exact R are isolated on its integer form although its margins
+    /// are of Sturm's degrees (coefficients longer than [`LONG_COEFFICIENT_BITS`]).
+    pub(crate) fn prefers_integer_isolation(&self) -> bool {
+        self.prefer_integer
     }
 
     /// The number of stages behind the stage evaluation, if any.

@@ -715,6 +715,100 @@ mod tests {
         assert_eq!(t3.gcd(&t5).unwrap(), IntPoly::one());
     }
 
+    /// A seeded 64-bit generator (SplitMix64) for the random cases below.
+    fn splitmix(state: &mut u64) -> u64 {
+        *state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    }
+
+    /// A random integer of about `bits` bits with a random sign.
+    fn big(state: &mut u64, bits: usize) -> BigInt {
+        let mut v = BigInt::zero();
+        for _ in 0..bits.div_ceil(64) {
+            v = (v << 64usize) + BigInt::from(splitmix(state));
+        }
+        v >>= (bits.div_ceil(64) * 64 - bits) as u64;
+        if splitmix(state) % 2 == 0 { -v } else { v }
+    }
+
+    #[test]
+    fn the_float_filter_never_contradicts_the_exact_sign() {
+        // Random polynomials with coefficients of 1–3000 bits (Tsitouras 5's margins have
+        // about 3400), each times a linear factor (b x − a), at random rationals, at the exact
+        // root a/b (value 0: the filter must stand aside) and a few ulps from it (the filter
+        // must not guess), at 0 and at points beyond 2^±64 (out of its range).
+        let mut state = 15;
+        let (mut decided, mut total, mut at_roots) = (0, 0, 0);
+        for case in 0..300 {
+            let deg = 1 + case % 13;
+            let bits = [1, 20, 64, 65, 300, 1700, 3000][case % 7];
+            let mut c: Vec<BigInt> = (0..=deg).map(|_| big(&mut state, bits)).collect();
+            if case % 5 == 0 {
+                c[deg / 2] = BigInt::zero();
+            }
+            if c[deg].is_zero() {
+                c[deg] = BigInt::one();
+            }
+            let a = big(&mut state, 40);
+            let b: BigInt = BigInt::from(splitmix(&mut state) >> 20) + 1;
+            let root = BigRational::new(a.clone(), b.clone());
+            let p = IntPoly::new(c).mul(&IntPoly::new(vec![-a, b]));
+            let eps = BigRational::new(BigInt::one(), BigInt::one() << 60usize);
+            let mut points = vec![
+                root.clone(),
+                &root + &eps * &root,
+                &root - &eps * &root,
+                BigRational::zero(),
+                BigRational::from_integer(BigInt::one() << 70usize),
+            ];
+            for _ in 0..6 {
+                let n = big(&mut state, 50);
+                let d: BigInt = BigInt::from(splitmix(&mut state) >> 14) + 1;
+                points.push(BigRational::new(n, d));
+            }
+            for x in &points {
+                let exact = p.exact_sign_at(x);
+                total += 1;
+                match p.float_sign_at(x) {
+                    Some(s) => {
+                        decided += 1;
+                        assert_eq!(s, exact, "case {case} at {x}");
+                    }
+                    None if x == &root => at_roots += 1,
+                    None => {}
+                }
+                assert_eq!(p.sign_at(x), exact);
+            }
+            assert_eq!(p.exact_sign_at(&root), Ordering::Equal);
+        }
+        // The filter stood aside at every exact root and decided most other points.
+        assert_eq!(at_roots, 300);
+        assert!(decided * 10 > total * 6, "{decided} of {total}");
+    }
+
+    #[test]
+    fn the_one_prime_coprimality_test_only_answers_for_coprime_pairs() {
+        // (2x − 1)(x + 3) and (2x − 1)(x − 5): a common factor, found by the full gcd.
+        let f = ip(&[-1, 2]).mul(&ip(&[3, 1]));
+        let g = ip(&[-1, 2]).mul(&ip(&[-5, 1]));
+        assert!(!f.coprime_mod_one_prime(&g));
+        assert_eq!(f.gcd(&g).unwrap(), ip(&[-1, 2]));
+        // Coprime, with big coefficients: decided by one prime, the gcd is 1.
+        let mut state = 7;
+        let h = IntPoly::new((0..8).map(|_| big(&mut state, 2000)).collect());
+        let k = IntPoly::new((0..6).map(|_| big(&mut state, 2000)).collect());
+        assert!(h.coprime_mod_one_prime(&k));
+        assert_eq!(h.gcd(&k).unwrap(), IntPoly::one());
+        // A square with big coefficients keeps its factor: odd part of h²·(x − 2) is (x − 2)
+        // times nothing of h.
+        let sq = h.mul(&h).mul(&ip(&[-2, 1]));
+        assert!(!sq.coprime_mod_one_prime(&sq.derivative()));
+        assert_eq!(sq.odd_part().unwrap(), ip(&[-2, 1]));
+    }
+
     #[test]
     fn agrees_with_sturm() {
         // (τ − 1)² (τ − 3)³ (2τ − 5)(τ² + 1): changes sign at 5/2 first.

@@ -18,7 +18,9 @@ pub mod region;
 mod stability;
 mod timestep;
 
-pub use amplification::{MAX_EXACT_MARGIN_DEGREE, MAX_EXACT_WORK, StabilityFunction};
+pub use amplification::{
+    LONG_COEFFICIENT_BITS, MAX_EXACT_MARGIN_DEGREE, MAX_EXACT_WORK, StabilityFunction,
+};
 pub use monotonicity::{monotone_limit, ssp_coefficient, threshold_factor};
 pub use order::{
     MAX_CHECKED_ORDER, OrderReport, order_of_accuracy, order_report, stability_order, tree_counts,

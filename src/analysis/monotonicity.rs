@@ -105,7 +105,7 @@ fn monotone_limit_float(r: &StabilityFunction, real: Limit) -> Limit {
 fn exact_small(r: &StabilityFunction) -> Option<(&ExactPoly, &ExactPoly)> {
     let (p, q) = r.exact()?;
     let deg = p.degree().unwrap_or(0) + q.degree().unwrap_or(0);
-    (deg <= MAX_EXACT_MARGIN_DEGREE).then_some((p, q))
+    (deg <= MAX_EXACT_MARGIN_DEGREE && !r.prefers_integer_isolation()).then_some((p, q))
 }
 
 /// The exact numerators of `R^{(k)}(−τ)`, k = 0..=k_max (see [`derivative_numerators`]).

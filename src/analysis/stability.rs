@@ -8,9 +8,13 @@
 //! (the direction `d` is a double, hence an exact dyadic rational) and its first sign change is
 //! isolated by a Sturm sequence ([`first_sign_change`]): the reported limit is a lower bound of
 //! the exact value within 2⁻⁵² relative, along every ray, including rays that hug the imaginary
-//! axis and regions that pinch or touch |R| = 1. Tableaux given only as floats, or too large for
-//! exact arithmetic, use the floating-point root finder [`nonneg_extent`], which has no such
-//! guarantee.
+//! axis and regions that pinch or touch |R| = 1. A float tableau that carries the decimals it
+//! was rounded from (Tsitouras 5(4), [`ButcherTableau::published`]) gets the same certificate
+//! for those decimals read exactly (on P's integer form, [`super::isolate`]). Other tableaux
+//! given only as floats, or too large for exact arithmetic, use the floating-point root finder
+//! [`nonneg_extent`], which has no such guarantee.
+//!
+//! [`ButcherTableau::published`]: crate::scheme::ButcherTableau::published
 //!
 //! [`first_sign_change`]: super::exact_poly::first_sign_change
 //! [`nonneg_extent`]: super::poly::nonneg_extent
@@ -118,13 +122,17 @@ fn sampled_ray_limit(r: &StabilityFunction, d: Complex64, s: usize) -> Limit {
 /// The certified extent of `|R(dτ)| ≤ 1` from 0, when R and `d` are exact (see the module docs):
 /// Sturm sequences up to margin degree [`MAX_EXACT_MARGIN_DEGREE`]; beyond it, for rational
 /// coefficients, the integer isolation of [`super::isolate`] (modular odd part, Descartes
-/// bisection) — on P's integer form for a polynomial R of any degree, on the exact margin for a
+/// bisection) — on P's integer form for a polynomial R of any degree (also below degree 40 when
+/// its coefficients are longer than [`LONG_COEFFICIENT_BITS`]), on the exact margin for a
 /// rational R up to margin degree [`MAX_INTEGER_MARGIN_DEGREE`]. `None` when not exact (or in
 /// ℚ(√d) beyond degree 40).
 ///
 /// [`MAX_EXACT_MARGIN_DEGREE`]: super::MAX_EXACT_MARGIN_DEGREE
+/// [`LONG_COEFFICIENT_BITS`]: super::LONG_COEFFICIENT_BITS
 pub fn exact_ray_extent(r: &StabilityFunction, d: Complex64) -> Option<Extent> {
-    if let Some(m) = r.exact_ray_margin(d) {
+    if !r.prefers_integer_isolation()
+        && let Some(m) = r.exact_ray_margin(d)
+    {
         return Some(first_sign_change(&m));
     }
     if let Some(form) = r.integer_form() {

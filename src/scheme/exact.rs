@@ -535,6 +535,42 @@ mod tests {
     /// two, the 64-bit boundary, sizes that differ by hundreds of bits, and products of
     /// large powers with a big common factor (many Lehmer steps before the word gcd).
     #[test]
+    fn reduced_agrees_with_bigrational_new() {
+        let mut x: u64 = 3;
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let ten = BigInt::from(10).pow(85);
+        for k in 0..200 {
+            let common = BigInt::from(next() >> (k % 64));
+            let n: BigInt =
+                BigInt::from(next()) * &common * BigInt::from(if k % 3 == 0 { -1 } else { 1 });
+            let d = if k % 4 == 0 {
+                ten.clone()
+            } else {
+                BigInt::from(next() | 1) * &common * BigInt::from(if k % 5 == 0 { -1 } else { 1 })
+            };
+            if d.is_zero() {
+                continue;
+            }
+            let r = reduced(n.clone(), d.clone());
+            assert_eq!(r, BigRational::new(n, d.clone()));
+            assert!(r.denom().is_positive());
+        }
+        assert_eq!(
+            reduced(BigInt::zero(), BigInt::from(-7)),
+            BigRational::zero()
+        );
+        assert_eq!(
+            reduced(BigInt::from(6), BigInt::from(-4)),
+            BigRational::new(BigInt::from(-3), BigInt::from(2))
+        );
+    }
+
+    #[test]
     fn lehmer_gcd_agrees_with_the_binary_gcd() {
         let p = |b: u32, e: u32| BigInt::from(b).pow(e);
         let common = &p(3, 41) * &p(13, 7) + BigInt::one();

@@ -508,6 +508,34 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_published_tableau_must_round_to_the_doubles() {
+        let digits = crate::scheme::published_digits("tsitouras5").unwrap();
+        let exact = digits.exact_tableau();
+        let t = crate::scheme::tsitouras5().tableau().clone();
+        assert!(t.published().is_some());
+        let plain = ButcherTableau::new(t.a().to_vec(), t.b().to_vec(), None).unwrap();
+        assert!(plain.published().is_none());
+        assert!(plain.clone().with_published(exact.clone()).is_some());
+        // One double an ulp off its decimal: refused.
+        let mut a = t.a().to_vec();
+        a[3][1] = a[3][1].next_up();
+        let off = ButcherTableau::new(a, t.b().to_vec(), None).unwrap();
+        assert!(off.with_published(exact.clone()).is_none());
+        let mut b = t.b().to_vec();
+        b[0] = b[0].next_down();
+        let off = ButcherTableau::new(t.a().to_vec(), b, None).unwrap();
+        assert!(off.with_published(exact.clone()).is_none());
+        // An exact tableau has no use for one; nor a tableau of another shape.
+        let e = |v: i64| Exact::int(v);
+        let exact_t = ButcherTableau::from_exact(vec![vec![e(0)]], vec![e(1)], None).unwrap();
+        assert!(exact_t.with_published(exact.clone()).is_none());
+        let one = ButcherTableau::new(vec![vec![0.0]], vec![1.0], None).unwrap();
+        assert!(one.with_published(exact).is_none());
+        // The embedded method (float b̂) does not inherit it.
+        assert!(t.embedded().unwrap().published().is_none());
+    }
+
+    #[test]
     fn rejects_bad_shapes() {
         assert_eq!(
             ButcherTableau::new(vec![], vec![], None),

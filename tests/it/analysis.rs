@@ -573,22 +573,31 @@ mod certified {
         );
     }
 
+    /// A fixture coefficient: an expression the parser reads, or a fraction of integers too
+    /// long for it (Tsitouras 5's decimals give P coefficients of thousands of digits).
+    fn fixture_number(text: &str) -> Exact {
+        parse_exact(text).unwrap_or_else(|_| {
+            let (n, d) = text.split_once('/').unwrap_or((text, "1"));
+            let big = |v: &str| v.trim().parse::<BigInt>().unwrap();
+            Exact::rational(BigRational::new(big(n), big(d)))
+        })
+    }
+
     #[test]
     fn every_limit_is_a_certified_lower_bound() {
         let fx = fixtures();
         let rows = fx["schemes"].as_array().unwrap();
-        assert!(rows.len() >= 24);
-        // Every catalogue scheme with an exact tableau has its row; Tsitouras 5 is published
-        // as decimals and stored as doubles, so it is not certified (and says so).
+        assert!(rows.len() >= 25);
+        // Every catalogue scheme has its row and is certified, with no exception: Tsitouras 5,
+        // stored as doubles, is certified for its published decimals read exactly (the
+        // fixture's row is computed from the same digits, tests/fixtures/tsitouras5-digits.toml).
         for s in stepwise::scheme::catalogue() {
-            let covered = rows.iter().any(|r| r["scheme"] == s.id());
-            assert_eq!(covered, s.id() != "tsitouras5", "{} in the fixture", s.id());
-            assert_eq!(
-                analyze(&s, &[], 0.9).unwrap().certified,
-                covered,
-                "{}",
+            assert!(
+                rows.iter().any(|r| r["scheme"] == s.id()),
+                "{} in the fixture",
                 s.id()
             );
+            assert!(analyze(&s, &[], 0.9).unwrap().certified, "{}", s.id());
         }
         for row in rows {
             let name = row["scheme"].as_str().unwrap();
@@ -611,7 +620,7 @@ mod certified {
                 v.as_array()
                     .unwrap()
                     .iter()
-                    .map(|c| parse_exact(c.as_str().unwrap()).unwrap())
+                    .map(|c| fixture_number(c.as_str().unwrap()))
                     .collect()
             };
             let ours = |v: &Option<Vec<String>>| -> Vec<Exact> {
@@ -622,6 +631,17 @@ mod certified {
                     .collect()
             };
             let sf = &a.stability_function;
+            // The R the limits are certified for is sympy's; it is printed exactly unless the
+            // tableau is a float one carrying its published decimals (then its floats are the
+            // doubles' R, and the exact R is the decimals').
+            let r = StabilityFunction::from_tableau(s.tableau());
+            let (p, q) = r.certified_exact().expect("an exact R");
+            assert_eq!(p.coeffs(), &exact(&row["numerator"])[..], "{name} P");
+            assert_eq!(q.coeffs(), &exact(&row["denominator"])[..], "{name} Q");
+            if s.tableau().published().is_some() {
+                assert!(sf.numerator_exact.is_none() && !a.order_exact, "{name}");
+                continue;
+            }
             assert_eq!(
                 ours(&sf.numerator_exact),
                 exact(&row["numerator"]),
@@ -633,6 +653,71 @@ mod certified {
                 "{name} Q"
             );
         }
+    }
+
+    /// The fixture file of Tsitouras 5's decimals is the catalogue's published digits, and the
+    /// catalogue's doubles are their roundings; the analysis reports the doubles' R and float
+    /// order (nominal 5, no exact-order claim from decimals whose order conditions hold only to
+    /// about 1e-17) beside limits certified for the decimals.
+    #[test]
+    fn tsitouras5_is_certified_for_its_published_decimals() {
+        let file = load("tsitouras5-digits.toml");
+        let published = stepwise::scheme::published_digits("tsitouras5")
+            .unwrap()
+            .exact_tableau();
+        let e = file.tableau().exact().unwrap();
+        assert_eq!(
+            (&e.a, &e.b, &e.c),
+            (&published.a, &published.b, &published.c)
+        );
+        let ts = scheme::tsitouras5();
+        let t = ts.tableau();
+        assert!(t.exact().is_none());
+        assert_eq!(t.published().map(|p| (&p.a, &p.b)), Some((&e.a, &e.b)));
+        for (row, exact_row) in t.a().iter().zip(&e.a) {
+            for (x, v) in row.iter().zip(exact_row) {
+                assert_eq!(x.to_bits(), v.to_f64().to_bits());
+            }
+        }
+        let a = analyze(&ts, &[], 0.9).unwrap();
+        assert!(a.certified && !a.order_exact && a.warnings.is_empty());
+        assert_eq!((a.order, a.nominal_order), (5, Some(5)));
+        let doubles = StabilityFunction::from_tableau(t);
+        assert_eq!(a.stability_function.numerator, doubles.numerator().coeffs());
+        // The doubles' Σb is 1 − 2⁻⁵²: their own |R(iy)| exceeds 1 just off 0, so their exact
+        // imaginary limit is 0; the decimals' is 0.478, and that is the one reported.
+        assert_eq!(a.stability_function.numerator[1], 1.0 - f64::EPSILON);
+        assert!(finite(a.imag_stability_limit) > 0.47);
+        // The same decimals as a tableau file (an exact tableau: exact order 0, with the
+        // diagnosis) give the same certified limits, by the same integer isolation (their
+        // coefficients are longer than LONG_COEFFICIENT_BITS).
+        let from_file = analyze(&file, &[], 0.9).unwrap();
+        assert!(from_file.certified && from_file.order_exact);
+        assert!(
+            from_file
+                .warnings
+                .iter()
+                .any(|w| w.contains("are these decimals exact?"))
+        );
+        assert_eq!(
+            [
+                from_file.real_stability_limit,
+                from_file.imag_stability_limit,
+                from_file.monotone_limit,
+                from_file.threshold_factor,
+                from_file.ssp_coefficient
+            ],
+            [
+                a.real_stability_limit,
+                a.imag_stability_limit,
+                a.monotone_limit,
+                a.threshold_factor,
+                a.ssp_coefficient
+            ]
+        );
+        // The embedded method (float b̂, no published digits for it) is not certified.
+        let emb = stepwise::analysis::analyze_embedded(&ts, &[], 0.9).unwrap();
+        assert!(!emb.embedded.unwrap().analysis.unwrap().certified);
     }
 
     #[test]

@@ -19,8 +19,9 @@
 //!   itself when the row is zero), `Kᵢ = v(Yᵢ, s + cᵢ Δt)`, `x ← x + Σᵢ (Δt bᵢ) Kᵢ`, and the
 //!   velocity in normalised time is the generic path's expression for expression (fields summed
 //!   from zero, forces added from zero, both scaled by τ). Every particle therefore gets the
-//!   same bits as on the generic path, on any number of threads: particles are independent and
-//!   no operation mixes them (tests: `fast::tests`).
+//!   same bits as on the generic path (but for the uniform-acceleration map below), on any
+//!   number of threads: particles are independent and no operation mixes them (tests:
+//!   `fast::tests`).
 //! * **Effects are evaluated a tile at a time** through their structure-of-arrays entry points
 //!   ([`Field::add_velocity_soa`](super::Field::add_velocity_soa),
 //!   [`Force::add_acceleration_soa`](super::Force::add_acceleration_soa)), one dynamic call per
@@ -28,13 +29,14 @@
 //!   [`simd::dispatch`](crate::simd::dispatch) picks.
 //! * **Constant accelerations call nothing.** When the only effects are forces of
 //!   [constant acceleration](super::Force::constant_acceleration) (gravity) on second-order
-//!   motion, a frame is the same arithmetic on each coordinate alone: the interleaved position
-//!   and velocity columns are stepped as flat arrays a few registers at a time, with no
-//!   transposition, no stage positions (nothing reads them) and no call
-//!   ([`run_task_uniform`]); the bits are still the generic path's. In a task of particles
-//!   that all lived through the whole frame the velocity slopes' products are formed once
-//!   for the task ([`UniformSlopes`]), and a block's frame is a few adds and multiplies per
-//!   stage on registers (the stage loop unrolled for up to four weighted stages).
+//!   motion and there are no colliders, every explicit tableau's frame is an affine map of
+//!   each coordinate, `x ← (x + α v) + β`, `v ← v + γ`, whose coefficients depend on the
+//!   tableau, the substeps and the particle's duration only ([`Affine`]): four flops per
+//!   coordinate on the interleaved columns, no stages, no transposition and no call
+//!   ([`run_task_uniform`]). This is the one case where the bits are not the generic path's:
+//!   the map is the stages' sum in real arithmetic, rounded differently (within a few ulps,
+//!   tests: `fast::tests`), and for a tableau of order ≥ 2 it is the exact parabola. With
+//!   colliders each substep is stepped through its stages in the generic path's arithmetic.
 //! * Collisions are resolved after every substep as in the generic path (from each particle's
 //!   position before the substep). A substep whose new state is not finite stops its tile (the
 //!   tile is left as it was) and the frame fails with the earliest such substep.
@@ -580,18 +582,23 @@ fn uniform_acceleration(e: &Effects<'_>) -> Option<[f64; 3]> {
 /// fill whole registers of [`LANES`].
 const BLOCK: usize = LANES;
 
-/// [`run_task`] for a [uniform acceleration](uniform_acceleration) `acc`: the same
-/// arithmetic with no effect called and nothing but the particles' own numbers in flight.
+/// Coordinates [`Affine::step_lanes`] steps at once (two AVX2 registers of f64).
+const LANES: usize = 8;
+
+/// [`run_task`] for a [uniform acceleration](uniform_acceleration) `acc`, where a frame is an
+/// affine map of each coordinate.
 ///
 /// The slopes are `k = (τ v(Yᵢ), τ acc)`: the velocity slope is the same at every stage and
-/// nothing depends on the stage positions, so only the stage velocities
-/// `Yᵢ = v + Σⱼ (Δt aᵢⱼ) τ acc` are formed, each sum in the tableau's order, and every bit
-/// equals [`run_task`]'s (and so the generic path's). Each coordinate then evolves on its
-/// own: without colliders the interleaved position and velocity columns are stepped as flat
-/// arrays, [`BLOCK`] particles (`3 · BLOCK` coordinates, lane `e` with the `τ` of particle
-/// `e / 3` and the `acc` of axis `e mod 3`) at a time, with no transposition. With colliders
-/// (which couple a particle's axes after every substep) and for a task's last few particles,
-/// one particle at a time. A particle whose substep is not finite is left as it was.
+/// nothing depends on the stage positions. Without colliders the whole frame is therefore the
+/// map [`Affine`] of the tableau and the particle's duration τ, exactly (in real arithmetic)
+/// what the tableau's stages compute, at four flops per coordinate: the interleaved position
+/// and velocity columns are stepped as flat arrays, [`BLOCK`] particles at a time (lane `e`
+/// with the `acc` of axis `e mod 3`), where every particle of the block lived through the whole
+/// frame, and one particle at a time (its own τ) elsewhere. Each particle gets the same bits
+/// either way, on any number of threads. With colliders (which act after every substep and
+/// couple a particle's axes) every substep is stepped through its stages, one particle at a
+/// time, in the generic path's arithmetic. A particle whose frame is not finite is left as it
+/// was and fails the frame.
 #[inline(always)]
 fn run_task_uniform(
     plan: &Plan,
@@ -619,50 +626,47 @@ fn run_task_uniform(
         times.t1 - start
     };
     let mut out = TaskRun::default();
-    let blocks = if run.colliders.is_empty() {
-        len / BLOCK
-    } else {
-        0
-    };
-    let mut kx = [[0.0; LANES]; MAX_STAGES];
-    let all_old = first + len <= times.n_old;
-    let blocks_x = position[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
-    let blocks_v = velocity[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
-    // A task of particles that all lived through the whole frame: one τ, so the velocity
-    // slopes' products are the same for every block of the same axis phase.
-    let slopes =
-        (all_old && blocks > 0).then(|| UniformSlopes::new(plan, acc, times.t1 - times.t0));
-    for (q, (x, v)) in blocks_x.zip(blocks_v).enumerate() {
-        let x = x.try_into().expect("LANES coordinates");
-        let v = v.try_into().expect("LANES coordinates");
-        #[cfg(test)]
-        tests::UNIFORM_LANES.with(|c| c.set(c.get() + LANES as u64));
-        if let Some(sl) = &slopes {
+    if run.colliders.is_empty() {
+        let whole = Affine::new(plan, acc, times.t1 - times.t0);
+        // the leading blocks whose particles all lived through the whole frame
+        let blocks = (times.n_old.saturating_sub(first)).min(len) / BLOCK;
+        let lanes = whole.lanes();
+        let blocks_x = position[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
+        let blocks_v = velocity[..3 * BLOCK * blocks].chunks_exact_mut(LANES);
+        for (q, (x, v)) in blocks_x.zip(blocks_v).enumerate() {
             #[cfg(test)]
-            tests::UNIFORM_SLOPES.with(|c| c.set(c.get() + LANES as u64));
-            // the stage count as a constant where it is small, so the stage loop unrolls
-            out.failed |= !match sl.rows.len() {
-                1 => sl.step(plan, 1, q % 3, x, v),
-                2 => sl.step(plan, 2, q % 3, x, v),
-                3 => sl.step(plan, 3, q % 3, x, v),
-                4 => sl.step(plan, 4, q % 3, x, v),
-                nb => sl.step(plan, nb, q % 3, x, v),
-            };
-            continue;
+            tests::AFFINE_LANES.with(|c| c.set(c.get() + LANES as u64));
+            let (x, v) = (
+                x.try_into().expect("LANES coordinates"),
+                v.try_into().expect("LANES coordinates"),
+            );
+            out.failed |= !whole.step_lanes(&lanes[q % 3], x, v);
         }
-        let e0 = LANES * q;
-        let tau: [f64; LANES] = std::array::from_fn(|l| tau_of((e0 + l) / 3));
-        let kv: [f64; LANES] = std::array::from_fn(|l| acc[(e0 + l) % 3] * tau[l]);
-        out.failed |= !uniform_lanes(plan, &tau, &kv, x, v, &mut kx);
-    }
-    for p in BLOCK * blocks..len {
-        let (x, v) = (
-            &mut position[3 * p..3 * p + 3],
-            &mut velocity[3 * p..3 * p + 3],
-        );
-        match uniform_particle(plan, run, acc, tau_of(p), x, v) {
-            Some(hits) => out.collisions += hits,
-            None => out.failed = true,
+        for p in BLOCK * blocks..len {
+            let tau = tau_of(p);
+            let own;
+            // the same duration to the bit: the same map (a newborn's is its own)
+            let map = if tau.to_bits() == whole.tau.to_bits() {
+                &whole
+            } else {
+                own = Affine::new(plan, acc, tau);
+                &own
+            };
+            out.failed |= !map.step_particle(
+                &mut position[3 * p..3 * p + 3],
+                &mut velocity[3 * p..3 * p + 3],
+            );
+        }
+    } else {
+        for p in 0..len {
+            let (x, v) = (
+                &mut position[3 * p..3 * p + 3],
+                &mut velocity[3 * p..3 * p + 3],
+            );
+            match uniform_particle(plan, run, acc, tau_of(p), x, v) {
+                Some(hits) => out.collisions += hits,
+                None => out.failed = true,
+            }
         }
     }
     if let Some(age) = age {
@@ -673,61 +677,83 @@ fn run_task_uniform(
     out
 }
 
-/// Coordinates [`uniform_lanes`] steps at once (two AVX2 registers of f64).
-const LANES: usize = 8;
-
-/// The products [`uniform_substep`] forms from the velocity slopes, computed once per task
-/// when every particle of the task has the frame's whole duration `τ`: per axis phase (block
-/// `q` of [`LANES`] interleaved coordinates starts at axis `LANES·q mod 3`, so the lanes' axes
-/// repeat every three blocks), per substep, the stage terms `(Δt aᵢⱼ)·kv` in the plan's order
-/// and the velocity increments `(Δt bᵢ)·kv`, with `kv = τ·acc` per lane. They are the same
-/// IEEE products `uniform_substep` computes for every block, so [`step`](Self::step) gives
-/// its bits while the block's numbers stay in registers and each stage costs an add per
-/// nonzero `aᵢⱼ`, a product by `τ` and the two weighted sums.
-struct UniformSlopes {
+/// A frame of second-order motion under a uniform acceleration `acc`, for a particle of
+/// duration `τ` in the frame, as the affine map `x ← (x + α v) + βₐ`, `v ← v + γₐ` per axis
+/// `a`.
+///
+/// Substep `k` of an explicit tableau (`Δt = Δt_k`) has the stage velocities
+/// `Yᵢ = v + (Σⱼ Δt aᵢⱼ) τ acc` and sets `x ← x + Σᵢ (Δt bᵢ) τ Yᵢ`, `v ← v + (Σᵢ Δt bᵢ) τ acc`:
+/// with `Bₖ = Σᵢ Δt bᵢ` and `Sₖ = Σᵢ (Δt bᵢ)(Σⱼ Δt aᵢⱼ)`,
+/// `x ← x + Bₖ τ v + Sₖ τ² acc` and `v ← v + Bₖ τ acc`. Composed over the substeps in order,
+/// `α = Σₖ Bₖ τ`, `γ = Σₖ Bₖ τ acc` and `β = Σₖ (Bₖ τ γ_k + Sₖ τ² acc)`, `γ_k` the velocity
+/// gain before substep `k`. In real arithmetic this is the tableau's result to the last
+/// digit; in floating point it differs from the stage-by-stage sums by rounding only (a few
+/// ulps of the coordinates, tests: `fast::tests`). For a tableau of order ≥ 2 (`Σ bᵢ = 1`,
+/// `Σ bᵢ cᵢ = 1/2`) it is the exact motion `x + τ v + τ² acc / 2`.
+#[derive(Debug, Clone, Copy)]
+struct Affine {
     tau: f64,
-    /// `[phase][substep][a terms, then b terms]`, `terms = na + nb` per substep.
-    terms: Vec<[f64; LANES]>,
-    per_substep: usize,
-    /// Per stage with `bᵢ ≠ 0`, in order: the range of its `a` terms within a substep's.
-    rows: Vec<(usize, usize)>,
+    alpha: f64,
+    beta: [f64; 3],
+    gamma: [f64; 3],
 }
 
-impl UniformSlopes {
+impl Affine {
     fn new(plan: &Plan, acc: [f64; 3], tau: f64) -> Self {
         let (na, nb) = (plan.a_cols.len(), plan.b_cols.len());
-        let per_substep = na + nb;
-        let mut terms = Vec::with_capacity(3 * plan.substeps * per_substep);
-        for phase in 0..3 {
-            let kv: [f64; LANES] = std::array::from_fn(|l| acc[(LANES * phase + l) % 3] * tau);
-            for k in 0..plan.substeps {
-                let coef = plan.a[k * na..(k + 1) * na]
-                    .iter()
-                    .chain(&plan.b[k * nb..(k + 1) * nb]);
-                terms.extend(coef.map(|&c| std::array::from_fn(|l| c * kv[l])));
+        let (mut alpha, mut beta, mut gamma) = (0.0, [0.0; 3], [0.0; 3]);
+        for k in 0..plan.substeps {
+            let ak = &plan.a[k * na..(k + 1) * na];
+            let bk = &plan.b[k * nb..(k + 1) * nb];
+            let big_b: f64 = bk.iter().sum();
+            let big_s: f64 = plan
+                .b_cols
+                .iter()
+                .zip(bk)
+                .map(|(&st, &bi)| {
+                    let row: f64 = ak[plan.a_start[st]..plan.a_start[st + 1]].iter().sum();
+                    bi * row
+                })
+                .sum();
+            let (bt, st2) = (big_b * tau, big_s * tau * tau);
+            for c in 0..3 {
+                beta[c] += bt * gamma[c] + st2 * acc[c];
+                gamma[c] += bt * acc[c];
             }
+            alpha += bt;
         }
-        let rows: Vec<(usize, usize)> = plan
-            .b_cols
-            .iter()
-            .map(|&st| (plan.a_start[st], plan.a_start[st + 1]))
-            .collect();
-        Self {
+        Affine {
             tau,
-            terms,
-            per_substep,
-            rows,
+            alpha,
+            beta,
+            gamma,
         }
     }
 
-    /// Write `x`, `v` back when every coordinate is finite; false (nothing written) otherwise.
+    /// `β` and `γ` per lane for the three axis phases of interleaved blocks: block `q` of
+    /// [`LANES`] coordinates starts at axis `LANES·q mod 3`, so the lanes' axes repeat every
+    /// three blocks.
+    fn lanes(&self) -> [([f64; LANES], [f64; LANES]); 3] {
+        std::array::from_fn(|phase| {
+            let axis = |l: usize| (LANES * phase + l) % 3;
+            (
+                std::array::from_fn(|l| self.beta[axis(l)]),
+                std::array::from_fn(|l| self.gamma[axis(l)]),
+            )
+        })
+    }
+
+    /// The frame of `LANES` interleaved coordinates with the per-lane `(β, γ)` of their phase;
+    /// false, with the coordinates left as they were, when a result is not finite.
     #[inline(always)]
-    fn write_if_finite(
-        x: [f64; LANES],
-        v: [f64; LANES],
+    fn step_lanes(
+        &self,
+        (beta, gamma): &([f64; LANES], [f64; LANES]),
         x_out: &mut [f64; LANES],
         v_out: &mut [f64; LANES],
     ) -> bool {
+        let x: [f64; LANES] = std::array::from_fn(|l| (x_out[l] + self.alpha * v_out[l]) + beta[l]);
+        let v: [f64; LANES] = std::array::from_fn(|l| v_out[l] + gamma[l]);
         // `0·e` is ±0 for a finite e and NaN otherwise, and a sum with a NaN is NaN: the
         // block is finite exactly when the sum is 0 (summed as a tree: short chains)
         let z: [f64; LANES] = std::array::from_fn(|l| (x[l] * 0.0) + (v[l] * 0.0));
@@ -739,74 +765,21 @@ impl UniformSlopes {
         true
     }
 
-    /// The frame of the block of phase `phase` (see [`uniform_lanes`]), whose plan has `nb`
-    /// stages with `bᵢ ≠ 0`: false, with the coordinates left as they were, when a substep is
-    /// not finite.
+    /// The frame of one particle's position and velocity (three coordinates each), with the
+    /// same operations per coordinate as [`step_lanes`](Self::step_lanes); false, with the
+    /// particle left as it was, when a result is not finite.
     #[inline(always)]
-    fn step(
-        &self,
-        plan: &Plan,
-        nb: usize,
-        phase: usize,
-        x_out: &mut [f64; LANES],
-        v_out: &mut [f64; LANES],
-    ) -> bool {
-        let na = plan.a_cols.len();
-        let (mut x, mut v) = (*x_out, *v_out);
-        let phase_terms = &self.terms[phase * plan.substeps * self.per_substep..];
-        for (k, t) in phase_terms
-            .chunks_exact(self.per_substep)
-            .take(plan.substeps)
-            .enumerate()
-        {
-            let (a_terms, b_terms) = t.split_at(na);
-            let bk = &plan.b[k * nb..(k + 1) * nb];
-            let v0 = v;
-            // only the stages with bᵢ ≠ 0 reach the state: with a uniform acceleration no
-            // stage reads another stage's position slope
-            for j in 0..nb {
-                let (from, to) = self.rows[j];
-                let mut y = v0;
-                for p in &a_terms[from..to] {
-                    y = std::array::from_fn(|l| y[l] + p[l]);
-                }
-                x = std::array::from_fn(|l| x[l] + bk[j] * (self.tau * y[l]));
-                v = std::array::from_fn(|l| v[l] + b_terms[j][l]);
-            }
+    fn step_particle(&self, x_out: &mut [f64], v_out: &mut [f64]) -> bool {
+        let x: [f64; 3] =
+            std::array::from_fn(|c| (x_out[c] + self.alpha * v_out[c]) + self.beta[c]);
+        let v: [f64; 3] = std::array::from_fn(|c| v_out[c] + self.gamma[c]);
+        if x.iter().chain(&v).any(|e| (e.to_bits() & EXP) == EXP) {
+            return false;
         }
-        Self::write_if_finite(x, v, x_out, v_out)
+        x_out.copy_from_slice(&x);
+        v_out.copy_from_slice(&v);
+        true
     }
-}
-
-/// The frame of `LANES` coordinates `x` with velocities `v`, lane `l` of duration `tau[l]`
-/// and velocity slope `kv[l]` (`τ` times its axis' acceleration); false, with the
-/// coordinates left as they were, when a substep is not finite. Everything but the stage
-/// slopes stays in registers.
-#[inline(always)]
-fn uniform_lanes(
-    plan: &Plan,
-    tau: &[f64; LANES],
-    kv: &[f64; LANES],
-    x_out: &mut [f64; LANES],
-    v_out: &mut [f64; LANES],
-    kx: &mut [[f64; LANES]; MAX_STAGES],
-) -> bool {
-    let (mut x, mut v) = (*x_out, *v_out);
-    for k in 0..plan.substeps {
-        uniform_substep(plan, k, tau, kv, &mut x, &mut v, kx);
-    }
-    // Checked once per frame: with no colliders a coordinate that is not finite after a
-    // substep stays so (every later operation is `y + a·k` with it inside), so the frame
-    // ends non-finite exactly when some substep did.
-    let mut bad = 0u64;
-    for l in 0..LANES {
-        bad |= u64::from((x[l].to_bits() & EXP) == EXP) | u64::from((v[l].to_bits() & EXP) == EXP);
-    }
-    if bad != 0 {
-        return false;
-    }
-    (*x_out, *v_out) = (x, v);
-    true
 }
 
 /// Substep `k` of the plan on `N` coordinates `x` with velocities `v` (lane `l`: duration
@@ -923,10 +896,8 @@ mod tests {
         pub(super) static REFERENCE: Cell<bool> = const { Cell::new(false) };
         /// Frames integrated by the fused path on this thread.
         pub(super) static FUSED_FRAMES: Cell<u64> = const { Cell::new(0) };
-        /// Coordinates stepped by the uniform-acceleration lanes on this thread.
-        pub(super) static UNIFORM_LANES: Cell<u64> = const { Cell::new(0) };
-        /// Coordinates of those stepped with a task's shared slopes ([`super::UniformSlopes`]).
-        pub(super) static UNIFORM_SLOPES: Cell<u64> = const { Cell::new(0) };
+        /// Coordinates stepped by the uniform-acceleration frame map's lanes on this thread.
+        pub(super) static AFFINE_LANES: Cell<u64> = const { Cell::new(0) };
     }
 
     fn scene(name: &str) -> Scene {
@@ -1194,59 +1165,162 @@ mod tests {
         with_particles(w, extra)
     }
 
+    /// The positions and velocities after `frames` frames of `make`'s world on the generic path
+    /// (`reference`) or the fused one, on `threads` threads, with the counters and the
+    /// coordinates the frame map's lanes stepped (on one thread).
+    fn states(
+        make: &dyn Fn() -> ParticleWorld,
+        frames: u32,
+        reference: bool,
+        threads: usize,
+    ) -> (Vec<f64>, Vec<f64>, super::super::Stats, u64) {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut w = make();
+        pool.install(move || {
+            REFERENCE.with(|r| r.set(reference));
+            AFFINE_LANES.with(|c| c.set(0));
+            for _ in 0..frames {
+                w.step_frame().unwrap();
+            }
+            REFERENCE.with(|r| r.set(false));
+            let col = |a| w.particles.column(a).unwrap().to_vec();
+            (
+                col(Attribute::Position),
+                col(Attribute::Velocity),
+                w.stats,
+                AFFINE_LANES.with(Cell::get),
+            )
+        })
+    }
+
+    /// Gravity `g` alone on `n` particles (no births, deaths or colliders), `substeps` per frame.
+    fn falling(scheme: Scheme, substeps: u32, n: usize, g: [f64; 3]) -> ParticleWorld {
+        let mut w = ParticleWorld::builder(scheme, 24.0)
+            .force(Box::new(Gravity { g }))
+            .build()
+            .unwrap();
+        w.set_dt_policy(DtPolicy::FrameFraction(1.0 / f64::from(substeps)), 10, None)
+            .unwrap();
+        with_particles(w, n)
+    }
+
+    /// Every coordinate of `got` within `ulps` units in the last place of the largest term
+    /// that makes it (`scale`) from `want`.
+    fn assert_close(what: &str, got: &[f64], want: &[f64], scale: &[f64], ulps: f64) {
+        assert_eq!(got.len(), want.len(), "{what}");
+        for (i, ((g, w), s)) in got.iter().zip(want).zip(scale).enumerate() {
+            let tol = ulps * f64::EPSILON * s.abs().max(f64::MIN_POSITIVE);
+            assert!(
+                (g - w).abs() <= tol,
+                "{what}[{i}]: {g} vs {w} (tol {tol:e})"
+            );
+        }
+    }
+
     #[test]
-    fn gravity_alone_runs_in_registers_with_the_generic_paths_bits() {
-        // Every fused scheme, 1 and 3 substeps, 5001 extra particles (two tasks, a count that
-        // is no multiple of the block) plus newborns: the uniform-acceleration kernel gives
-        // the generic path's dump and counters, and it is the kernel that ran.
+    fn gravity_alone_is_the_tableaus_affine_map_of_each_coordinate() {
+        // Every fused scheme, 1 and 3 substeps, 5001 particles (two tasks, a count that is no
+        // multiple of the block): after 5 frames the frame map agrees with the stages summed
+        // one by one (the generic path) to rounding, with the same counters, the same bits on
+        // 1 and 2 threads, and the map's lanes ran on every whole block of every task.
+        let g = [0.3, -9.81, 1e-3];
         for scheme in catalogue() {
             if !scheme.is_explicit() {
                 continue;
             }
             for substeps in [1, 3] {
-                let make = || gravity_only(scheme.clone(), substeps, 5001);
+                let make = || falling(scheme.clone(), substeps, 5001, g);
                 let what = format!("gravity {} × {substeps}", scheme.id());
-                let fused = assert_same(&what, &make, 5);
-                if fused == 0 {
+                let (rx, rv, rstats, _) = states(&make, 5, true, 1);
+                let (x1, v1, stats1, lanes) = states(&make, 5, false, 1);
+                let (x2, v2, stats2, _) = states(&make, 5, false, 2);
+                assert!(x1 == x2 && v1 == v2, "{what}: 1 and 2 threads differ");
+                assert_eq!(rstats, stats1, "{what}: counters");
+                assert_eq!(stats1, stats2, "{what}: counters on 2 threads");
+                let fused = scheme.shu_osher().is_none() && !scheme.tableau().is_fsal();
+                if !fused {
+                    assert!(x1 == rx && v1 == rv, "{what}: the generic path on both");
+                    assert_eq!(lanes, 0, "{what}");
                     continue;
                 }
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(1)
-                    .build()
-                    .unwrap();
-                let (lanes, slopes) = pool.install(|| {
-                    UNIFORM_LANES.with(|c| c.set(0));
-                    UNIFORM_SLOPES.with(|c| c.set(0));
-                    let mut w = make();
-                    let n = w.particles.len() as u64;
-                    w.step_frame().unwrap();
-                    (
-                        (UNIFORM_LANES.with(Cell::get), n),
-                        UNIFORM_SLOPES.with(Cell::get),
-                    )
-                });
-                // all but the last few particles of each task, in whole blocks
-                assert!(
-                    lanes.0 >= 3 * (lanes.1 - 2 * super::BLOCK as u64),
-                    "{what}: {lanes:?}"
-                );
-                // the first task (old particles only) with its shared slopes, the last (with
-                // the frame's newborns) lane by lane
-                assert!(
-                    slopes >= 3 * super::TASK as u64 && slopes < lanes.0,
-                    "{what}: {slopes} of {lanes:?}"
-                );
+                // 4096 + 904 particles in whole blocks of 8, 5 frames, 3 coordinates each
+                assert_eq!(lanes, 5 * 3 * (4096 + 904), "{what}: lanes");
+                // the scale of a coordinate: its size and its velocity's over a few frames
+                let vs: Vec<f64> = rv.iter().map(|v| v.abs() + 1.0).collect();
+                let xs: Vec<f64> = rx.iter().zip(&vs).map(|(x, v)| x.abs() + v).collect();
+                assert_close(&what, &x1, &rx, &xs, 16.0);
+                assert_close(&what, &v1, &rv, &vs, 16.0);
             }
         }
         // two gravities sum in the generic path's order
         let make = || {
-            let mut w = gravity_only(by_spec("rk4").unwrap(), 2, 700);
+            let mut w = falling(by_spec("rk4").unwrap(), 2, 700, g);
             w.forces.push(Box::new(Gravity {
                 g: [0.3, 1e-17, -0.1],
             }));
             w
         };
-        assert_eq!(assert_same("two gravities", &make, 5), 5);
+        let (rx, rv, _, _) = states(&make, 5, true, 1);
+        let (x1, v1, _, lanes) = states(&make, 5, false, 1);
+        assert!(lanes > 0);
+        assert_close(
+            "two gravities",
+            &x1,
+            &rx,
+            &rx.iter().map(|x| x.abs() + 2.0).collect::<Vec<_>>(),
+            16.0,
+        );
+        assert_close(
+            "two gravities",
+            &v1,
+            &rv,
+            &rv.iter().map(|v| v.abs() + 1.0).collect::<Vec<_>>(),
+            16.0,
+        );
+    }
+
+    #[test]
+    fn gravity_alone_on_a_second_order_tableau_is_the_exact_parabola() {
+        // Σbᵢ = 1 and Σbᵢcᵢ = 1/2: any number of substeps gives x + v T + g T²/2, v + g T
+        // (T = 1/24 s) exactly in real arithmetic; the frame map is within rounding of it.
+        // Forward Euler (first order) over m substeps gives x + v T + g T² (m − 1)/(2m).
+        let g = [0.3, -9.81, 1e-3];
+        let t = 1.0 / 24.0;
+        for (id, substeps) in [
+            ("rk4", 1),
+            ("rk4", 3),
+            ("heun", 2),
+            ("rk3", 1),
+            ("forward-euler", 4),
+        ] {
+            let make = || falling(by_spec(id).unwrap(), substeps, 3000, g);
+            let w0 = make();
+            let x0 = w0.particles.column(Attribute::Position).unwrap().to_vec();
+            let v0 = w0.particles.column(Attribute::Velocity).unwrap().to_vec();
+            let (x1, v1, _, lanes) = states(&make, 1, false, 1);
+            assert!(lanes > 0, "{id}");
+            let m = f64::from(substeps);
+            let half = if id == "forward-euler" {
+                (m - 1.0) / (2.0 * m)
+            } else {
+                0.5
+            };
+            let want_x: Vec<f64> = (0..x0.len())
+                .map(|i| x0[i] + v0[i] * t + g[i % 3] * t * t * half)
+                .collect();
+            let want_v: Vec<f64> = (0..v0.len()).map(|i| v0[i] + g[i % 3] * t).collect();
+            let xs: Vec<f64> = x0
+                .iter()
+                .zip(&v0)
+                .map(|(x, v)| x.abs() + v.abs() + 1.0)
+                .collect();
+            let vs: Vec<f64> = v0.iter().map(|v| v.abs() + 1.0).collect();
+            assert_close(id, &x1, &want_x, &xs, 8.0);
+            assert_close(id, &v1, &want_v, &vs, 8.0);
+        }
     }
 
     #[test]

@@ -731,7 +731,11 @@ mod tests {
             v = (v << 64usize) + BigInt::from(splitmix(state));
         }
         v >>= (bits.div_ceil(64) * 64 - bits) as u64;
-        if splitmix(state).is_multiple_of(2) { -v } else { v }
+        if splitmix(state).is_multiple_of(2) {
+            -v
+        } else {
+            v
+        }
     }
 
     #[test]

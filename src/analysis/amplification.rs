@@ -57,7 +57,7 @@ pub struct StabilityFunction {
 /// Past this many bits in a numerator or denominator of an exact polynomial P (Q = 1), its
 /// limits are isolated on P's integer form ([`super::isolate`]: modular gcds, Descartes) rather
 /// than by Sturm sequences over ℚ, whose remainders grow with the coefficients: Tsitouras 5's
-/// 85-digit decimals as a tableau file give coefficients of up to 1900 bits, 1.8 s by Sturm and
+/// 85-digit decimals as a tableau file give coefficients of up to 1420 bits, 2 s by Sturm and
 /// milliseconds by the integer isolation. Tableaux of fractions and short decimals stay far
 /// below it.
 pub const LONG_COEFFICIENT_BITS: u64 = 1024;
@@ -633,9 +633,10 @@ fn exact_from_tableau(t: &ButcherTableau) -> Option<StabilityFunction> {
 }
 
 /// The exact P of an explicit float tableau's published decimals
-/// ([`ButcherTableau::published`]) and its [`IntegerForm`]: every limit of the published method is then the first sign change of
-/// an integer polynomial. Sturm sequences over ℚ on its 1700-bit coefficients would cost about
-/// a second (Tsitouras 5); the integer isolation costs milliseconds.
+/// ([`ButcherTableau::published`]) and its [`IntegerForm`]: every limit of the published
+/// method is then the first sign change of an integer polynomial. Sturm sequences over ℚ on
+/// its 1420-bit coefficients would cost about two seconds (Tsitouras 5); the integer isolation
+/// costs milliseconds.
 fn published_polynomial(t: &ButcherTableau) -> Option<(ExactPoly, IntegerForm)> {
     let e = t.published().filter(|_| t.is_explicit())?;
     let nnz = e.a.iter().flatten().filter(|v| !v.is_zero()).count();

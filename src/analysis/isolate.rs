@@ -741,7 +741,7 @@ mod tests {
     #[test]
     fn the_float_filter_never_contradicts_the_exact_sign() {
         // Random polynomials with coefficients of 1–3000 bits (Tsitouras 5's margins have
-        // about 3400), each times a linear factor (b x − a), at random rationals, at the exact
+        // about 2800), each times a linear factor (b x − a), at random rationals, at the exact
         // root a/b (value 0: the filter must stand aside) and a few ulps from it (the filter
         // must not guess), at 0 and at points beyond 2^±64 (out of its range).
         let mut state = 15;

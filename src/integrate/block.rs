@@ -374,12 +374,16 @@ impl Method for BlockRk {
         };
         let w = kernel.width();
         let tab = StepTableau::new(&self.scheme, dt);
-        self.save.clear();
-        self.save.extend_from_slice(x);
+        // each task saves its own chunk (in parallel, while it is in cache) for the restore
+        self.save.resize(x.len(), 0.0);
         let ok = x
             .par_chunks_mut(CHUNK * w)
+            .zip(self.save.par_chunks_mut(CHUNK * w))
             .enumerate()
-            .map(|(ci, xc)| kernel.step_particles(&tab, t, ci * CHUNK, xc))
+            .map(|(ci, (xc, saved))| {
+                saved.copy_from_slice(xc);
+                kernel.step_particles(&tab, t, ci * CHUNK, xc)
+            })
             .reduce(|| true, |a, b| a && b);
         ctx.stats.v_evaluations += tab.stages as u64;
         if !ok {

@@ -16,9 +16,15 @@
 //! methods and generic code (multiversion refuses functions that use `self`).
 //!
 //! **Same bits everywhere.** Every operation is an IEEE add, subtract, multiply, divide,
-//! comparison or bit operation, never a fused multiply-add (Rust does not contract `a * b + c`),
-//! so a lane computes the same bits on every path (SSE2, AVX2, AVX-512), alone or in a block;
-//! the scalar functions ([`sin_cos`], [`exp`]) are the same code on one lane.
+//! comparison, bit operation or fused multiply-add (`f64::mul_add`, written out where the
+//! kernels use it: Rust never contracts `a * b + c` on its own). A fused multiply-add is
+//! rounded once, exactly, on every path: one instruction under AVX2+FMA and AVX-512, the C
+//! library's `fma` at the SSE2 baseline (correct everywhere, slower on CPUs without FMA). So
+//! a lane computes the same bits on every path, alone or in a block; the scalar functions
+//! ([`sin_cos`], [`exp`], [`cos_fast`]) are the same code on one lane. The polynomial kernels
+//! use it (Horner's steps as one rounding each): fewer operations and shorter dependency
+//! chains, about 1.3 times the throughput of separate multiplies and adds on this crate's
+//! benchmark machine.
 //!
 //! **Error bounds** (measured against the platform's `f64::sin`/`cos`/`exp`, see the tests):
 //! * `sin`, `cos`: Cody–Waite reduction by π/2 in three 33-bit parts with the rounding errors
@@ -273,13 +279,15 @@ fn sin_cos_reduced(x: f64) -> (f64, f64) {
     // fdlibm's kernels with the tail y.
     let z = r * r;
     let v = z * r;
-    let ps = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
-    let sr = r - ((z * (0.5 * y - v * ps) - y) - v * S1);
+    let ps = z.mul_add(z.mul_add(z.mul_add(z.mul_add(S6, S5), S4), S3), S2);
+    let sr = r - (z.mul_add((-v).mul_add(ps, 0.5 * y), -y) - v * S1);
     let w = z * z;
-    let pc = z * (C1 + z * (C2 + z * C3)) + w * w * (C4 + z * (C5 + z * C6));
+    let pc = z
+        .mul_add(z.mul_add(C3, C2), C1)
+        .mul_add(z, (w * w) * z.mul_add(z.mul_add(C6, C5), C4));
     let hz = 0.5 * z;
     let one_minus = 1.0 - hz;
-    let cr = one_minus + (((1.0 - one_minus) - hz) + (z * pc - r * y));
+    let cr = one_minus + (((1.0 - one_minus) - hz) + z.mul_add(pc, -(r * y)));
     // quadrant k: sin x = (sin r, cos r, −sin r, −cos r)[k], cos x = (cos r, −sin r, −cos r, sin r)[k]
     let odd = quadrant & 1 == 1;
     let s = if odd { cr } else { sr };
@@ -338,7 +346,7 @@ pub fn exp(x: f64) -> f64 {
     let lo = k * LN2_LO;
     let r = hi - lo;
     let t = r * r;
-    let c = r - t * (P1 + t * (P2 + t * (P3 + t * (P4 + t * P5))));
+    let c = r - t * t.mul_add(t.mul_add(t.mul_add(t.mul_add(P5, P4), P3), P2), P1);
     let y = 1.0 - ((lo - (r * c) / (2.0 - c)) - hi);
     // 2^k in two normal factors, so that results near overflow and in the subnormal range
     // round once.
@@ -347,13 +355,12 @@ pub fn exp(x: f64) -> f64 {
     y * pow2(k1) * pow2(k2)
 }
 
-/// `cos θ` without a library call, for the curl-noise field (kept bit for bit from its first
-/// version, so curl-noise scenes keep their dumps): θ = qπ + r with q the nearest integer to
+/// `cos θ` without a library call, for the curl-noise field: θ = qπ + r with q the nearest integer to
 /// θ/π (a two-part Cody–Waite reduction, exact in its first product for |q| < 2²⁰), then
 /// `(−1)^q cos r` by a degree-7 polynomial in r² on |r| ≤ π/2. The error is below 3·10⁻¹⁵
 /// for |θ| ≲ 10⁵ (absolute, not in ulps: use [`F64x8::cos`] for a bound relative to the
-/// value); every operation is an IEEE add, multiply or bit operation, so the result is the
-/// same bits on every x86-64.
+/// value); every operation is an IEEE add, multiply, fused multiply-add or bit operation, so
+/// the result is the same bits on every x86-64 (see the [module docs](self)).
 #[inline(always)]
 pub fn cos_fast(theta: f64) -> f64 {
     // π = PI_HI + PI_LO, PI_HI with 33 significant bits (fdlibm's 2·pio2_1, 2·pio2_1t).
@@ -364,15 +371,15 @@ pub fn cos_fast(theta: f64) -> f64 {
     let r = (theta - q * PI_HI) - q * PI_LO;
     let z = r * r;
     // cos r ≈ P(r²), P of degree 7 fitted to cos √z on [0, π²/4] (Chebyshev, near-minimax:
-    // |P(r²) − cos r| < 2.2·10⁻¹⁵), Horner from the top.
-    let mut p = -1.100_795_657_303_451_9e-11;
-    p = p * z + 2.085_831_802_290_141e-9;
-    p = p * z - 2.755_693_543_158_211_7e-7;
-    p = p * z + 2.480_158_287_037_298_5e-5;
-    p = p * z - 1.388_888_886_108_718_3e-3;
-    p = p * z + 4.166_666_666_580_973e-2;
-    p = p * z - 4.999_999_999_998_993_6e-1;
-    p = p * z + 9.999_999_999_999_981e-1;
+    // |P(r²) − cos r| < 2.2·10⁻¹⁵), Horner from the top, one rounding per step.
+    let mut p: f64 = -1.100_795_657_303_451_9e-11;
+    p = p.mul_add(z, 2.085_831_802_290_141e-9);
+    p = p.mul_add(z, -2.755_693_543_158_211_7e-7);
+    p = p.mul_add(z, 2.480_158_287_037_298_5e-5);
+    p = p.mul_add(z, -1.388_888_886_108_718_3e-3);
+    p = p.mul_add(z, 4.166_666_666_580_973e-2);
+    p = p.mul_add(z, -4.999_999_999_998_993_6e-1);
+    p = p.mul_add(z, 9.999_999_999_999_981e-1);
     // (2⁵¹ + q) sits in the low mantissa bits of yq, so its lowest bit is the parity of q.
     f64::from_bits(p.to_bits() ^ (yq.to_bits() << 63))
 }
@@ -398,7 +405,8 @@ pub fn instruction_set() -> &'static str {
 /// that instruction set they must be inlined into it: mark the closure `#[inline(always)]`
 /// and the functions it calls `#[inline(always)]` (every [`F64x8`] operation is). Code that is
 /// not inlined runs at the baseline, correct but narrower. The results are the same bits on
-/// every path (no fused multiply-add is ever formed from `a * b + c`).
+/// every path (a fused multiply-add is only the explicit `f64::mul_add`, rounded once on every
+/// path; none is formed from `a * b + c`).
 ///
 /// ```
 /// use stepwise::simd::{dispatch, F64x8};

@@ -335,11 +335,15 @@ impl CurlNoise {
             let [wx, wy, wz] = m.omega;
             let [bx, by, bz] = m.b;
             for i in 0..N {
-                let th = wx * x[0][i] + wy * x[1][i] + wz * x[2][i] + (m.phase + m.drift * t[i]);
+                // ω·x + (φ + ν t), one rounding per term
+                let th = wz.mul_add(
+                    x[2][i],
+                    wy.mul_add(x[1][i], wx.mul_add(x[0][i], m.drift.mul_add(t[i], m.phase))),
+                );
                 let c = cos_fast(th);
-                u[0][i] += bx * c;
-                u[1][i] += by * c;
-                u[2][i] += bz * c;
+                u[0][i] = bx.mul_add(c, u[0][i]);
+                u[1][i] = by.mul_add(c, u[1][i]);
+                u[2][i] = bz.mul_add(c, u[2][i]);
             }
         }
         u

@@ -262,7 +262,10 @@ pub(crate) fn threshold_factor_certified(
         if let Some(l) = rational::certified_threshold(r, p, q, bound, || float(bound)) {
             return (l, true);
         }
-        return (float(exact_bound()), false);
+        // Not certified either way: the floating-point search below the floating-point bound
+        // (the exact extents would only bound an estimate, at a cost that grows steeply with
+        // the coefficients' length: seconds for a Gauss tableau typed as 17-digit decimals).
+        return (float(bound), false);
     }
     if let Some((p, q)) = r.exact()
         && r.is_polynomial()

@@ -655,6 +655,71 @@ mod certified {
         }
     }
 
+    /// The Taylor coefficients of `P/Q` about `z0`, `n` of them, in floating point.
+    fn taylor_at(p: &[f64], q: &[f64], z0: f64, n: usize) -> Vec<f64> {
+        // coefficients of f(z0 + h) in h by repeated synthetic division
+        let shift = |c: &[f64]| {
+            let mut c = c.to_vec();
+            for k in 0..c.len() {
+                for j in (k..c.len() - 1).rev() {
+                    c[j] += z0 * c[j + 1];
+                }
+            }
+            c
+        };
+        let (ps, qs) = (shift(p), shift(q));
+        let mut r = vec![0.0; n];
+        for k in 0..n {
+            let mut v = ps.get(k).copied().unwrap_or(0.0);
+            for j in 1..=k.min(qs.len() - 1) {
+                v -= qs[j] * r[k - j];
+            }
+            r[k] = v / qs[0];
+        }
+        r
+    }
+
+    /// Three-stage Gauss–Legendre has a real pole, and no exact rule decides its threshold
+    /// factor: it is the floating-point search (uncertified), for the exact tableau and for
+    /// the same tableau typed as 60-digit decimals alike (the exact derivative extents that
+    /// used to bound that search took seconds on decimal coefficients, and over two minutes
+    /// at 230 digits). The two agree to 1e-12 on the real, monotone and threshold limits (the
+    /// imaginary one is not comparable: |R(iy)| = 1 exactly for Gauss, and the decimals'
+    /// exact |R(iy)| exceeds 1 by ~1e-60), and the threshold is where R's Taylor coefficients
+    /// at −r stop being non-negative (checked here in floating point).
+    #[test]
+    fn an_undecided_implicit_threshold_is_the_float_search_for_exact_and_decimal_entries() {
+        let (exact, digits) = (load("gauss3.toml"), load("gauss3-digits60.toml"));
+        let a = analyze(&exact, &[], 0.9).unwrap();
+        let d = analyze(&digits, &[], 0.9).unwrap();
+        assert!(!a.certified && !d.certified);
+        for (x, y) in [
+            (a.real_stability_limit, d.real_stability_limit),
+            (a.monotone_limit, d.monotone_limit),
+            (a.threshold_factor, d.threshold_factor),
+        ] {
+            match (x.finite(), y.finite()) {
+                (Some(x), Some(y)) => {
+                    assert!((x - y).abs() <= 1e-12 * x.abs().max(1e-300), "{x} vs {y}")
+                }
+                // A-stable exactly; the decimals' leading coefficients are off by ~1e-60, so
+                // |R(−x)| of the decimals passes 1 only out where that matters (≈ 1e61)
+                (None, Some(y)) => assert!(y > 1e50, "{x:?} vs {y}"),
+                _ => assert_eq!(x, y),
+            }
+        }
+        let thr = finite(a.threshold_factor);
+        assert!(thr > 1.0, "{thr}");
+        let (p, q) = (
+            &a.stability_function.numerator,
+            &a.stability_function.denominator,
+        );
+        let below = taylor_at(p, q, -0.999 * thr, 200);
+        assert!(below.iter().all(|&c| c >= 0.0), "{below:?}");
+        let above = taylor_at(p, q, -1.001 * thr, 200);
+        assert!(above.iter().any(|&c| c < 0.0), "{above:?}");
+    }
+
     /// The fixture file of Tsitouras 5's decimals is the catalogue's published digits, and the
     /// catalogue's doubles are their roundings; the analysis reports the doubles' R and float
     /// order (nominal 5, no exact-order claim from decimals whose order conditions hold only to

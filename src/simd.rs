@@ -23,8 +23,9 @@
 //! a lane computes the same bits on every path, alone or in a block; the scalar functions
 //! ([`sin_cos`], [`exp`], [`cos_fast`]) are the same code on one lane. The polynomial kernels
 //! use it (Horner's steps as one rounding each): fewer operations and shorter dependency
-//! chains, about 1.3 times the throughput of separate multiplies and adds on this crate's
-//! benchmark machine.
+//! chains. On the 2-core AVX2 machine this crate is benchmarked on, the curl-noise cosine
+//! alone ran about 1.4 times as fast in a tight loop, and the ABC workload of
+//! `benches/abc.rs` about 1.1 times (measured, not a test).
 //!
 //! **Error bounds** (measured against the platform's `f64::sin`/`cos`/`exp`, see the tests):
 //! * `sin`, `cos`: Cody–Waite reduction by π/2 in three 33-bit parts with the rounding errors

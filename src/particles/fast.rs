@@ -911,6 +911,29 @@ mod tests {
     /// the fused path integrated.
     type Outcome = (String, super::super::Stats, u64);
 
+    /// `run` on the world `make` builds, on the generic path (`reference`) or the fused one,
+    /// on `threads` rayon threads, with this thread's counters reset first.
+    fn on_path<R: Send>(
+        make: &dyn Fn() -> ParticleWorld,
+        reference: bool,
+        threads: usize,
+        run: impl FnOnce(ParticleWorld) -> R + Send,
+    ) -> R {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let w = make();
+        pool.install(move || {
+            REFERENCE.with(|r| r.set(reference));
+            FUSED_FRAMES.with(|c| c.set(0));
+            AFFINE_LANES.with(|c| c.set(0));
+            let out = run(w);
+            REFERENCE.with(|r| r.set(false));
+            out
+        })
+    }
+
     /// Run `frames` frames of the world `make` builds, on the generic path (`reference`) or
     /// the fused one, on `threads` rayon threads.
     fn outcome(
@@ -919,19 +942,11 @@ mod tests {
         reference: bool,
         threads: usize,
     ) -> Outcome {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut w = make();
-        pool.install(move || {
-            REFERENCE.with(|r| r.set(reference));
-            FUSED_FRAMES.with(|c| c.set(0));
+        on_path(make, reference, threads, |mut w| {
             let dump = match simulate(&mut w, frames, true) {
                 Ok(sim) => sim.dump.unwrap(),
                 Err(e) => format!("error: {e}"),
             };
-            REFERENCE.with(|r| r.set(false));
             (dump, w.stats, FUSED_FRAMES.with(Cell::get))
         })
     }
@@ -1174,18 +1189,10 @@ mod tests {
         reference: bool,
         threads: usize,
     ) -> (Vec<f64>, Vec<f64>, super::super::Stats, u64) {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        let mut w = make();
-        pool.install(move || {
-            REFERENCE.with(|r| r.set(reference));
-            AFFINE_LANES.with(|c| c.set(0));
+        on_path(make, reference, threads, |mut w| {
             for _ in 0..frames {
                 w.step_frame().unwrap();
             }
-            REFERENCE.with(|r| r.set(false));
             let col = |a| w.particles.column(a).unwrap().to_vec();
             (
                 col(Attribute::Position),
